@@ -116,6 +116,7 @@ def _build_series() -> dict[str, tuple[int, FloatArray]]:
 
 
 _SERIES = _build_series()
+_TABLE = np.array([coef for _, coef in _SERIES.values()])  # (14, n_coef)
 
 
 def _n_terms(a_max: float) -> int:
@@ -129,12 +130,43 @@ def _n_terms(a_max: float) -> int:
     return min(need, _SERIES["cc"][1].size)
 
 
+def _closed_terms(name: str) -> tuple[tuple[float, int, str, int], ...]:
+    """The closed-form numerator with cancelling constants removed.
+
+    Where, at one power of ``a``, the constant terms and the ``cos(k a)`` terms cancel at
+    ``a = 0``, ``cos(k a)`` is rewritten as ``1 - vers(k a)`` with
+    ``vers(x) = 2 sin^2(x / 2)`` and the constants dropped (they sum to zero exactly); the
+    result keeps its accuracy next to multiples of 2 pi, where ``1 - cos`` would cancel.
+    """
+    _, terms = NUMERATORS[name]
+    out: list[tuple[float, int, str, int]] = []
+    for p in sorted({t[1] for t in terms}):
+        at_p = [t for t in terms if t[1] == p]
+        const = sum((t[0] for t in at_p if t[2] in ("1", "cos")), Fraction(0))
+        rewrite = const == 0 and any(t[2] == "cos" for t in at_p)
+        for coef, _, kind, k in at_p:
+            if rewrite and kind == "1":
+                continue
+            if rewrite and kind == "cos":
+                out.append((-float(coef), p, "vers", k))
+            else:
+                out.append((float(coef), p, kind, k))
+    return tuple(out)
+
+
+_CLOSED = {name: _closed_terms(name) for name in NUMERATORS}
+
+
 def _closed_form(name: str, a: FloatArray, trig: dict[tuple[str, int], FloatArray]) -> FloatArray:
-    m, terms = NUMERATORS[name]
+    if name == "sY":
+        # (1 - cos a)^2 / (2 a^2) has a double zero at multiples of 2 pi: square the factor
+        out_sy: FloatArray = 0.5 * (trig[("vers", 1)] / a) ** 2
+        return out_sy
+    m = NUMERATORS[name][0]
     num = np.zeros_like(a)
-    for coef, p, kind, k in terms:
+    for coef, p, kind, k in _CLOSED[name]:
         f = 1.0 if kind == "1" else trig[(kind, k)]
-        num = num + float(coef) * a**p * f
+        num = num + coef * a**p * f
     out: FloatArray = num / a**m
     return out
 
@@ -150,27 +182,30 @@ def arc_moments(a: FloatArray) -> dict[str, FloatArray]:
         asml = flat if idx is None else flat[idx]
         nt = _n_terms(float(np.max(np.abs(asml))))
         a2 = asml * asml
-        powers = np.empty((asml.size, nt))
-        powers[:, 0] = 1.0
+        powers = np.empty((nt, asml.size))
+        powers[0] = 1.0
         for j in range(1, nt):
-            powers[:, j] = powers[:, j - 1] * a2
-        names = list(NUMERATORS)
-        table = np.array([_SERIES[n][1][:nt] for n in names])
-        vals = powers @ table.T
-        for i, n in enumerate(names):
-            v = vals[:, i] * asml if _SERIES[n][0] else vals[:, i]
+            np.multiply(powers[j - 1], a2, out=powers[j])
+        vals = _TABLE[:, :nt] @ powers  # (14, n): one row per moment, contiguous
+        for i, n in enumerate(NUMERATORS):
+            v = vals[i]
+            if _SERIES[n][0]:
+                v *= asml
             if idx is None:
-                out[n][:] = v
+                out[n] = v
             else:
                 out[n][idx] = v
     if not np.all(small):
         big = ~small
         ab = flat[big]
+        half = np.sin(0.5 * ab)
         trig = {
             ("sin", 1): np.sin(ab),
             ("cos", 1): np.cos(ab),
             ("sin", 2): np.sin(2.0 * ab),
             ("cos", 2): np.cos(2.0 * ab),
+            ("vers", 1): 2.0 * half * half,
+            ("vers", 2): 2.0 * np.sin(ab) ** 2,
         }
         for n in NUMERATORS:
             out[n][big] = _closed_form(n, ab, trig)

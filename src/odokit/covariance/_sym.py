@@ -16,6 +16,8 @@ from odokit._validation import FloatArray
 
 Sym = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
 
+_FULL = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
+
 __all__ = ["Sym", "from_matrix", "rotate", "to_matrix", "transition"]
 
 
@@ -52,15 +54,11 @@ def rotate(m: Sym, c: FloatArray, s: FloatArray) -> Sym:
 
 def to_matrix(m: Sym) -> FloatArray:
     """Stack into an array of shape (..., 3, 3)."""
-    xx, xy, xt, yy, yt, tt = m
     shape = np.broadcast_shapes(*(np.shape(v) for v in m))
-    out = np.empty((*shape, 3, 3))
-    out[..., 0, 0] = xx
-    out[..., 0, 1] = out[..., 1, 0] = xy
-    out[..., 0, 2] = out[..., 2, 0] = xt
-    out[..., 1, 1] = yy
-    out[..., 1, 2] = out[..., 2, 1] = yt
-    out[..., 2, 2] = tt
+    packed = np.empty((*shape, 6))
+    for i, v in enumerate(m):
+        packed[..., i] = v
+    out: FloatArray = packed[..., _FULL].reshape((*shape, 3, 3))
     return out
 
 

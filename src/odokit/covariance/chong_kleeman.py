@@ -219,33 +219,20 @@ def spot_turn_covariance(
     k_right: float = 0.0,
     heading0: ArrayLike = 0.0,
 ) -> FloatArray:
-    """``Cov(U_k)`` of a turn on the spot by ``dtheta`` radians (eq. 28, as printed).
+    """``Cov(U_k)`` of a turn on the spot by ``dtheta`` radians (eq. 28).
+
+    Evaluated as the arc with ``L = -B dtheta / 2``, ``R = B dtheta / 2``: the printed
+    eq. 28 agrees with it (checked in the tests) but cancels for small ``dtheta``
+    (``sin 2 theta_k - sin 2 theta_0``), this does not.
 
     Returns
     -------
     ndarray, shape (..., 3, 3)
     """
     dt = as_finite(dtheta, "dtheta")
-    t0 = as_finite(heading0, "heading0")
-    dt, t0 = np.broadcast_arrays(dt, t0)
     b = as_positive_scalar(wheel_base, "wheel_base")
-    kl = as_nonnegative_scalar(k_left, "k_left")
-    kr = as_nonnegative_scalar(k_right, "k_right")
-    tk = t0 + dt
-    ksum = kr * kr + kl * kl
-    kdif = kr * kr - kl * kl
-    sg = np.sign(dt)
-    # Chong & Kleeman eq. 28
-    return _sym.to_matrix(
-        (
-            b / 32.0 * (2.0 * dt - np.sin(2.0 * t0) + np.sin(2.0 * tk)) * ksum * sg,
-            b / 32.0 * (np.cos(2.0 * t0) - np.cos(2.0 * tk)) * ksum * sg,
-            0.25 * kdif * (np.sin(tk) - np.sin(t0)) * sg,
-            b / 32.0 * (2.0 * dt + np.sin(2.0 * t0) - np.sin(2.0 * tk)) * ksum * sg,
-            0.25 * kdif * (np.cos(t0) - np.cos(tk)) * sg,
-            np.abs(dt) / (2.0 * b) * ksum,
-        )
-    )
+    half = 0.5 * b * dt
+    return arc_covariance(-half, half, b, k_left, k_right, heading0)
 
 
 def eq25_printed(

@@ -1,0 +1,233 @@
+"""The ``odokit`` command.
+
+Errors in what the user gave end the command with exit status 2 and one line on stderr,
+``odokit: error: ...``; nothing else is printed to stderr and no traceback is shown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+import numpy as np
+
+from odokit.errors import OdokitInputError
+
+__all__ = ["main"]
+
+PREDICT_EXAMPLE = """\
+example (Chong & Kleeman Table 1, column II):
+  odokit predict --wheel-base 0.4 --k-left 0.003 --k-right 0.002 --move 3,1
+  odokit predict --wheel-base 0.4 --move 1,1 --move -0.2,0.2 --cov0-diag 1e-4,1e-4,1e-3 --json
+"""
+
+
+class CliError(Exception):
+    """A usage error: reported as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise CliError(f"{self.prog}: {message}")
+
+
+def _floats(text: str, n: int | None, what: str) -> list[float]:
+    parts = text.split(",")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected {what}, comma-separated numbers, got {text!r}"
+        ) from None
+    if n is not None and len(vals) != n:
+        raise argparse.ArgumentTypeError(f"expected {what} ({n} numbers), got {text!r}")
+    if not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"expected finite numbers for {what}, got {text!r}")
+    return vals
+
+
+def _move(text: str) -> list[float]:
+    return _floats(text, 2, "a move L,R (left and right wheel distances in m)")
+
+
+def _pose(text: str) -> list[float]:
+    return _floats(text, 3, "a pose x,y,theta")
+
+
+def _diag(text: str) -> list[float]:
+    return _floats(text, 3, "three variances vx,vy,vtheta")
+
+
+def _cov9(text: str) -> list[float]:
+    return _floats(text, 9, "a 3 x 3 covariance c11,c12,...,c33 in row-major order")
+
+
+def _finite(text: str) -> float:
+    return _floats(text, 1, "a number")[0]
+
+
+def _add_motion_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--wheel-base", type=_finite, required=True, help="wheel base B, m")
+    p.add_argument("--k-left", type=_finite, default=0.0, help="left wheel noise k_L, m^1/2")
+    p.add_argument("--k-right", type=_finite, default=0.0, help="right wheel noise k_R, m^1/2")
+    p.add_argument(
+        "--move",
+        type=_move,
+        action="append",
+        required=True,
+        metavar="L,R",
+        help="one constant-curvature segment: left and right wheel distances, m "
+        "(negative backward); repeat for a path",
+    )
+    p.add_argument("--pose0", type=_pose, default=[0.0, 0.0, 0.0], metavar="x,y,theta")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--cov0-diag", type=_diag, metavar="vx,vy,vtheta", help="initial variances")
+    g.add_argument("--cov0", type=_cov9, metavar="c11,...,c33", help="initial covariance")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="odokit",
+        description="Wheeled-robot odometry and its errors.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="run `odokit COMMAND --help` for a command's options and an example",
+    )
+    from odokit import __version__
+
+    parser.add_argument("--version", action="version", version=f"odokit {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    p = sub.add_parser(
+        "predict",
+        help="pose and covariance after a sequence of wheel moves",
+        description="Pose and first-order covariance after a sequence of constant-curvature "
+        "moves (Chong & Kleeman 1997 eqs. 21-28, or the classical model of eqs. 1-3).",
+        epilog=PREDICT_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_motion_args(p)
+    p.add_argument(
+        "--model",
+        choices=["first-order", "classical"],
+        default="first-order",
+        help="first-order: Chong & Kleeman's wheel-noise model (default); classical: "
+        "rotation then translation with uncorrelated errors",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_predict)
+    d = sub.add_parser(
+        "demo",
+        help="recompute Chong & Kleeman's Tables 1-7 (theory) beside the printed values",
+        description="Recompute every 'Theory' cell of Chong & Kleeman's Tables 1-7 and print "
+        "it beside the paper's value.",
+        epilog="example:\n  odokit demo",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    d.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def _cov0(args: argparse.Namespace) -> np.ndarray | None:
+    if args.cov0_diag is not None:
+        return np.diag(args.cov0_diag)
+    if args.cov0 is not None:
+        return np.array(args.cov0).reshape(3, 3)
+    return None
+
+
+def _cmd_predict(args: argparse.Namespace) -> int:
+    from odokit.covariance.classical import classical_predict
+    from odokit.dead_reckoning import dead_reckon
+
+    moves = np.array(args.move)
+    fn = dead_reckon if args.model == "first-order" else classical_predict
+    r = fn(
+        moves[:, 0],
+        moves[:, 1],
+        args.wheel_base,
+        args.k_left,
+        args.k_right,
+        pose0=args.pose0,
+        cov0=_cov0(args),
+    )
+    pose, cov = r.pose, r.cov
+    if args.json:
+        print(json.dumps({"pose": pose.tolist(), "cov": cov.tolist(), "model": args.model}))
+        return 0
+    print(_summary(pose, cov, args.model))
+    return 0
+
+
+def _summary(pose: np.ndarray, cov: np.ndarray, model: str) -> str:
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+
+    def corr(i: int, j: int) -> str:
+        if std[i] == 0.0 or std[j] == 0.0:
+            return "n/a"
+        return f"{100.0 * cov[i, j] / (std[i] * std[j]):.3f}"
+
+    wrapped = pose[2] % (2 * math.pi)
+    return "\n".join(
+        [
+            f"model: {model}",
+            f"mean x (m)          {pose[0]: .6g}",
+            f"mean y (m)          {pose[1]: .6g}",
+            f"mean theta (rad)    {pose[2]: .6g}   ({wrapped:.6g} mod 2 pi)",
+            f"stddev x (m)        {std[0]: .5g}",
+            f"stddev y (m)        {std[1]: .5g}",
+            f"stddev theta (rad)  {std[2]: .5g}",
+            f"corr x-theta (%)    {corr(0, 2)}",
+            f"corr y-theta (%)    {corr(1, 2)}",
+            f"corr x-y (%)        {corr(0, 1)}",
+        ]
+    )
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from odokit.paper_tables import load_tables, theory_value
+
+    cells = load_tables()
+    print("Chong & Kleeman 1997, Tables 1-7, 'Theory' columns: printed vs odokit")
+    print("(B = 0.4 m; difference in units of the last printed digit)\n")
+    print(f"{'table':>5} {'col':>4} {'quantity':<12} {'printed':>12} {'odokit':>14} {'diff':>6}")
+    worst = 0.0
+    for c in cells:
+        v = theory_value(c)
+        diff = abs(v - c.printed) / c.last_digit
+        flag = "" if c.status == "ok" else f"  [{c.status}]"
+        if c.status == "ok":
+            worst = max(worst, diff)
+        print(
+            f"{c.table:>5} {c.column:>4} {c.quantity:<12} {c.printed_text:>12} "
+            f"{v:>14.7g} {diff:>6.2f}{flag}"
+        )
+    n_ok = sum(c.status == "ok" for c in cells)
+    print(
+        f"\n{n_ok} cells read cleanly agree to {worst:.2f} of a unit in the last printed digit;"
+        f" {len(cells) - n_ok} cells are misprinted or imprecise in the paper (see the notes in"
+        " odokit/data/chong_kleeman_1997_tables.csv)."
+    )
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``odokit`` console script; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        status: int = args.func(args)
+        return status
+    except (CliError, OdokitInputError) as exc:
+        msg = " ".join(str(exc).split())
+        print(f"odokit: error: {msg}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # pragma: no cover - e.g. `odokit demo | head`
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
