@@ -51,11 +51,7 @@ def kelly_fine_step(
         width = np.diff(edges)[:, None]
         u = lo + width * _GL_X[None, :]  # (panels, 8) nodes
         # position at each node: integral of ds (cos, sin)(theta0 + a w) from 0 to u
-        full = (
-            ds
-            * width[:, 0]
-            * (np.exp(1j * (th + a * (lo + width * _GL_X[None, :]))) @ _GL_W)
-        )
+        full = ds * width[:, 0] * (np.exp(1j * (th + a * (lo + width * _GL_X[None, :]))) @ _GL_W)
         start = np.concatenate(([0.0], np.cumsum(full)[:-1]))
         part = (u - lo)[..., None] * _GL_X  # (panels, 8, 8) sub-nodes in [lo, u]
         sub = ds * (u - lo) * (np.exp(1j * (th + a * (lo[..., None] + part))) @ _GL_W)
@@ -64,7 +60,9 @@ def kelly_fine_step(
         theta = th + a * u
         nodes_c.append(np.cos(theta).ravel())
         nodes_s.append(np.sin(theta).ravel())
-        nodes_q.append(np.broadcast_to(q * 1.0, (z.size, 2, 2)) * (width * _GL_W).ravel()[:, None, None])
+        nodes_q.append(
+            np.broadcast_to(q * 1.0, (z.size, 2, 2)) * (width * _GL_W).ravel()[:, None, None]
+        )
         end = complex(x, y) + np.sum(full)
         x, y, th = end.real, end.imag, th + a
     p = np.concatenate(nodes_p)

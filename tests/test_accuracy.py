@@ -7,10 +7,10 @@ import itertools
 import mpmath as mp
 import numpy as np
 import pytest
-from references import eq25_mp, kelly_fine_step, line_mp, relerr
 
 from odokit import arc_covariance, spot_turn_covariance, straight_line_covariance
 from odokit.covariance import eq25_printed
+from references import eq25_mp, kelly_fine_step, line_mp, relerr
 
 KL, KR = 0.003, 0.002
 
@@ -29,7 +29,9 @@ LENGTHS = [1e-9, 1e-6, 1e-3, 1.0, 1e2, 1e5]
 @pytest.mark.parametrize(("diff", "length"), list(itertools.product(DIFFS, LENGTHS)))
 @pytest.mark.parametrize("sense", [1.0, -1.0])  # left or right turn
 @pytest.mark.parametrize("direction", [1.0, -1.0])  # forward or backward
-def test_relative_error_below_1e9(diff: float, length: float, sense: float, direction: float) -> None:
+def test_relative_error_below_1e9(
+    diff: float, length: float, sense: float, direction: float
+) -> None:
     left = direction * length - sense * diff / 2
     right = direction * length + sense * diff / 2
     ref = reference(left, right, 0.4, 0.7)
@@ -68,7 +70,9 @@ def test_reference_eq25_matches_quadrature_of_kelly() -> None:
 @pytest.mark.parametrize("d", [2.0, -2.0, 1e-7])
 def test_straight_line_is_eq27_rotated(heading: float, d: float) -> None:
     ours = arc_covariance(d, d, 0.4, KL, KR, heading0=heading)
-    np.testing.assert_allclose(straight_line_covariance(d, 0.4, KL, KR, heading), ours, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(
+        straight_line_covariance(d, 0.4, KL, KR, heading), ours, rtol=1e-14, atol=0
+    )
     assert relerr(ours, reference(d, d, 0.4, heading)) < 1e-14
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
-from references import relerr
 
 from odokit import dead_reckon
+from references import relerr
 
 wheel = st.floats(-20.0, 20.0, allow_nan=False)
 near = st.floats(-1e-6, 1e-6, allow_nan=False)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from references import kelly_fine_step, relerr
 
 from odokit import dead_reckon
+from references import kelly_fine_step, relerr
 
 
 def random_path(rng: np.random.Generator, n: int) -> np.ndarray:

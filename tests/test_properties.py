@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
-from references import relerr
 
 from odokit import arc_covariance, dead_reckon
+from references import relerr
 
 dist = st.floats(-50.0, 50.0, allow_nan=False)
 
@@ -34,7 +34,9 @@ def moves(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray]:
 
 
 @given(moves(), st.floats(0.05, 2.0), st.floats(0.0, 0.05), st.floats(0.0, 0.05))
-def test_symmetric_and_psd(m: tuple[np.ndarray, np.ndarray], b: float, kl: float, kr: float) -> None:
+def test_symmetric_and_psd(
+    m: tuple[np.ndarray, np.ndarray], b: float, kl: float, kr: float
+) -> None:
     dl, dr = m
     r = dead_reckon(dl, dr, b, kl, kr)
     assert np.array_equal(r.covs, np.swapaxes(r.covs, -1, -2))  # exactly

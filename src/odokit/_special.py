@@ -50,7 +50,7 @@ def sinc(h: FloatArray) -> FloatArray:
 def dsinc(h: FloatArray) -> FloatArray:
     """Derivative of :func:`sinc`: ``(h cos h - sin h) / h**2``, 0 at ``h = 0``.
 
-    >>> float(dsinc(np.array(0.0)))
+    >>> abs(float(dsinc(np.array(0.0))))
     0.0
     """
     h = np.asarray(h, dtype=np.float64)

@@ -90,9 +90,7 @@ def as_cov(value: ArrayLike | None, name: str = "cov0") -> FloatArray:
         return arr.copy()
     asym = float(np.max(np.abs(arr - arr.T)))
     if asym > _PSD_RTOL * scale:
-        raise OdokitInputError(
-            f"Expected `{name}` to be symmetric, got max |C - C^T| = {asym:.3g}"
-        )
+        raise OdokitInputError(f"Expected `{name}` to be symmetric, got max |C - C^T| = {asym:.3g}")
     sym = 0.5 * (arr + arr.T)
     diag = np.diag(sym)
     if np.any(diag < 0.0):

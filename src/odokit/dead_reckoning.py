@@ -18,11 +18,15 @@ point as the reference, and the covariances at the block boundaries are themselv
 same problem on the coarser log of block end points, solved recursively. Every running
 sum is then over points within one block's extent of its reference, and the result agrees
 with a sample-by-sample recursion to rounding (checked in the tests on a 10 km log).
-No Python loop runs over samples.
+No Python loop runs over samples. With numba installed (``odokit[fast]``), long logs go
+to a compiled sample-by-sample recursion instead (:mod:`odokit._kernel`), which computes
+the same thing about four times faster.
 """
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,6 +87,8 @@ def dead_reckon(
     k_right: float = 0.0,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
+    *,
+    engine: str = "auto",
 ) -> DeadReckoning:
     """Dead-reckon a log of wheel increments, with the covariance after every sample.
 
@@ -98,6 +104,11 @@ def dead_reckon(
         Initial pose ``[x, y, theta]``.
     cov0 : array_like, shape (3, 3), optional
         Initial covariance (symmetric positive semi-definite); zero if omitted.
+    engine : {"auto", "numpy", "numba"}
+        ``"numpy"``: the vectorized blocked sums (module docstring). ``"numba"``: a
+        compiled sample-by-sample recursion (optional extra ``odokit[fast]``), about four
+        times faster on long logs. ``"auto"`` takes numba for long logs when it is
+        installed. Both give the same result to rounding (1e-13 relative, tested).
 
     Returns
     -------
@@ -130,49 +141,95 @@ def dead_reckon(
     kr = as_nonnegative_scalar(k_right, "k_right")
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
+    n = dl.shape[0]
+    if _use_kernel(engine, n) and (kl or kr or np.any(c0)):
+        from odokit._kernel import dead_reckon_compiled
+
+        return DeadReckoning(
+            *dead_reckon_compiled(dl, dr, b, kl, kr, p0, np.array(_sym.from_matrix(c0)))
+        )
     poses = _integrate(dl, dr, b, p0)
     if kl == 0.0 and kr == 0.0 and not np.any(c0):
-        return DeadReckoning(poses, np.zeros((poses.shape[0], 3, 3)))
+        return DeadReckoning(poses, np.zeros((n + 1, 3, 3)))
     ds = 0.5 * (dl + dr)
     dth = (dr - dl) / b
     body = motion_covariance_body(ds, dth, kl * kl * np.abs(dl), kr * kr * np.abs(dr), b)
     h0 = poses[:-1, 2]
-    u = _sym.rotate(body, np.cos(h0), np.sin(h0))
-    covs = _sym.to_matrix(_accumulate(poses[:, 0], poses[:, 1], u, _sym.from_matrix(c0)))
+    u = np.array(_sym.rotate(body, np.cos(h0), np.sin(h0)))
+    packed = np.empty((6, n + 1))
+    packed[:, 0] = _sym.from_matrix(c0)
+    _accumulate(np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]), u, packed)
+    # (9, N+1) rows -> an (N+1, 3, 3) view: no transposing copy of the whole history
+    covs = packed[_FULL].T.reshape(n + 1, 3, 3)
     return DeadReckoning(poses, covs)
 
 
-def _accumulate(x: FloatArray, y: FloatArray, u: _sym.Sym, p0: _sym.Sym) -> _sym.Sym:
-    """``P_k`` for ``k = 0..n`` (module docstring); ``x, y`` shape (n+1,), ``u`` (n,)."""
-    n = u[0].shape[0]
+_FULL = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
+
+# engine="auto": the compiled kernel (numba installed) runs logs of at least
+# _KERNEL_ALWAYS samples, where it repays numba's one-off import and load (about 0.4 s)
+# even on first use, and logs of at least _KERNEL_WARM samples once numba is loaded.
+_KERNEL_ALWAYS = 1_000_000
+_KERNEL_WARM = 20_000
+ENGINES = ("auto", "numpy", "numba")
+
+
+def _use_kernel(engine: str, n: int) -> bool:
+    if engine not in ENGINES:
+        raise OdokitInputError(f"Expected `engine` to be one of {ENGINES}, got {engine!r}")
+    if engine == "numpy":
+        return False
+    have = importlib.util.find_spec("numba") is not None
+    if engine == "numba":
+        if not have:
+            raise OdokitInputError(
+                "engine='numba' needs numba: pip install 'odokit[fast]' (or use engine='auto')"
+            )
+        return True
+    if not have:
+        return False
+    return n >= _KERNEL_ALWAYS or (n >= _KERNEL_WARM and "numba" in sys.modules)
+
+
+def _accumulate(x: FloatArray, y: FloatArray, u: FloatArray, out: FloatArray) -> None:
+    """Fill ``out[:, 1:]`` with ``P_k``, k = 1..n, given ``out[:, 0] = P_0``.
+
+    ``x, y`` shape (n+1,) positions; ``u`` shape (6, n) world-frame increments; ``out``
+    shape (6, n+1), the six components of each ``P_k`` (module docstring).
+    """
+    n = u.shape[1]
     if n <= _BLOCK:
-        return _one_block(x, y, u, p0)
-    nb = -(-n // _BLOCK)
-    pad = nb * _BLOCK - n
-    # Positions padded with the last point and increments with zeros: no contribution.
-    xp = np.concatenate((x, np.full(pad, x[-1])))
-    yp = np.concatenate((y, np.full(pad, y[-1])))
-    up = tuple(np.concatenate((c, np.zeros(pad))).reshape(nb, _BLOCK) for c in u)
-    # Local offsets of each block's points from the block's start point.
-    qx = xp[1:].reshape(nb, _BLOCK) - xp[0 : nb * _BLOCK : _BLOCK, None]
-    qy = yp[1:].reshape(nb, _BLOCK) - yp[0 : nb * _BLOCK : _BLOCK, None]
-    s = tuple(np.cumsum(c, axis=1) for c in _sym.transition(up, -qx, -qy))  # type: ignore[arg-type]
-    # Each block, seen from outside, is one increment located at its end point.
-    w = _sym.transition(tuple(c[:, -1] for c in s), qx[:, -1], qy[:, -1])  # type: ignore[arg-type]
-    ends = np.arange(0, nb * _BLOCK + 1, _BLOCK)
-    p_start = _accumulate(xp[ends], yp[ends], w, p0)
-    total = tuple(c_s + c_p[:-1, None] for c_s, c_p in zip(s, p_start, strict=True))
-    pk = _sym.transition(total, qx, qy)  # type: ignore[arg-type]
-    out = tuple(np.concatenate((c0[:1], c.ravel()[:n])) for c0, c in zip(p_start, pk, strict=True))
-    return out  # type: ignore[return-value]
+        _one_block(x, y, u, out)
+        return
+    nb = n // _BLOCK
+    m = nb * _BLOCK
+    # Local offsets of each full block's points from the block's start point.
+    qx = x[1 : m + 1].reshape(nb, _BLOCK) - x[0:m:_BLOCK, None]
+    qy = y[1 : m + 1].reshape(nb, _BLOCK) - y[0:m:_BLOCK, None]
+    s = u[:, :m].reshape(6, nb, _BLOCK).copy()
+    _sym.transition_inplace(s, -qx, -qy)
+    np.cumsum(s, axis=2, out=s)
+    # Each block, seen from outside, is one increment located at its end point; the
+    # boundaries' covariances are the same problem on the coarse log of block ends.
+    w = s[:, :, -1].copy()
+    _sym.transition_inplace(w, qx[:, -1], qy[:, -1])
+    coarse = np.empty((6, nb + 1))
+    coarse[:, 0] = out[:, 0]
+    _accumulate(x[0 : m + 1 : _BLOCK].copy(), y[0 : m + 1 : _BLOCK].copy(), w, coarse)
+    s += coarse[:, :-1, None]
+    _sym.transition_inplace(s, qx, qy)
+    out[:, 1 : m + 1] = s.reshape(6, m)
+    if m < n:  # the last, partial block starts from the last boundary
+        _one_block(x[m:], y[m:], u[:, m:], out[:, m:])
 
 
-def _one_block(x: FloatArray, y: FloatArray, u: _sym.Sym, p0: _sym.Sym) -> _sym.Sym:
+def _one_block(x: FloatArray, y: FloatArray, u: FloatArray, out: FloatArray) -> None:
+    """One block with its start point as the reference (``out[:, 0]`` holds P_0)."""
     qx = x[1:] - x[0]
     qy = y[1:] - y[0]
-    s = tuple(np.cumsum(c) for c in _sym.transition(u, -qx, -qy))
-    total = tuple(c_p + c_s for c_p, c_s in zip(p0, s, strict=True))
-    pk = _sym.transition(total, qx, qy)  # type: ignore[arg-type]
-    return tuple(  # type: ignore[return-value]
-        np.concatenate((np.atleast_1d(c0), c)) for c0, c in zip(p0, pk, strict=True)
-    )
+    s = out[:, 1:]
+    s[...] = u
+    _sym.transition_inplace(s, -qx, -qy)
+    np.cumsum(s, axis=1, out=s)
+    s += out[:, :1]
+    _sym.transition_inplace(s, qx, qy)

@@ -33,8 +33,7 @@ def _check_wheels(d_left: ArrayLike, d_right: ArrayLike) -> tuple[FloatArray, Fl
     dr = as_finite(d_right, "d_right")
     if dl.shape != dr.shape:
         raise OdokitInputError(
-            f"Expected `d_left` and `d_right` to have the same shape, got {dl.shape} and "
-            f"{dr.shape}"
+            f"Expected `d_left` and `d_right` to have the same shape, got {dl.shape} and {dr.shape}"
         )
     return dl, dr
 
@@ -146,14 +145,17 @@ def _integrate(dl: FloatArray, dr: FloatArray, b: float, pose0: FloatArray) -> F
     n = ds.shape[0]
     # Running sums that start from the initial pose add in exactly the order of a
     # sample-by-sample composition, so the two agree to the last bit.
-    out = np.empty((n + 1, 3))
-    out[0] = pose0
-    out[1:, 2] = dth
-    np.cumsum(out[:, 2], out=out[:, 2])
+    theta = np.empty(n + 1)
+    theta[0] = pose0[2]
+    theta[1:] = dth
+    np.cumsum(theta, out=theta)
     chord = ds * sinc(0.5 * dth)
-    phi = out[:-1, 2] + 0.5 * dth
-    out[1:, 0] = chord * np.cos(phi)
-    out[1:, 1] = chord * np.sin(phi)
-    np.cumsum(out[:, 0], out=out[:, 0])
-    np.cumsum(out[:, 1], out=out[:, 1])
-    return out
+    phi = theta[:-1] + 0.5 * dth
+    x = np.empty(n + 1)
+    y = np.empty(n + 1)
+    x[0], y[0] = pose0[0], pose0[1]
+    np.multiply(chord, np.cos(phi), out=x[1:])
+    np.multiply(chord, np.sin(phi), out=y[1:])
+    np.cumsum(x, out=x)
+    np.cumsum(y, out=y)
+    return np.stack((x, y, theta), axis=-1)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
 from numpy.typing import ArrayLike
 
 from odokit._validation import FloatArray, as_finite, as_nonnegative_scalar, as_positive_scalar

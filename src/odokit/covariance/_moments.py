@@ -56,14 +56,24 @@ NUMERATORS: dict[str, tuple[int, tuple[tuple[Fraction, int, str, int], ...]]] = 
     # int X^2 = (-2a (cos 2a - 2) - 8 sin a + 3 sin 2a) / (4 a^3)
     "XX": (
         3,
-        ((_F(-1, 2), 1, "cos", 2), (_F(1), 1, "1", 0), (_F(-2), 0, "sin", 1), (_F(3, 4), 0, "sin", 2)),
+        (
+            (_F(-1, 2), 1, "cos", 2),
+            (_F(1), 1, "1", 0),
+            (_F(-2), 0, "sin", 1),
+            (_F(3, 4), 0, "sin", 2),
+        ),
     ),
     # int Y^2 = (2a (cos 2a + 2) - 3 sin 2a) / (4 a^3)
     "YY": (3, ((_F(1, 2), 1, "cos", 2), (_F(1), 1, "1", 0), (_F(-3, 4), 0, "sin", 2))),
     # int X Y = (-2a sin 2a + 4 cos a - 3 cos 2a - 1) / (4 a^3)
     "XY": (
         3,
-        ((_F(-1, 2), 1, "sin", 2), (_F(1), 0, "cos", 1), (_F(-3, 4), 0, "cos", 2), (_F(-1, 4), 0, "1", 0)),
+        (
+            (_F(-1, 2), 1, "sin", 2),
+            (_F(1), 0, "cos", 1),
+            (_F(-3, 4), 0, "cos", 2),
+            (_F(-1, 4), 0, "1", 0),
+        ),
     ),
 }
 MOMENT_NAMES: tuple[str, ...] = tuple(NUMERATORS)

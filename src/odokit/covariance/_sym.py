@@ -18,7 +18,7 @@ Sym = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArr
 
 _FULL = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
 
-__all__ = ["Sym", "from_matrix", "rotate", "to_matrix", "transition"]
+__all__ = ["Sym", "from_matrix", "rotate", "to_matrix", "transition", "transition_inplace"]
 
 
 def transition(m: Sym, dx: FloatArray, dy: FloatArray) -> Sym:
@@ -36,6 +36,20 @@ def transition(m: Sym, dx: FloatArray, dy: FloatArray) -> Sym:
         yt2,
         tt,
     )
+
+
+def transition_inplace(m: FloatArray, dx: FloatArray, dy: FloatArray) -> None:
+    """:func:`transition` on the rows of a (6, ...) array, in place (no temporaries of
+    the matrix's size beyond two)."""
+    xx, xy, xt, yy, yt, tt = m
+    xt2 = xt + (-dy) * tt
+    yt2 = yt + dx * tt
+    xx -= dy * (xt + xt2)
+    xy -= dy * yt
+    xy += dx * xt2
+    yy += dx * (yt + yt2)
+    xt[...] = xt2
+    yt[...] = yt2
 
 
 def rotate(m: Sym, c: FloatArray, s: FloatArray) -> Sym:

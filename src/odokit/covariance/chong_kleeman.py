@@ -196,9 +196,10 @@ def straight_line_covariance(
     h = as_finite(heading, "heading")
     d, h = np.broadcast_arrays(d, h)
     b = as_positive_scalar(wheel_base, "wheel_base")
-    ksum = as_nonnegative_scalar(k_right, "k_right") ** 2 + as_nonnegative_scalar(
-        k_left, "k_left"
-    ) ** 2
+    ksum = (
+        as_nonnegative_scalar(k_right, "k_right") ** 2
+        + as_nonnegative_scalar(k_left, "k_left") ** 2
+    )
     kdif = k_right**2 - k_left**2
     ad = np.abs(d)
     body = (  # Chong & Kleeman eq. 27, |D| for backward motion
@@ -253,12 +254,8 @@ def eq25_printed(
     L, R, B = float(d_left), float(d_right), float(wheel_base)
     if L == R:
         raise OdokitInputError("eq25_printed: undefined for d_left == d_right (straight line)")
-    return _eq25(L, R, B, float(k_left), float(k_right), float(heading0), np)
-
-
-def _eq25(L, R, B, kl, kr, t0, lib):  # type: ignore[no-untyped-def]
-    """Eq. 25 with math from ``lib`` (numpy, or mpmath for a high-precision reference)."""
-    sin, cos = lib.sin, lib.cos
+    kl, kr, t0 = float(k_left), float(k_right), float(heading0)
+    sin, cos = np.sin, np.cos
     r = B * (L + R) / (2 * (L - R))
     tk = t0 + (R - L) / B
     a1 = kr**2 * abs(R) * L + kl**2 * R * abs(L)
@@ -284,4 +281,4 @@ def _eq25(L, R, B, kl, kr, t0, lib):  # type: ignore[no-untyped-def]
     )
     c13 = a1 / d2 * (sin(t0) - sin(tk)) - r / B**2 * cos(tk) * a2
     c23 = a1 / d2 * (cos(tk) - cos(t0)) - r / B**2 * sin(tk) * a2
-    return [[c11, c12, c13], [c12, c22, c23], [c13, c23, c33]]
+    return np.array([[c11, c12, c13], [c12, c22, c23], [c13, c23, c33]])  # eq. 25

@@ -1,0 +1,141 @@
+"""The odokit command: output, JSON keys, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from odokit import classical_predict, dead_reckon
+from odokit.cli import main
+
+
+def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_predict_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(
+        capsys,
+        "predict",
+        "--wheel-base",
+        "0.4",
+        "--k-left",
+        "0.003",
+        "--k-right",
+        "0.002",
+        "--move",
+        "3,1",
+        "--move",
+        "-0.5,0.5",
+        "--pose0",
+        "1,2,0.5",
+        "--cov0-diag",
+        "1e-4,2e-4,3e-5",
+        "--json",
+    )
+    assert code == 0 and err == ""
+    d = json.loads(out)
+    assert set(d) == {"pose", "cov", "model"} and d["model"] == "first-order"
+    r = dead_reckon(
+        [3, -0.5], [1, 0.5], 0.4, 0.003, 0.002, pose0=(1, 2, 0.5), cov0=np.diag([1e-4, 2e-4, 3e-5])
+    )
+    assert d["pose"] == r.pose.tolist() and d["cov"] == r.cov.tolist()
+    assert d["pose"][2] == pytest.approx(0.5 - 5.0 + 2.5)  # accumulated, not wrapped
+
+
+def test_predict_classical_and_full_cov0(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(
+        capsys,
+        "predict",
+        "--wheel-base",
+        "0.4",
+        "--k-left",
+        "0.01",
+        "--move",
+        "1,1",
+        "--model",
+        "classical",
+        "--json",
+        "--cov0",
+        "1e-4,1e-5,0,1e-5,1e-4,0,0,0,1e-3",
+    )
+    assert code == 0
+    d = json.loads(out)
+    cov0 = np.array([[1e-4, 1e-5, 0], [1e-5, 1e-4, 0], [0, 0, 1e-3]])
+    r = classical_predict([1.0], [1.0], 0.4, 0.01, 0.0, cov0=cov0)
+    assert d["model"] == "classical" and d["cov"] == r.cov.tolist()
+
+
+def test_predict_summary_as_the_paper_prints(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(
+        capsys,
+        "predict",
+        "--wheel-base",
+        "0.4",
+        "--k-left",
+        "0.003",
+        "--k-right",
+        "0.002",
+        "--move",
+        "3,1",
+    )
+    assert code == 0
+    # Chong & Kleeman Table 1 (II): 3.473e-3, 6.494e-3, 0.01392; -64.81, -89.95, 50.38
+    for s in ["0.0034731", "0.0064936", "0.013919", "-64.813", "-89.947", "50.382", "1.28319"]:
+        assert s in out
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--move", "3;1"], "--move: expected a move L,R"),
+        (["--move", "3,1,2"], "--move: expected a move L,R"),
+        (["--move", "nan,1"], "--move: expected finite numbers"),
+        (["--move", "3,1", "--k-left", "-1"], "`k_left` to be >= 0"),
+        (["--move", "3,1", "--cov0-diag", "1,1"], "--cov0-diag: expected three variances"),
+        (["--move", "3,1", "--cov0", "1,2,0,0,1,0,0,0,1"], "`cov0` to be symmetric"),
+        (["--move", "3,1", "--model", "magic"], "invalid choice"),
+        ([], "--move"),
+    ],
+)
+def test_bad_input_one_line_exit_2(
+    capsys: pytest.CaptureFixture[str], args: list[str], match: str
+) -> None:
+    code, out, err = run(capsys, "predict", "--wheel-base", "0.4", *args)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("odokit: error: ") and match in err
+
+
+def test_zero_wheel_base(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "predict", "--wheel-base", "0", "--move", "1,1")
+    assert code == 2 and "`wheel_base` to be > 0" in err
+
+
+def test_demo_prints_all_tables(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "demo")
+    assert code == 0
+    assert "139 cells read cleanly agree" in out and "[misprint]" in out
+
+
+def test_console_script_exit_status() -> None:
+    p = subprocess.run(
+        [sys.executable, "-m", "odokit", "predict", "--wheel-base", "0.4", "--move", "x"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert p.returncode == 2 and p.stdout == "" and len(p.stderr.splitlines()) == 1
+    assert "Traceback" not in p.stderr
+    p = subprocess.run(
+        [sys.executable, "-m", "odokit", "predict", "--help"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert p.returncode == 0 and "example" in p.stdout
