@@ -44,7 +44,7 @@ def test_symmetric_and_psd(
         d = np.sqrt(np.diag(p))
         assert np.all(np.diag(p) >= 0.0)
         if np.all(d > 0):
-            assert np.linalg.eigvalsh(p / np.outer(d, d)).min() >= -1e-9
+            assert np.linalg.eigvalsh(p / np.outer(d, d)).min() >= -1e-12
 
 
 @given(st.floats(-30, 30), st.floats(-30, 30), st.floats(-7, 7), st.floats(-7, 7))
