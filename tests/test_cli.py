@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -139,3 +140,84 @@ def test_console_script_exit_status() -> None:
         check=False,
     )
     assert p.returncode == 0 and "example" in p.stdout
+
+
+def test_simulate_json_matches_library(capsys: pytest.CaptureFixture[str]) -> None:
+    from odokit.montecarlo import simulate
+
+    code, out, err = run(
+        capsys,
+        "simulate",
+        "--wheel-base",
+        "0.4",
+        "--k-left",
+        "0.003",
+        "--k-right",
+        "0.002",
+        "--move",
+        "3,1",
+        "--move",
+        "-0.2,0.2",
+        "--runs",
+        "300",
+        "--partitions",
+        "40",
+        "--seed",
+        "5",
+        "--json",
+        "--no-progress",
+    )
+    assert code == 0 and err == ""
+    d = json.loads(out)
+    assert set(d) == {"mean", "cov", "runs", "partitions", "seed"}
+    assert (d["runs"], d["partitions"], d["seed"]) == (300, 40, 5)
+    r = simulate([3, -0.2], [1, 0.2], 0.4, 0.003, 0.002, runs=300, partitions=40, seed=5)
+    assert d["mean"] == r.mean.tolist() and d["cov"] == r.cov.tolist()
+    assert d["mean"][2] == pytest.approx(-4.0, abs=0.1)  # accumulated, not wrapped
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--runs", "0"], "--runs: expected a whole number >= 1"),
+        (["--runs", "1e4"], "--runs: expected a whole number >= 1"),
+        (["--seed", "1.5"], "--seed: expected an integer seed >= 0"),
+        (["--seed", "-3"], "--seed: expected an integer seed >= 0"),
+        (["--partitions", "x"], "--partitions: expected a whole number"),
+    ],
+)
+def test_simulate_bad_input(
+    capsys: pytest.CaptureFixture[str], args: list[str], match: str
+) -> None:
+    base = {"--runs": "10", "--partitions": "10", "--seed": "1"}
+    for k, v in zip(args[::2], args[1::2], strict=True):
+        base[k] = v
+    flat = [x for kv in base.items() for x in kv]
+    code, out, err = run(capsys, "simulate", "--wheel-base", "0.4", "--move", "1,1", *flat)
+    assert code == 2 and out == "" and err.count("\n") == 1 and match in err
+
+
+def test_reproduce_writes_and_refuses_to_overwrite(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out_dir = str(tmp_path / "rep")
+    args = [
+        "reproduce",
+        "chong-kleeman-1997",
+        "--runs",
+        "200",
+        "--partitions",
+        "10",
+        "--out",
+        out_dir,
+    ]
+    code, out, _ = run(capsys, *args)
+    assert code == 0 and "wrote" in out
+    md = (tmp_path / "rep" / "chong_kleeman_1997.md").read_text()
+    assert "## Table 7" in md and "-0.383646" in md  # the paper's Simul cell beside ours
+    lines = (tmp_path / "rep" / "chong_kleeman_1997.csv").read_text().splitlines()
+    assert len(lines) == 1 + 21 * 9
+    code, _, err = run(capsys, *args)
+    assert code == 2 and "exists; pass --force" in err
+    code, _, _ = run(capsys, *args, "--force")
+    assert code == 0

@@ -17,6 +17,7 @@ from typing import NoReturn
 import numpy as np
 
 from odokit.errors import OdokitInputError
+from odokit.montecarlo import SimulationError
 
 __all__ = ["main"]
 
@@ -65,6 +66,26 @@ def _diag(text: str) -> list[float]:
 
 def _cov9(text: str) -> list[float]:
     return _floats(text, 9, "a 3 x 3 covariance c11,c12,...,c33 in row-major order")
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}")
+    return v
 
 
 def _finite(text: str) -> float:
@@ -120,6 +141,48 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_predict)
+    sm = sub.add_parser(
+        "simulate",
+        help="Monte Carlo of the wheel-noise model along a sequence of moves",
+        description="Monte Carlo of Chong & Kleeman's wheel-noise model: each move split into "
+        "partitions, each partition's wheel distances perturbed (variance k^2 |d|) and "
+        "integrated as an exact arc. Identical for a given seed whatever --workers.",
+        epilog="example (Chong & Kleeman Table 1, column II, at the paper's size):\n"
+        "  odokit simulate --wheel-base 0.4 --k-left 0.003 --k-right 0.002 --move 3,1 \\\n"
+        "                  --runs 10000 --partitions 10000 --seed 1 --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_motion_args(sm)
+    sm.add_argument("--runs", type=_count, required=True, metavar="M", help="simulated runs")
+    sm.add_argument("--partitions", type=_count, required=True, metavar="N", help="parts per move")
+    sm.add_argument("--seed", type=_seed, required=True, metavar="S", help="integer seed >= 0")
+    sm.add_argument("--workers", type=_count, default=None, metavar="W", help="processes")
+    sm.add_argument("--json", action="store_true", help="print one JSON object")
+    sm.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar on stderr (default: when stderr is a terminal)",
+    )
+    sm.set_defaults(func=_cmd_simulate)
+    rp = sub.add_parser(
+        "reproduce",
+        help="recompute a paper's tables, theory and simulation",
+        description="Recompute Chong & Kleeman 1997 Tables 1-7, theory and Monte Carlo, beside "
+        "the printed values, each difference in Monte Carlo standard errors; writes "
+        "Markdown and CSV.",
+        epilog="example:\n  odokit reproduce chong-kleeman-1997 --quick --out results",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    rp.add_argument("paper", choices=["chong-kleeman-1997"])
+    rp.add_argument("--quick", action="store_true", help="1000 runs x 1000 partitions")
+    rp.add_argument("--runs", type=_count, default=None, help="default 10000 (1000 with --quick)")
+    rp.add_argument("--partitions", type=_count, default=None, help="default 10000 (1000 quick)")
+    rp.add_argument("--seed", type=_seed, default=1997)
+    rp.add_argument("--workers", type=_count, default=None)
+    rp.add_argument("--out", default="odokit-reproduce", help="output folder (created)")
+    rp.add_argument("--force", action="store_true", help="overwrite existing output files")
+    rp.set_defaults(func=_cmd_reproduce)
     d = sub.add_parser(
         "demo",
         help="recompute Chong & Kleeman's Tables 1-7 (theory) beside the printed values",
@@ -160,6 +223,81 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         print(json.dumps({"pose": pose.tolist(), "cov": cov.tolist(), "model": args.model}))
         return 0
     print(_summary(pose, cov, args.model))
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from odokit.montecarlo import simulate
+
+    moves = np.array(args.move)
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    r = simulate(
+        moves[:, 0],
+        moves[:, 1],
+        args.wheel_base,
+        args.k_left,
+        args.k_right,
+        pose0=args.pose0,
+        cov0=_cov0(args),
+        runs=args.runs,
+        partitions=args.partitions,
+        seed=args.seed,
+        workers=args.workers,
+        progress=progress,
+    )
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "mean": r.mean.tolist(),
+                    "cov": r.cov.tolist(),
+                    "runs": r.runs,
+                    "partitions": r.partitions,
+                    "seed": r.seed,
+                }
+            )
+        )
+        return 0
+    print(
+        _summary(
+            r.mean,
+            r.cov,
+            f"Monte Carlo ({r.runs} runs x {r.partitions} partitions, "
+            f"seed {r.seed}, engine {r.engine})",
+        )
+    )
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from odokit.reproduce import reproduce_chong_kleeman, to_csv, to_markdown
+
+    runs = args.runs or (1000 if args.quick else 10_000)
+    partitions = args.partitions or (1000 if args.quick else 10_000)
+    out = Path(args.out)
+    md_path, csv_path = out / "chong_kleeman_1997.md", out / "chong_kleeman_1997.csv"
+    for p in (md_path, csv_path):
+        if p.exists() and not args.force:
+            raise CliError(f"{p} exists; pass --force to overwrite it")
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {out} exists and is not a folder")
+    tty = sys.stderr.isatty()
+
+    def note(msg: str) -> None:
+        if tty:
+            print(f"\r{msg:<40}", end="", file=sys.stderr, flush=True)
+
+    rows, summary = reproduce_chong_kleeman(
+        runs=runs, partitions=partitions, seed=args.seed, workers=args.workers, progress=note
+    )
+    if tty:
+        print(file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    md_path.write_text(to_markdown(rows, summary))
+    csv_path.write_text(to_csv(rows))
+    print(f"wrote {md_path} and {csv_path} ({summary['seconds']} s)")
     return 0
 
 
@@ -244,6 +382,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         msg = " ".join(str(exc).split())
         print(f"odokit: error: {msg}", file=sys.stderr)
         return 2
+    except SimulationError as exc:
+        print(f"odokit: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("odokit: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # pragma: no cover - e.g. `odokit demo | head`
         return 0
 

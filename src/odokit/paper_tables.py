@@ -1,8 +1,9 @@
 """Chong & Kleeman's Tables 1-7 ("Theory" columns): the printed values and ours.
 
-The printed values ship as package data (``data/chong_kleeman_1997_tables.csv``, with its
-citation and reading notes); :func:`theory_value` recomputes a cell with
-:func:`odokit.dead_reckon`. Used by the tests, ``odokit demo`` and the docs.
+The printed values ship as package data (``data/chong_kleeman_1997_tables.csv`` and
+``..._simul.csv``, with their citation and reading notes); :func:`theory_value`
+recomputes a cell with :func:`odokit.dead_reckon`. Used by the tests, ``odokit demo``,
+``odokit reproduce`` and the docs.
 """
 
 from __future__ import annotations
@@ -17,7 +18,15 @@ import numpy as np
 
 from odokit.dead_reckoning import dead_reckon
 
-__all__ = ["TableCell", "load_tables", "theory_value"]
+__all__ = [
+    "QUANTITIES",
+    "TableCell",
+    "load_simul",
+    "load_tables",
+    "settings",
+    "table_quantities",
+    "theory_value",
+]
 
 WHEEL_BASE = 0.4  # m, section 6.1
 
@@ -81,6 +90,26 @@ def load_tables() -> list[TableCell]:
     return out
 
 
+def table_quantities(pose: np.ndarray, cov: np.ndarray, table: int) -> dict[str, float]:
+    """The nine quantities the paper tabulates, from a mean pose and a covariance."""
+    std = np.sqrt(np.diag(cov))
+    corr_scale = 1.0 if table == 7 else 100.0
+    return {
+        "mean_x": float(pose[0]),
+        "mean_y": float(pose[1]),
+        "mean_theta": float(pose[2] % (2 * math.pi)),
+        "std_x": float(std[0]),
+        "std_y": float(std[1]),
+        "std_theta": float(std[2]),
+        "corr_xtheta": float(corr_scale * cov[0, 2] / (std[0] * std[2])),
+        "corr_ytheta": float(corr_scale * cov[1, 2] / (std[1] * std[2])),
+        "corr_xy": float(corr_scale * cov[0, 1] / (std[0] * std[1])),
+    }
+
+
+QUANTITIES = tuple(table_quantities(np.zeros(3), np.eye(3), 1))
+
+
 def theory_value(cell: TableCell) -> float:
     """Our first-order value of ``cell`` (same units as printed)."""
     r = dead_reckon(
@@ -91,18 +120,22 @@ def theory_value(cell: TableCell) -> float:
         cell.k_right,
         cov0=cell.cov0,
     )
-    pose, cov = r.pose, r.cov
-    std = np.sqrt(np.diag(cov))
-    corr_scale = 1.0 if cell.table == 7 else 100.0
-    values = {
-        "mean_x": pose[0],
-        "mean_y": pose[1],
-        "mean_theta": math.remainder(pose[2], 2 * math.pi) % (2 * math.pi),
-        "std_x": std[0],
-        "std_y": std[1],
-        "std_theta": std[2],
-        "corr_xtheta": corr_scale * cov[0, 2] / (std[0] * std[2]),
-        "corr_ytheta": corr_scale * cov[1, 2] / (std[1] * std[2]),
-        "corr_xy": corr_scale * cov[0, 1] / (std[0] * std[1]),
+    return table_quantities(r.pose, r.cov, cell.table)[cell.quantity]
+
+
+def settings() -> list[TableCell]:
+    """One cell per (table, column): the 21 settings of Tables 1-7, in order."""
+    seen: dict[tuple[int, str], TableCell] = {}
+    for c in load_tables():
+        seen.setdefault((c.table, c.column), c)
+    return list(seen.values())
+
+
+def load_simul() -> dict[tuple[int, str, str], tuple[float, str]]:
+    """The printed "Simul" cells: ``(table, column, quantity) -> (value, note)``."""
+    text = resources.files("odokit").joinpath("data/chong_kleeman_1997_simul.csv").read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith("#")]
+    return {
+        (int(r["table"]), r["column"], r["quantity"]): (float(r["printed"]), r["note"])
+        for r in csv.DictReader(io.StringIO("\n".join(lines)))
     }
-    return float(values[cell.quantity])
