@@ -9,8 +9,6 @@ is deterministic anyway.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 from scipy.integrate import quad
@@ -129,7 +127,7 @@ def test_simulation_converges_to_first_order_as_noise_shrinks() -> None:
         sx, sd = np.sqrt(r.cov[0, 0]), np.sqrt(th.cov[0, 0])
         z.append(abs(sx - sd) / r.standard_errors()["std"][0])
     assert z[0] > 20 and z[-1] < Z
-    assert all(a > b for a, b in itertools.pairwise(z))
+    assert z[0] > z[1] > z[2]  # while the bias dominates; then sampling noise does
 
 
 def discrete_first_order(

@@ -118,14 +118,20 @@ def reproduce_chong_kleeman(
                     z_paper_simul=None if ps is None or se == 0 else (ps[0] - th) / se,
                 )
             )
-    small = [abs(r.z_simul) for r in rows if r.table <= 6]
+
+    def worst(kind: str) -> float:
+        zs = [abs(r.z_simul) for r in rows if r.table <= 6 and r.quantity.startswith(kind)]
+        return round(max(zs), 2)
+
     summary: dict[str, object] = {
         "runs": runs,
         "partitions": partitions,
         "seed": seed,
         "engine": res.engine,
         "seconds": round(time.perf_counter() - t0, 1),
-        "max_abs_z_tables_1_6": round(max(small), 2),
+        "max_abs_z_tables_1_6_mean": worst("mean"),
+        "max_abs_z_tables_1_6_std": worst("std"),
+        "max_abs_z_tables_1_6_corr": worst("corr"),
     }
     return rows, summary
 
@@ -158,9 +164,15 @@ def to_markdown(rows: list[ReproRow], summary: dict[str, object]) -> str:
         "odokit's first-order theory in Monte Carlo standard errors of the simulated "
         "quantity. The paper's Simul columns are one draw of the same size.",
         "",
-        f"Largest |z| of odokit's simulation over Tables 1-6: "
-        f"{summary['max_abs_z_tables_1_6']}. Table 7 (k = 0.05 to 0.5 m^1/2) is where the "
-        "first-order model fails: its z values are the size of that failure.",
+        "Largest |z| of odokit's simulation against first-order theory over Tables 1-6: "
+        f"standard deviations {summary['max_abs_z_tables_1_6_std']}, correlations "
+        f"{summary['max_abs_z_tables_1_6_corr']}, means {summary['max_abs_z_tables_1_6_mean']}."
+        " The large mean values are in the columns with the largest heading spread (III):"
+        " the first-order mean is the noise-free path, while the heading uncertainty pulls "
+        "the expected position inward (E[cos theta] = cos(mean) exp(-var/2)), a second-order "
+        "effect the paper's own Simul means show too. Table 7 (k = 0.05 to 0.5 m^1/2) is "
+        "where the first-order model fails outright: its z values are the size of that "
+        "failure.",
     ]
     for t in sorted({r.table for r in rows}):
         out += [
