@@ -153,18 +153,28 @@ def dead_reckon(
         return DeadReckoning(poses, np.zeros((n + 1, 3, 3)))
     ds = 0.5 * (dl + dr)
     dth = (dr - dl) / b
-    body = motion_covariance_body(ds, dth, kl * kl * np.abs(dl), kr * kr * np.abs(dr), b)
+    body = motion_covariance_body(ds, dth, dl, dr, kl, kr, b)
     h0 = poses[:-1, 2]
     u = np.array(_sym.rotate(body, np.cos(h0), np.sin(h0)))
-    packed = np.empty((6, n + 1))
-    packed[:, 0] = _sym.from_matrix(c0)
-    _accumulate(np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]), u, packed)
     # (9, N+1) rows -> an (N+1, 3, 3) view: no transposing copy of the whole history
-    covs = packed[_FULL].T.reshape(n + 1, 3, 3)
-    return DeadReckoning(poses, covs)
+    return DeadReckoning(poses, accumulate_covariance(poses, u, c0))
 
 
 _FULL = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
+
+
+def accumulate_covariance(poses: FloatArray, u: FloatArray, cov0: FloatArray) -> FloatArray:
+    """``P_k`` for k = 0..N from world-frame increments ``u`` (6, N) located at ``poses[1:]``.
+
+    The engine behind :func:`dead_reckon` and :mod:`odokit.covariance.kelly` (blocked
+    running sums, module docstring); inputs are trusted. Returns shape (N + 1, 3, 3).
+    """
+    n = u.shape[1]
+    packed = np.empty((6, n + 1))
+    packed[:, 0] = _sym.from_matrix(cov0)
+    _accumulate(np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]), u, packed)
+    out: FloatArray = packed[_FULL].T.reshape(n + 1, 3, 3)
+    return out
 
 # engine="auto": the compiled kernel (numba installed) runs logs of at least
 # _KERNEL_ALWAYS samples, where it repays numba's one-off import and load (about 0.4 s)

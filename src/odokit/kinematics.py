@@ -18,7 +18,7 @@ from odokit._special import dsinc, sinc
 from odokit._validation import FloatArray, as_finite, as_pose, as_positive_scalar
 from odokit.errors import OdokitInputError
 
-__all__ = ["arc_jacobians", "arc_step", "integrate", "wheel_increments"]
+__all__ = ["arc_input_jacobians", "arc_jacobians", "arc_step", "integrate", "wheel_increments"]
 
 
 def wheel_increments(
@@ -77,6 +77,30 @@ def arc_step(
     return np.array([p[0] + chord * np.cos(phi), p[1] + chord * np.sin(phi), p[2] + dth])
 
 
+def arc_input_jacobians(
+    theta0: FloatArray, ds: FloatArray, dth: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """World-frame derivatives of arc end poses w.r.t. the arcs' length and turn.
+
+    For arcs starting at headings ``theta0`` with lengths ``ds`` and turns ``dth`` (any
+    shape): ``d pose_end / d ds`` and ``d pose_end / d dth``, each of shape (..., 3).
+    A wheel-distance error maps through ``d ds = (e_L + e_R) / 2``,
+    ``d dth = (e_R - e_L) / B``.
+    """
+    h = 0.5 * dth
+    sh = sinc(h)
+    chord = ds * sh
+    phi = theta0 + h
+    c, s = np.cos(phi), np.sin(phi)
+    dchord = 0.5 * ds * dsinc(h)
+    zero = np.zeros_like(chord)
+    j_ds = np.stack((sh * c, sh * s, zero), axis=-1)
+    j_dth = np.stack(
+        (dchord * c - 0.5 * chord * s, dchord * s + 0.5 * chord * c, zero + 1.0), axis=-1
+    )
+    return j_ds, j_dth
+
+
 def arc_jacobians(
     pose: ArrayLike, d_left: ArrayLike, d_right: ArrayLike, wheel_base: float
 ) -> tuple[FloatArray, FloatArray]:
@@ -95,18 +119,11 @@ def arc_jacobians(
     dl, dr = _check_wheels(d_left, d_right)
     b = as_positive_scalar(wheel_base, "wheel_base")
     ds, dth = wheel_increments(dl, dr, b)
-    h = 0.5 * dth
-    sh = sinc(h)
-    chord = ds * sh
-    phi = p[2] + h
-    c, s = np.cos(phi), np.sin(phi)
+    j_ds, j_dth = arc_input_jacobians(p[2], ds, dth)
+    p1 = arc_step(p, dl, dr, b)
     j_pose = np.eye(3)
-    j_pose[0, 2] = -chord * s
-    j_pose[1, 2] = chord * c
-    # d(chord, phi)/d(ds, dth): chord = ds sinc(dth/2), phi = theta0 + dth/2
-    dchord_dth = 0.5 * ds * dsinc(h)
-    j_ds = np.array([sh * c, sh * s, 0.0])
-    j_dth = np.array([dchord_dth * c - 0.5 * chord * s, dchord_dth * s + 0.5 * chord * c, 1.0])
+    j_pose[0, 2] = -(p1[1] - p[1])
+    j_pose[1, 2] = p1[0] - p[0]
     j_wheels = np.empty((3, 2))
     j_wheels[:, 0] = 0.5 * j_ds - j_dth / b
     j_wheels[:, 1] = 0.5 * j_ds + j_dth / b

@@ -52,19 +52,33 @@ __all__ = [
 ]
 
 
-def motion_covariance_body(
-    ds: FloatArray, dth: FloatArray, q_left: FloatArray, q_right: FloatArray, b: float
-) -> _sym.Sym:
-    """``Cov(U)`` of arcs in their start frames, as six components (no validation).
+def wheel_densities(
+    dl: FloatArray, dr: FloatArray, kl: float, kr: float, b: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Integrated densities of the (distance, heading) input errors of arcs (eq. 4).
 
-    ``ds`` arc length, ``dth`` turning angle, ``q_left``, ``q_right`` the wheels' total
-    error variances over the arc (``k**2 |d|``), ``b`` the wheel base.
+    With ``e_L``, ``e_R`` of variances ``k**2 |d|``, ``ds = (e_L + e_R) / 2`` and
+    ``dtheta = (e_R - e_L) / B``: returns ``(q_ss, q_st, q_tt)`` over each whole arc.
+    """
+    q_left = kl * kl * np.abs(dl)
+    q_right = kr * kr * np.abs(dr)
+    return (
+        0.25 * (q_left + q_right),
+        (q_right - q_left) / (2.0 * b),
+        (q_left + q_right) / (b * b),
+    )
+
+
+def input_covariance_body(
+    ds: FloatArray, dth: FloatArray, q_ss: FloatArray, q_st: FloatArray, q_tt: FloatArray
+) -> _sym.Sym:
+    """Kelly eq. 11 over arcs, in their start frames, as six components (no validation).
+
+    ``ds`` arc length, ``dth`` turning angle; ``q_ss``, ``q_st``, ``q_tt`` the variance and
+    covariance of the distance and heading input errors accumulated over each arc, spread
+    uniformly along it (any error model with a constant density along the arc).
     """
     m = arc_moments(dth)
-    # Input density of (distance, heading) errors, per unit fraction of the arc.
-    q_ss = 0.25 * (q_left + q_right)
-    q_st = (q_right - q_left) / (2.0 * b)
-    q_tt = (q_left + q_right) / (b * b)
     qd = q_st * ds
     qdd = q_tt * ds * ds
     # Kelly eq. 11 with G = [c, s, 0] (distance) and Phi G = [-dY, dX, 1] (heading).
@@ -76,6 +90,14 @@ def motion_covariance_body(
         q_st * m["s"] + q_tt * ds * m["X"],
         q_tt,
     )
+
+
+def motion_covariance_body(
+    ds: FloatArray, dth: FloatArray, dl: FloatArray, dr: FloatArray, kl: float, kr: float,
+    b: float,
+) -> _sym.Sym:
+    """``Cov(U)`` of wheel-noise arcs in their start frames (eq. 25), six components."""
+    return input_covariance_body(ds, dth, *wheel_densities(dl, dr, kl, kr, b))
 
 
 def _wheel_arrays(
@@ -140,7 +162,7 @@ def arc_covariance(
     kr = as_nonnegative_scalar(k_right, "k_right")
     ds = 0.5 * (dl + dr)
     dth = (dr - dl) / b
-    body = motion_covariance_body(ds, dth, kl * kl * np.abs(dl), kr * kr * np.abs(dr), b)
+    body = motion_covariance_body(ds, dth, dl, dr, kl, kr, b)
     return _sym.to_matrix(_sym.rotate(body, np.cos(h0), np.sin(h0)))
 
 
