@@ -221,3 +221,178 @@ def test_reproduce_writes_and_refuses_to_overwrite(
     assert code == 2 and "exists; pass --force" in err
     code, _, _ = run(capsys, *args, "--force")
     assert code == 0
+
+
+def test_predict_kelly_wheel_only_equals_first_order(capsys: pytest.CaptureFixture[str]) -> None:
+    base = [
+        "predict",
+        "--wheel-base",
+        "0.4",
+        "--k-left",
+        "0.003",
+        "--k-right",
+        "0.002",
+        "--move",
+        "3,1",
+        "--move",
+        "1,1.2",
+        "--json",
+    ]
+    _, a, _ = run(capsys, *base)
+    _, b, _ = run(capsys, *base, "--model", "kelly")
+    da, db = json.loads(a), json.loads(b)
+    assert db["model"] == "kelly" and db["pose"] == da["pose"]
+    np.testing.assert_allclose(db["cov"], da["cov"], rtol=1e-14, atol=0)
+
+
+def test_predict_kelly_sources(capsys: pytest.CaptureFixture[str]) -> None:
+    from odokit.covariance.kelly import (
+        EncoderNoise,
+        GyroNoise,
+        Trajectory,
+        propagate,
+        propagate_direct,
+    )
+
+    code, out, _ = run(
+        capsys,
+        "predict",
+        "--wheel-base",
+        "0.4",
+        "--move",
+        "3,1",
+        "--model",
+        "kelly",
+        "--encoder-alpha",
+        "1e-4",
+        "--gyro-density",
+        "1e-5",
+        "--speed",
+        "0.5",
+        "--json",
+    )
+    assert code == 0
+    t = Trajectory.from_wheels([3.0], [1.0], 0.4, speed=0.5)
+    ref = propagate(t, EncoderNoise(1e-4) + GyroNoise(1e-5)).cov
+    np.testing.assert_allclose(json.loads(out)["cov"], ref, rtol=1e-14)
+    code, out, _ = run(
+        capsys,
+        "predict",
+        "--wheel-base",
+        "0.4",
+        "--move",
+        "3,1",
+        "--model",
+        "kelly",
+        "--heading",
+        "direct",
+        "--encoder-alpha",
+        "1e-4",
+        "--compass-density",
+        "1e-5",
+        "--speed",
+        "0.5",
+        "--json",
+    )
+    assert code == 0
+    np.testing.assert_allclose(
+        json.loads(out)["cov"], propagate_direct(t, 1e-4, 1e-5).cov, rtol=1e-14
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--gyro-density", "1e-5"], "needs --model kelly"),
+        (["--model", "kelly", "--gyro-density", "1e-5"], "need --speed V"),
+        (
+            ["--model", "kelly", "--heading", "direct", "--gyro-density", "1e-5", "--speed", "1"],
+            "applies to --heading integrated",
+        ),
+        (
+            ["--model", "kelly", "--compass-density", "1e-5", "--speed", "1"],
+            "applies to --heading direct",
+        ),
+        (["--model", "kelly", "--gyro-density", "1e-5", "--speed", "-1"], "`speed` to be > 0"),
+    ],
+)
+def test_predict_kelly_bad_input(
+    capsys: pytest.CaptureFixture[str], args: list[str], match: str
+) -> None:
+    code, out, err = run(capsys, "predict", "--wheel-base", "0.4", "--move", "3,1", *args)
+    assert code == 2 and out == "" and err.count("\n") == 1 and match in err
+
+
+def test_systematic_json(capsys: pytest.CaptureFixture[str]) -> None:
+    from odokit.covariance.kelly import Trajectory
+    from odokit.systematic import SystematicErrors, pose_error
+
+    code, out, _ = run(
+        capsys,
+        "systematic",
+        "--wheel-base",
+        "0.4",
+        "--move",
+        "2,2",
+        "--move",
+        "-0.31,0.31",
+        "--left-scale-error",
+        "0.002",
+        "--wheel-base-error",
+        "0.001",
+        "--gyro-bias",
+        "1e-3",
+        "--speed",
+        "0.5",
+        "--json",
+    )
+    assert code == 0
+    d = json.loads(out)
+    assert set(d) == {"pose_error", "sensitivity"}
+    assert set(d["sensitivity"]) == {"left_scale", "right_scale", "wheel_base", "gyro_bias"}
+    t = Trajectory.from_wheels([2, -0.31], [2, 0.31], 0.4, speed=0.5)
+    ref = pose_error(t, SystematicErrors(0.002, 0.0, 0.001, 1e-3))[-1]
+    np.testing.assert_allclose(d["pose_error"], ref, rtol=1e-14)
+    code, _, err = run(
+        capsys, "systematic", "--wheel-base", "0.4", "--move", "2,2", "--gyro-bias", "1e-3"
+    )
+    assert code == 2 and "--gyro-bias needs --speed" in err
+
+
+def test_requirement_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(
+        capsys,
+        "requirement",
+        "--wheel-base",
+        "0.4",
+        "--k-left",
+        "0.003",
+        "--k-right",
+        "0.002",
+        "--move",
+        "3,1",
+        "--max-std-theta",
+        "0.001",
+        "--json",
+    )
+    assert code == 0
+    d = json.loads(out)
+    assert set(d) == {"variance_scale", "parameters"}
+    # std theta = sqrt((kL^2 |L| + kR^2 |R|) / B^2): solve for the scale by hand
+    var = (0.003**2 * 3 + 0.002**2 * 1) / 0.16
+    assert d["variance_scale"] == pytest.approx(0.001**2 / var, rel=1e-12)
+    code, _, err = run(
+        capsys,
+        "requirement",
+        "--wheel-base",
+        "0.4",
+        "--move",
+        "3,1",
+        "--k-left",
+        "0.001",
+        "--max-std-x",
+        "0.1",
+        "--max-std-y",
+        "0.1",
+    )
+    assert code == 2 and "not allowed with" in err

@@ -20,7 +20,7 @@ from odokit._special import _SINC_C
 from odokit._validation import FloatArray
 from odokit.covariance._moments import _CLOSED, _SERIES, MOMENT_NAMES, NUMERATORS, _n_terms
 
-__all__ = ["dead_reckon_compiled"]
+__all__ = ["covariance_history", "dead_reckon_compiled"]
 
 _KIND = {"1": 0, "sin": 1, "cos": 2, "vers": 3}
 _TABLE = np.ascontiguousarray(np.array([_SERIES[n][1] for n in MOMENT_NAMES]).T)
@@ -83,6 +83,79 @@ def _store(out, k, xx, xy, xt, yy, yt, tt):  # type: ignore[no-untyped-def]
     out[k, 1, 1] = yy
     out[k, 1, 2] = out[k, 2, 1] = yt
     out[k, 2, 2] = tt
+
+
+@njit(cache=True, inline="always")
+def _arc_moments(a, nt, table, parity, cterms, mexp, m):  # type: ignore[no-untyped-def]
+    """The 14 moments of an arc turning by ``a`` into ``m`` (as _moments.arc_moments)."""
+    if abs(a) < 1.0:
+        # Horner in a^2 for all 14 moments at once (table is (terms, 14)): the inner
+        # loop is independent work, so the 14 dependent chains run side by side.
+        a2 = a * a
+        nm = table.shape[1]
+        for j in range(nm):
+            m[j] = table[nt - 1, j]
+        for t in range(nt - 2, -1, -1):
+            for j in range(nm):
+                m[j] = m[j] * a2 + table[t, j]
+        for j in range(nm):
+            if parity[j]:
+                m[j] *= a
+    else:
+        _closed(a, cterms, mexp, m)
+
+
+@njit(cache=True, inline="always")
+def _step(xx, xy, xt, yy, yt, tt, m, ds, q_ss, q_st, q_tt, c, s, dx, dy):  # type: ignore[no-untyped-def]
+    """One sample: the arc's input covariance (Kelly eq. 11, start frame), rotated by the
+    start heading (``c, s``), added after carrying P by T(dx, dy) (Kelly eq. 9)."""
+    qd = q_st * ds
+    qdd = q_tt * ds * ds
+    # order of MOMENT_NAMES: cc ss cs c s X Y cX cY sX sY XX YY XY
+    bxx = q_ss * m[0] - 2.0 * qd * m[8] + qdd * m[12]
+    bxy = q_ss * m[2] + qd * (m[7] - m[10]) - qdd * m[13]
+    bxt = q_st * m[3] - q_tt * ds * m[6]
+    byy = q_ss * m[1] + 2.0 * qd * m[9] + qdd * m[11]
+    byt = q_st * m[4] + q_tt * ds * m[5]
+    cc, ss, cs = c * c, s * s, c * s
+    xt2 = xt - dy * tt
+    yt2 = yt + dx * tt
+    return (
+        xx - dy * (xt + xt2) + cc * bxx - 2.0 * cs * bxy + ss * byy,
+        xy - dy * yt + dx * xt2 + cs * (bxx - byy) + (cc - ss) * bxy,
+        xt2 + c * bxt - s * byt,
+        yy + dx * (yt + yt2) + ss * bxx + 2.0 * cs * bxy + cc * byy,
+        yt2 + s * bxt + c * byt,
+        tt + q_tt,
+    )
+
+
+@njit(cache=True)
+def _history_given(ds, dth, q_ss, q_st, q_tt, poses, p0, nt, table, parity, cterms, mexp, out):  # type: ignore[no-untyped-def]
+    """As :func:`_history` for any input densities along a trajectory of given poses."""
+    m = np.empty(table.shape[1])
+    xx, xy, xt, yy, yt, tt = p0[0], p0[1], p0[2], p0[3], p0[4], p0[5]
+    _store(out, 0, xx, xy, xt, yy, yt, tt)
+    for i in range(ds.shape[0]):
+        _arc_moments(dth[i], nt, table, parity, cterms, mexp, m)
+        xx, xy, xt, yy, yt, tt = _step(
+            xx,
+            xy,
+            xt,
+            yy,
+            yt,
+            tt,
+            m,
+            ds[i],
+            q_ss[i],
+            q_st[i],
+            q_tt[i],
+            np.cos(poses[i, 2]),
+            np.sin(poses[i, 2]),
+            poses[i + 1, 0] - poses[i, 0],
+            poses[i + 1, 1] - poses[i, 1],
+        )
+        _store(out, i + 1, xx, xy, xt, yy, yt, tt)
 
 
 @njit(cache=True)
@@ -185,3 +258,21 @@ def dead_reckon_compiled(
 assert [_I[n] for n in ("cc", "ss", "cs", "c", "s", "X", "Y", "cX", "cY", "sX", "sY")] == list(
     range(11)
 ) and [_I[n] for n in ("XX", "YY", "XY")] == [11, 12, 13]
+
+
+def covariance_history(
+    ds: FloatArray,
+    dth: FloatArray,
+    q: tuple[FloatArray, FloatArray, FloatArray],
+    poses: FloatArray,
+    p0: FloatArray,
+) -> FloatArray:
+    """Covariances (N + 1, 3, 3) along a trajectory of given poses for per-sample input
+    densities ``q = (q_ss, q_st, q_tt)``; ``p0`` the initial covariance's six components."""
+    small = np.abs(dth)
+    small = small[small < 1.0]
+    nt = _n_terms(float(small.max())) if small.size else 1
+    covs = np.empty((ds.shape[0] + 1, 3, 3))
+    q_ss, q_st, q_tt = (np.ascontiguousarray(v, dtype=np.float64) for v in q)
+    _history_given(ds, dth, q_ss, q_st, q_tt, poses, p0, nt, _TABLE, _PARITY, _CTERMS, _MEXP, covs)
+    return covs

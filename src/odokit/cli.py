@@ -111,6 +111,75 @@ def _add_motion_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--cov0", type=_cov9, metavar="c11,...,c33", help="initial covariance")
 
 
+def _add_kelly_args(p: argparse.ArgumentParser, heading: bool = True) -> None:
+    k = p.add_argument_group("Kelly error sources (--model kelly)")
+    if heading:
+        k.add_argument(
+            "--heading",
+            choices=["integrated", "direct"],
+            default=None,
+            help="integrated (default; gyro or wheels) or direct (compass)",
+        )
+    k.add_argument(
+        "--encoder-alpha",
+        type=_finite,
+        default=0.0,
+        metavar="A",
+        help="distance noise sigma_vv = A |V|, A in m",
+    )
+    k.add_argument(
+        "--gyro-density",
+        type=_finite,
+        default=0.0,
+        metavar="G",
+        help="gyro rate-noise density, rad^2/s (integrated heading)",
+    )
+    if heading:
+        k.add_argument(
+            "--compass-density",
+            type=_finite,
+            default=0.0,
+            metavar="C",
+            help="compass error spectral density, rad^2 s (direct heading)",
+        )
+    k.add_argument(
+        "--speed",
+        type=_finite,
+        default=None,
+        metavar="V",
+        help="constant speed, m/s: turns path length into time",
+    )
+
+
+def _kelly_model(args: argparse.Namespace) -> object:
+    from odokit.covariance.kelly import EncoderNoise, ErrorModel, GyroNoise, WheelRandomWalk
+
+    sources: list[object] = []
+    if args.k_left or args.k_right:
+        sources.append(WheelRandomWalk(args.k_left, args.k_right))
+    if args.encoder_alpha:
+        sources.append(EncoderNoise(args.encoder_alpha))
+    if args.gyro_density:
+        sources.append(GyroNoise(args.gyro_density))
+    return ErrorModel(tuple(sources))  # type: ignore[arg-type]
+
+
+def _trajectory(args: argparse.Namespace) -> object:
+    from odokit.covariance.kelly import Trajectory
+
+    moves = np.array(args.move)
+    timed = (
+        args.gyro_density
+        or getattr(args, "compass_density", 0.0)
+        or getattr(args, "gyro_bias", 0.0)
+    )
+    if timed and args.speed is None:
+        raise CliError("time-based sources (gyro, compass) need --speed V (m/s)")
+    return Trajectory.from_wheels(
+        moves[:, 0], moves[:, 1], args.wheel_base, args.pose0, speed=args.speed
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="odokit",
@@ -134,13 +203,60 @@ def build_parser() -> argparse.ArgumentParser:
     _add_motion_args(p)
     p.add_argument(
         "--model",
-        choices=["first-order", "classical"],
+        choices=["first-order", "classical", "kelly"],
         default="first-order",
         help="first-order: Chong & Kleeman's wheel-noise model (default); classical: "
-        "rotation then translation with uncorrelated errors",
+        "rotation then translation with uncorrelated errors; kelly: Kelly's general "
+        "solution with the sources below",
     )
+    _add_kelly_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_predict)
+    sy = sub.add_parser(
+        "systematic",
+        help="pose error caused by parameter errors, and its sensitivities",
+        description="First-order pose error (true minus odometry) at the end of the moves "
+        "caused by systematic parameter errors, by Kelly's transition matrix, and "
+        "d(pose)/d(parameter). Scale errors are fractions (the wheel truly travels (1 + e) "
+        "times the computed distance), the wheel-base error is in m (true minus nominal), "
+        "the gyro bias in rad/s (reading minus true rate; needs --speed).",
+        epilog="example:\n  odokit systematic --wheel-base 0.4 --move 2,2 --move -0.31,0.31 "
+        "--left-scale-error 0.002 --wheel-base-error 0.001 --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sy.add_argument("--wheel-base", type=_finite, required=True, help="wheel base B, m")
+    sy.add_argument("--move", type=_move, action="append", required=True, metavar="L,R")
+    sy.add_argument("--pose0", type=_pose, default=[0.0, 0.0, 0.0], metavar="x,y,theta")
+    sy.add_argument("--left-scale-error", type=_finite, default=0.0, metavar="E")
+    sy.add_argument("--right-scale-error", type=_finite, default=0.0, metavar="E")
+    sy.add_argument("--wheel-base-error", type=_finite, default=0.0, metavar="M")
+    sy.add_argument("--gyro-bias", type=_finite, default=0.0, metavar="RAD_S")
+    sy.add_argument("--speed", type=_finite, default=None, metavar="V", help="m/s")
+    sy.add_argument("--json", action="store_true")
+    sy.set_defaults(func=_cmd_systematic)
+    rq = sub.add_parser(
+        "requirement",
+        help="how good must the sensors be for a required final accuracy",
+        description="Scale the noise budget (the predict flags) so the final error meets one "
+        "bound exactly: prints the variance scale and the resulting parameters.",
+        epilog="example:\n  odokit requirement --wheel-base 0.4 --k-left 0.003 --k-right 0.002 "
+        "--move 3,1 --max-ellipse-95 0.005 --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_motion_args(rq)
+    _add_kelly_args(rq, heading=False)
+    g = rq.add_mutually_exclusive_group(required=True)
+    g.add_argument("--max-std-x", type=_finite, metavar="M")
+    g.add_argument("--max-std-y", type=_finite, metavar="M")
+    g.add_argument("--max-std-theta", type=_finite, metavar="RAD")
+    g.add_argument(
+        "--max-ellipse-95",
+        type=_finite,
+        metavar="M",
+        help="semi-major axis of the 95%% position ellipse",
+    )
+    rq.add_argument("--json", action="store_true")
+    rq.set_defaults(func=_cmd_requirement)
     sm = sub.add_parser(
         "simulate",
         help="Monte Carlo of the wheel-noise model along a sequence of moves",
@@ -207,7 +323,19 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     from odokit.covariance.classical import classical_predict
     from odokit.dead_reckoning import dead_reckon
 
+    kelly_flags = (
+        [f for f in ("encoder_alpha", "gyro_density", "compass_density") if getattr(args, f)]
+        + (["heading"] if args.heading else [])
+        + (["speed"] if args.speed is not None else [])
+    )
+    if args.model != "kelly" and kelly_flags:
+        names = ", ".join("--" + f.replace("_", "-") for f in kelly_flags)
+        raise CliError(f"{names}: needs --model kelly")
     moves = np.array(args.move)
+    if args.model == "kelly":
+        r = _kelly_predict(args)
+        _print_prediction(args, r.pose, r.cov)
+        return 0
     fn = dead_reckon if args.model == "first-order" else classical_predict
     r = fn(
         moves[:, 0],
@@ -218,11 +346,93 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         pose0=args.pose0,
         cov0=_cov0(args),
     )
-    pose, cov = r.pose, r.cov
+    _print_prediction(args, r.pose, r.cov)
+    return 0
+
+
+def _print_prediction(args: argparse.Namespace, pose: np.ndarray, cov: np.ndarray) -> None:
     if args.json:
         print(json.dumps({"pose": pose.tolist(), "cov": cov.tolist(), "model": args.model}))
+    else:
+        print(_summary(pose, cov, args.model))
+
+
+def _kelly_predict(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from odokit.covariance.kelly import propagate, propagate_direct
+
+    traj = _trajectory(args)
+    if (args.heading or "integrated") == "direct":
+        if args.gyro_density:
+            raise CliError("--gyro-density applies to --heading integrated, not direct")
+        return propagate_direct(
+            traj,  # type: ignore[arg-type]
+            args.encoder_alpha,
+            args.compass_density,
+            _cov0(args),
+            k_left=args.k_left,
+            k_right=args.k_right,
+        )
+    if args.compass_density:
+        raise CliError("--compass-density applies to --heading direct")
+    return propagate(traj, _kelly_model(args), _cov0(args))  # type: ignore[arg-type]
+
+
+def _cmd_systematic(args: argparse.Namespace) -> int:
+    from odokit.covariance.kelly import Trajectory
+    from odokit.systematic import PARAMETERS, SystematicErrors, pose_error, sensitivities
+
+    moves = np.array(args.move)
+    if args.gyro_bias and args.speed is None:
+        raise CliError("--gyro-bias needs --speed V (m/s) to turn path length into time")
+    traj = Trajectory.from_wheels(
+        moves[:, 0], moves[:, 1], args.wheel_base, args.pose0, speed=args.speed
+    )
+    errors = SystematicErrors(
+        args.left_scale_error, args.right_scale_error, args.wheel_base_error, args.gyro_bias
+    )
+    names = PARAMETERS if args.speed is not None else PARAMETERS[:3]
+    sens = {k: v[-1].tolist() for k, v in sensitivities(traj, names).items()}
+    err = pose_error(traj, errors)[-1]
+    if args.json:
+        print(json.dumps({"pose_error": err.tolist(), "sensitivity": sens}))
         return 0
-    print(_summary(pose, cov, args.model))
+    print(
+        f"pose error (true - odometry): dx {err[0]:.6g} m, dy {err[1]:.6g} m, "
+        f"dtheta {err[2]:.6g} rad"
+    )
+    for k, v in sens.items():
+        print(f"d pose / d {k:<12} [{v[0]: .6g}, {v[1]: .6g}, {v[2]: .6g}]")
+    return 0
+
+
+def _cmd_requirement(args: argparse.Namespace) -> int:
+    from odokit.sizing import ellipse_95_semi_major, required_scale
+
+    traj = _trajectory(args)
+    r = required_scale(
+        traj,  # type: ignore[arg-type]
+        _kelly_model(args),  # type: ignore[arg-type]
+        cov0=_cov0(args),
+        max_std_x=args.max_std_x,
+        max_std_y=args.max_std_y,
+        max_std_theta=args.max_std_theta,
+        max_ellipse_95=args.max_ellipse_95,
+    )
+    params = r.parameters()
+    if args.json:
+        print(json.dumps({"variance_scale": r.variance_scale, "parameters": params}))
+        return 0
+    std = np.sqrt(np.diag(r.cov))
+    print(
+        f"variance scale: {r.variance_scale:.6g} (standard deviations x "
+        f"{math.sqrt(r.variance_scale):.6g})"
+    )
+    for k, v in params.items():
+        print(f"  {k} = {v:.6g}")
+    print(
+        f"final std x {std[0]:.6g} m, y {std[1]:.6g} m, theta {std[2]:.6g} rad; "
+        f"95% ellipse semi-major {ellipse_95_semi_major(r.cov):.6g} m"
+    )
     return 0
 
 

@@ -176,6 +176,7 @@ def accumulate_covariance(poses: FloatArray, u: FloatArray, cov0: FloatArray) ->
     out: FloatArray = packed[_FULL].T.reshape(n + 1, 3, 3)
     return out
 
+
 # engine="auto": the compiled kernel (numba installed) runs logs of at least
 # _KERNEL_ALWAYS samples, where it repays numba's one-off import and load (about 0.4 s)
 # even on first use, and logs of at least _KERNEL_WARM samples once numba is loaded.

@@ -93,7 +93,12 @@ def input_covariance_body(
 
 
 def motion_covariance_body(
-    ds: FloatArray, dth: FloatArray, dl: FloatArray, dr: FloatArray, kl: float, kr: float,
+    ds: FloatArray,
+    dth: FloatArray,
+    dl: FloatArray,
+    dr: FloatArray,
+    kl: float,
+    kr: float,
     b: float,
 ) -> _sym.Sym:
     """``Cov(U)`` of wheel-noise arcs in their start frames (eq. 25), six components."""

@@ -48,7 +48,7 @@ from odokit._validation import (
 )
 from odokit.covariance import _sym
 from odokit.covariance.chong_kleeman import input_covariance_body, wheel_densities
-from odokit.dead_reckoning import DeadReckoning, accumulate_covariance
+from odokit.dead_reckoning import DeadReckoning, _use_kernel, accumulate_covariance
 from odokit.errors import OdokitInputError
 from odokit.kinematics import _integrate, arc_input_jacobians
 
@@ -226,8 +226,9 @@ class WheelRandomWalk(_Source):
     def densities(self, traj: Trajectory) -> Densities:
         if traj.d_left is None or traj.d_right is None or traj.wheel_base is None:
             raise OdokitInputError("WheelRandomWalk needs a trajectory built from wheels")
-        return wheel_densities(traj.d_left, traj.d_right, self.k_left, self.k_right,
-                               traj.wheel_base)
+        return wheel_densities(
+            traj.d_left, traj.d_right, self.k_left, self.k_right, traj.wheel_base
+        )
 
     def scaled(self, f: float) -> WheelRandomWalk:
         return WheelRandomWalk(self.k_left * math.sqrt(f), self.k_right * math.sqrt(f))
@@ -303,8 +304,11 @@ class CorrelatedEncoderGyro(_Source):
         return CorrelatedEncoderGyro(self.alpha * f, self.density * f, self.correlation)
 
     def parameters(self) -> dict[str, float]:
-        return {"encoder_alpha": self.alpha, "gyro_density": self.density,
-                "correlation": self.correlation}
+        return {
+            "encoder_alpha": self.alpha,
+            "gyro_density": self.density,
+            "correlation": self.correlation,
+        }
 
 
 @dataclass(frozen=True)
@@ -333,9 +337,12 @@ class InputDensity(_Source):
             q = as_finite(self.q, "q")
         if q.shape != (traj.n, 2, 2):
             raise OdokitInputError(f"Expected `q` to have shape ({traj.n}, 2, 2), got {q.shape}")
-        if np.any(q[:, 0, 0] < 0) or np.any(q[:, 1, 1] < 0) or np.any(
-            q[:, 0, 1] ** 2 > q[:, 0, 0] * q[:, 1, 1] * (1 + 1e-12)
-        ) or np.any(np.abs(q[:, 0, 1] - q[:, 1, 0]) > 1e-12 * np.abs(q).max(initial=0.0)):
+        if (
+            np.any(q[:, 0, 0] < 0)
+            or np.any(q[:, 1, 1] < 0)
+            or np.any(q[:, 0, 1] ** 2 > q[:, 0, 0] * q[:, 1, 1] * (1 + 1e-12))
+            or np.any(np.abs(q[:, 0, 1] - q[:, 1, 0]) > 1e-12 * np.abs(q).max(initial=0.0))
+        ):
             raise OdokitInputError("Expected every `q[i]` to be symmetric positive semi-definite")
         return q * w[:, None, None]
 
@@ -435,8 +442,7 @@ class ErrorModel:
     def parameters(self) -> dict[str, float]:
         out: dict[str, float] = {}
         for s in self.sources:
-            for k, v in s.parameters().items():
-                out[k] = out.get(k, 0.0) + v if k not in out else v
+            out.update(s.parameters())
         return out
 
 
@@ -480,16 +486,37 @@ def initial_response(traj: Trajectory, cov0: ArrayLike | None) -> FloatArray:
     c0 = as_cov(cov0, "cov0")
     d = traj.poses[:, :2] - traj.poses[0, :2]
     out: FloatArray = _sym.to_matrix(
-        _sym.transition(tuple(np.full(traj.n + 1, v) for v in _sym.from_matrix(c0)),  # type: ignore[arg-type]
-                        d[:, 0], d[:, 1])
+        _sym.transition(
+            tuple(np.full(traj.n + 1, v) for v in _sym.from_matrix(c0)),  # type: ignore[arg-type]
+            d[:, 0],
+            d[:, 1],
+        )
     )
     return out
 
 
+def _split(model: ErrorModel) -> tuple[list[_Source], list[ErrorSource]]:
+    dens: list[_Source] = [s for s in model.sources if isinstance(s, _Source)]
+    return dens, [s for s in model.sources if not isinstance(s, _Source)]
+
+
+def _densities(traj: Trajectory, sources: list[_Source]) -> Densities:
+    """Sum of the density sources' per-sample input variances (eq. 9 is linear in Q)."""
+    q = [np.zeros(traj.n) for _ in range(3)]
+    for s in sources:
+        for acc, v in zip(q, s.densities(traj), strict=True):
+            acc += v
+    return q[0], q[1], q[2]
+
+
 def _increments(traj: Trajectory, model: ErrorModel) -> tuple[FloatArray, FloatArray | None]:
-    inc = np.zeros((6, traj.n))
+    dens, other = _split(model)
+    q = _densities(traj, dens)
+    body = input_covariance_body(traj.ds, traj.dtheta, *q)
+    h0 = traj.poses[:-1, 2]
+    inc = np.array(_sym.rotate(body, np.cos(h0), np.sin(h0)))
     cur: FloatArray | None = None
-    for s in model.sources:
+    for s in other:
         inc += s.increments(traj)
         c = s.current(traj)
         if c is not None:
@@ -503,9 +530,17 @@ def input_response(traj: Trajectory, model: ErrorSource | ErrorModel) -> FloatAr
 
 
 def propagate(
-    traj: Trajectory, model: ErrorSource | ErrorModel, cov0: ArrayLike | None = None
+    traj: Trajectory,
+    model: ErrorSource | ErrorModel,
+    cov0: ArrayLike | None = None,
+    *,
+    engine: str = "auto",
 ) -> DeadReckoning:
     """Poses and covariance at every sample, integrated-heading odometry (Kelly eq. 9/11).
+
+    ``engine`` as in :func:`odokit.dead_reckon` ("numba" runs a compiled sample-by-sample
+    recursion; sources with terms at sample points, such as quantization, always take the
+    numpy path).
 
     Examples
     --------
@@ -517,11 +552,20 @@ def propagate(
     [0.003473, 0.006494, 0.013919]
     """
     c0 = as_cov(cov0, "cov0")
-    inc, cur = _increments(traj, _as_model(model))
+    m = _as_model(model)
+    dens, other = _split(m)
+    if not other and _use_kernel(engine, traj.n):
+        from odokit._kernel import covariance_history
+
+        covs = covariance_history(
+            traj.ds, traj.dtheta, _densities(traj, dens), traj.poses, np.array(_sym.from_matrix(c0))
+        )
+        return DeadReckoning(traj.poses, covs)
+    inc, cur = _increments(traj, m)
     covs = accumulate_covariance(traj.poses, inc, c0)
     if cur is not None:
         covs = np.ascontiguousarray(covs)
-        covs[1:] += _sym.to_matrix(tuple(cur))  # type: ignore[arg-type]
+        covs[1:] += _sym.to_matrix(tuple(cur))
     return DeadReckoning(traj.poses, covs)
 
 
@@ -587,7 +631,8 @@ def propagate_direct(
         elif cd > 0.0:
             dt = traj.durations("compass_density")
             if np.any(dt <= 0.0):
-                raise OdokitInputError("compass_density needs sample durations > 0; or give "
-                                       "`compass_variance`")
+                raise OdokitInputError(
+                    "compass_density needs sample durations > 0; or give `compass_variance`"
+                )
             covs[1:, 2, 2] = cd / dt
     return DeadReckoning(traj.poses, covs)
