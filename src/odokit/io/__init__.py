@@ -1,0 +1,1 @@
+"""Readers and writers of odometry logs (I/O layer: the math core never imports it)."""

@@ -1,0 +1,247 @@
+"""Reader of OptiOdom runs (Sousa et al. 2022): encoder ticks with OptiTrack ground truth.
+
+A *set* is a folder ``<id>/`` with ``<id>_metadata.csv`` and ``<id>_run-NN.csv`` files
+(optionally gzip-compressed, ``.csv.gz``). Metadata rows: ``type`` (``diff``), ``ngear``,
+``encRes`` (ticks per wheel revolution = ngear x encRes), ``Li`` (wheel base, m), ``Di``
+(wheel diameters, m, RIGHT first, then left), ``N`` (runs), ``L`` (square side, m).
+Run rows, one per cycle, no header: ``t, x_gt, y_gt, theta_gt, ticks_right,
+ticks_left``; ticks are increments over the cycle ending at ``t``; the ground truth is
+relative to the start pose, its heading unwrapped.
+
+A plain CSV for data in another format (:func:`read_run_csv`): a header line with the
+columns ``t, x, y, theta, ticks_left, ticks_right`` (any order, more columns ignored),
+one row per sample, ticks as increments, ground truth relative to the start.
+"""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import io
+import math
+import re
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from odokit._validation import FloatArray
+from odokit.errors import OdokitInputError
+from odokit.robot import DiffDrive
+
+__all__ = [
+    "DataFormatError",
+    "OptiOdomRun",
+    "OptiOdomSet",
+    "bundled_set_dirs",
+    "read_run_csv",
+    "read_set",
+]
+
+
+class DataFormatError(OdokitInputError):
+    """A data file that cannot be read as documented; the message names the file."""
+
+
+@dataclass(frozen=True)
+class OptiOdomRun:
+    """One run: ground truth and encoder tick increments at the same instants.
+
+    Attributes
+    ----------
+    name : str
+    t : ndarray, shape (N + 1,)
+    gt : ndarray, shape (N + 1, 3)
+        Ground-truth pose ``[x, y, theta]`` relative to the start.
+    ticks_left, ticks_right : ndarray, shape (N,)
+        Tick increments of each sample (the cycle ending at ``t[1:]``).
+    """
+
+    name: str
+    t: FloatArray
+    gt: FloatArray
+    ticks_left: FloatArray
+    ticks_right: FloatArray
+
+    def wheel_distances(self, robot: DiffDrive) -> tuple[FloatArray, FloatArray]:
+        return robot.wheel_distances(self.ticks_left, self.ticks_right)
+
+    @property
+    def sense(self) -> str:
+        """"cw" or "ccw" from the sign of the ground truth's total turn."""
+        return "ccw" if self.gt[-1, 2] > 0 else "cw"
+
+
+@dataclass(frozen=True)
+class OptiOdomSet:
+    """A set of runs and the robot parameters its metadata gives."""
+
+    path: Path
+    set_id: str
+    kind: str
+    ticks_per_rev: float
+    wheel_base: float
+    right_diameter: float
+    left_diameter: float
+    side: float | None
+    runs: tuple[OptiOdomRun, ...]
+
+    def robot(self) -> DiffDrive:
+        return DiffDrive(self.wheel_base, self.left_diameter, self.right_diameter,
+                         self.ticks_per_rev)
+
+
+def _open_text(path: Path) -> str:
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read: {exc.strerror}") from exc
+    if path.suffix == ".gz":
+        try:
+            raw = gzip.decompress(raw)
+        except OSError as exc:
+            raise DataFormatError(f"{path}: not a valid gzip file") from exc
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(f"{path}: not UTF-8 text") from exc
+
+
+def _find(directory: Path, stem: str) -> Path | None:
+    for suffix in (".csv", ".csv.gz"):
+        p = directory / f"{stem}{suffix}"
+        if p.exists():
+            return p
+    return None
+
+
+def _metadata(path: Path) -> dict[str, list[str]]:
+    rows = list(csv.reader(io.StringIO(_open_text(path))))
+    meta: dict[str, list[str]] = {}
+    for row in rows:
+        cells = [c.strip() for c in row]
+        if cells and cells[0]:
+            meta[cells[0]] = [c for c in cells[1:] if c]
+    return meta
+
+
+def _number(meta: dict[str, list[str]], key: str, path: Path, index: int = 0) -> float:
+    vals = meta.get(key)
+    if not vals or len(vals) <= index:
+        what = {"encRes": "the encoder resolution (encRes, ticks per motor revolution)",
+                "ngear": "the gear ratio (ngear)", "Li": "the wheel base (Li)",
+                "Di": "the wheel diameters (Di, right then left)"}.get(key, key)
+        raise DataFormatError(f"{path}: metadata has no {what}")
+    try:
+        v = float(vals[index])
+    except ValueError:
+        raise DataFormatError(f"{path}: metadata {key} is not a number: {vals[index]!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise DataFormatError(f"{path}: metadata {key} must be a positive number, got {v}")
+    return v
+
+
+def _table(path: Path, ncol: int) -> FloatArray:
+    text = _open_text(path)
+    rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    if not rows:
+        raise DataFormatError(f"{path}: empty file (expected rows of {ncol} numbers)")
+    out = np.empty((len(rows), ncol))
+    for i, r in enumerate(rows):
+        cells = [c for c in r if c.strip() != ""]
+        if len(cells) < ncol:
+            raise DataFormatError(f"{path}: row {i + 1} has {len(cells)} values, expected {ncol}")
+        try:
+            out[i] = [float(c) for c in cells[:ncol]]
+        except ValueError:
+            raise DataFormatError(f"{path}: row {i + 1} is not numeric: {r!r}") from None
+    bad = np.argwhere(~np.isfinite(out))
+    if bad.size:
+        i, j = bad[0]
+        raise DataFormatError(f"{path}: row {i + 1}, column {j + 1} is {out[i, j]} (not finite)")
+    return out
+
+
+def _run(path: Path, data: FloatArray, name: str, ticks_lr: tuple[int, int]) -> OptiOdomRun:
+    if data.shape[0] < 2:
+        raise DataFormatError(f"{path}: needs at least 2 rows, got {data.shape[0]}")
+    t = data[:, 0]
+    if np.any(np.diff(t) <= 0):
+        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise DataFormatError(f"{path}: time does not increase at row {k + 2}")
+    return OptiOdomRun(name, t, data[:, 1:4].copy(), data[1:, ticks_lr[0]].copy(),
+                       data[1:, ticks_lr[1]].copy())
+
+
+def read_set(directory: str | Path) -> OptiOdomSet:
+    """Read one OptiOdom set folder (metadata plus its runs)."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise DataFormatError(f"{d}: not a folder (expected an OptiOdom set folder)")
+    set_id = d.name
+    meta_path = _find(d, f"{set_id}_metadata")
+    if meta_path is None:
+        raise DataFormatError(f"{d}: no {set_id}_metadata.csv")
+    meta = _metadata(meta_path)
+    kind = (meta.get("type") or [""])[0]
+    if kind != "diff":
+        raise DataFormatError(f"{meta_path}: type is {kind!r}; only 'diff' is supported")
+    ticks = _number(meta, "ngear", meta_path) * _number(meta, "encRes", meta_path)
+    base = _number(meta, "Li", meta_path)
+    d_right = _number(meta, "Di", meta_path, 0)
+    d_left = _number(meta, "Di", meta_path, 1)
+    side = float(meta["L"][0]) if meta.get("L") else None
+    files = sorted(
+        p for p in d.iterdir() if re.fullmatch(rf"{re.escape(set_id)}_run-\d+\.csv(\.gz)?", p.name)
+    )
+    if not files:
+        raise DataFormatError(f"{d}: no {set_id}_run-NN.csv files")
+    runs = []
+    for p in files:
+        name = p.name.split(".")[0]
+        runs.append(_run(p, _table(p, 6), name, (5, 4)))  # columns: ..., right, left
+    parent = d.parent.name if d.parent.name in ("square", "circular", "ivanjko") else ""
+    return OptiOdomSet(d, set_id, parent, ticks, base, d_right, d_left, side, tuple(runs))
+
+
+def read_run_csv(path: str | Path) -> OptiOdomRun:
+    """Read one run from a plain CSV with a header (module docstring)."""
+    p = Path(path)
+    text = _open_text(p)
+    lines = text.splitlines()
+    if not lines:
+        raise DataFormatError(f"{p}: empty file")
+    header = [h.strip() for h in next(csv.reader([lines[0]]))]
+    need = ["t", "x", "y", "theta", "ticks_left", "ticks_right"]
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise DataFormatError(f"{p}: header lacks column(s) {', '.join(missing)} (expected "
+                              f"{', '.join(need)})")
+    body = "\n".join(lines[1:])
+    tmp = Path(str(p))  # for messages
+    rows = [r for r in csv.reader(io.StringIO(body)) if any(c.strip() for c in r)]
+    if not rows:
+        raise DataFormatError(f"{tmp}: no data rows")
+    idx = [header.index(c) for c in need]
+    data = np.empty((len(rows), len(need)))
+    for i, r in enumerate(rows):
+        try:
+            data[i] = [float(r[j]) for j in idx]
+        except (ValueError, IndexError):
+            raise DataFormatError(f"{tmp}: row {i + 2} is not numeric or too short") from None
+    bad = np.argwhere(~np.isfinite(data))
+    if bad.size:
+        i, j = bad[0]
+        raise DataFormatError(f"{tmp}: row {i + 2}, column {need[j]} is not finite")
+    return _run(p, data, p.stem, (4, 5))
+
+
+def bundled_set_dirs(kind: str | None = None) -> list[Path]:
+    """The OptiOdom sets shipped with odokit (``kind``: square, circular or ivanjko)."""
+    root = Path(str(resources.files("odokit").joinpath("data/optiodom")))
+    kinds = [kind] if kind else ["square", "circular", "ivanjko"]
+    out: list[Path] = []
+    for k in kinds:
+        out += sorted(p for p in (root / k).iterdir() if p.is_dir())
+    return out
