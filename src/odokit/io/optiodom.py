@@ -69,7 +69,7 @@ class OptiOdomRun:
 
     @property
     def sense(self) -> str:
-        """"cw" or "ccw" from the sign of the ground truth's total turn."""
+        """ "cw" or "ccw" from the sign of the ground truth's total turn."""
         return "ccw" if self.gt[-1, 2] > 0 else "cw"
 
 
@@ -88,8 +88,9 @@ class OptiOdomSet:
     runs: tuple[OptiOdomRun, ...]
 
     def robot(self) -> DiffDrive:
-        return DiffDrive(self.wheel_base, self.left_diameter, self.right_diameter,
-                         self.ticks_per_rev)
+        return DiffDrive(
+            self.wheel_base, self.left_diameter, self.right_diameter, self.ticks_per_rev
+        )
 
 
 def _open_text(path: Path) -> str:
@@ -129,9 +130,12 @@ def _metadata(path: Path) -> dict[str, list[str]]:
 def _number(meta: dict[str, list[str]], key: str, path: Path, index: int = 0) -> float:
     vals = meta.get(key)
     if not vals or len(vals) <= index:
-        what = {"encRes": "the encoder resolution (encRes, ticks per motor revolution)",
-                "ngear": "the gear ratio (ngear)", "Li": "the wheel base (Li)",
-                "Di": "the wheel diameters (Di, right then left)"}.get(key, key)
+        what = {
+            "encRes": "the encoder resolution (encRes, ticks per motor revolution)",
+            "ngear": "the gear ratio (ngear)",
+            "Li": "the wheel base (Li)",
+            "Di": "the wheel diameters (Di, right then left)",
+        }.get(key, key)
         raise DataFormatError(f"{path}: metadata has no {what}")
     try:
         v = float(vals[index])
@@ -170,8 +174,9 @@ def _run(path: Path, data: FloatArray, name: str, ticks_lr: tuple[int, int]) -> 
     if np.any(np.diff(t) <= 0):
         k = int(np.flatnonzero(np.diff(t) <= 0)[0])
         raise DataFormatError(f"{path}: time does not increase at row {k + 2}")
-    return OptiOdomRun(name, t, data[:, 1:4].copy(), data[1:, ticks_lr[0]].copy(),
-                       data[1:, ticks_lr[1]].copy())
+    return OptiOdomRun(
+        name, t, data[:, 1:4].copy(), data[1:, ticks_lr[0]].copy(), data[1:, ticks_lr[1]].copy()
+    )
 
 
 def read_set(directory: str | Path) -> OptiOdomSet:
@@ -216,8 +221,9 @@ def read_run_csv(path: str | Path) -> OptiOdomRun:
     need = ["t", "x", "y", "theta", "ticks_left", "ticks_right"]
     missing = [c for c in need if c not in header]
     if missing:
-        raise DataFormatError(f"{p}: header lacks column(s) {', '.join(missing)} (expected "
-                              f"{', '.join(need)})")
+        raise DataFormatError(
+            f"{p}: header lacks column(s) {', '.join(missing)} (expected {', '.join(need)})"
+        )
     body = "\n".join(lines[1:])
     tmp = Path(str(p))  # for messages
     rows = [r for r in csv.reader(io.StringIO(body)) if any(c.strip() for c in r)]

@@ -1,0 +1,1 @@
+"""Calibration of systematic (UMBmark, trajectory) and random (noise constants) errors."""
