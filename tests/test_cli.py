@@ -396,3 +396,39 @@ def test_requirement_json(capsys: pytest.CaptureFixture[str]) -> None:
         "0.1",
     )
     assert code == 2 and "not allowed with" in err
+
+
+def _square_dirs() -> list[str]:
+    from odokit.io.optiodom import bundled_set_dirs
+
+    return [str(d) for d in bundled_set_dirs("square")]
+
+
+def test_calibrate_umbmark_and_trajectory_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "calibrate", "umbmark", "--optiodom", *_square_dirs(), "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert {"wheel_base", "left_diameter", "right_diameter", "emax_before", "emax_after"} <= set(d)
+    assert d["emax_before"] == pytest.approx(0.102, abs=1e-3)
+    code, out, _ = run(
+        capsys, "calibrate", "trajectory", "--optiodom", *_square_dirs()[:1], "--json"
+    )
+    d = json.loads(out)
+    assert code == 0 and {"wheel_base", "left_diameter", "right_diameter", "cov"} <= set(d)
+    code, out, _ = run(capsys, "calibrate", "noise", "--optiodom", *_square_dirs()[:2], "--json")
+    d = json.loads(out)
+    assert code == 0 and set(d) >= {"k_left", "k_right", "k_left_ci", "k_right_ci"}
+
+
+def test_calibrate_bad_input(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, _, err = run(capsys, "calibrate", "umbmark", "--optiodom", str(tmp_path / "none"))
+    assert code == 2 and "not a folder" in err and err.count("\n") == 1
+    p = tmp_path / "r.csv"
+    p.write_text("t,x,y,theta,ticks_left,ticks_right\n0,0,0,0,0,0\n0.05,0.01,0,0,10,12\n")
+    code, _, err = run(capsys, "calibrate", "trajectory", "--csv", str(p))
+    assert code == 2 and "plain CSV runs need --wheel-base" in err
+    ivanjko = [
+        d for d in __import__("odokit.io.optiodom", fromlist=["x"]).bundled_set_dirs("ivanjko")
+    ][:1]
+    code, _, err = run(capsys, "calibrate", "noise", "--optiodom", str(ivanjko[0]), "--csv", "x")
+    assert code == 2 and "not allowed with" in err

@@ -299,6 +299,46 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="odokit-reproduce", help="output folder (created)")
     rp.add_argument("--force", action="store_true", help="overwrite existing output files")
     rp.set_defaults(func=_cmd_reproduce)
+    cal = sub.add_parser(
+        "calibrate",
+        help="calibrate systematic (umbmark, trajectory) or random (noise) odometry errors",
+        description="Calibrate from runs with ground truth: UMBmark from square runs in both "
+        "senses; trajectory calibration (weighted least squares over windows of whole "
+        "runs) of both wheel diameters and the wheel base; or a maximum-likelihood fit of "
+        "k_left, k_right to repeated runs (each folder and sense one group; give the "
+        "calibrated parameters). Nominal parameters default to the OptiOdom metadata.",
+        epilog="examples:\n"
+        "  odokit calibrate umbmark --optiodom data/square/231220200029 --side 1.7 --json\n"
+        "  odokit calibrate trajectory --csv run1.csv run2.csv --wheel-base 0.2 \\\n"
+        "      --left-diameter 0.084 --right-diameter 0.084 --ticks-per-rev 2796.8\n"
+        "plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right (ticks as "
+        "increments, ground truth relative to the start)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    cal.add_argument("method", choices=["umbmark", "trajectory", "noise"])
+    src = cal.add_mutually_exclusive_group(required=True)
+    src.add_argument("--optiodom", nargs="+", metavar="DIR", help="OptiOdom set folders")
+    src.add_argument("--csv", nargs="+", metavar="FILE", help="plain CSV runs (see below)")
+    cal.add_argument("--wheel-base", type=_finite, default=None, metavar="B")
+    cal.add_argument("--left-diameter", type=_finite, default=None, metavar="D")
+    cal.add_argument("--right-diameter", type=_finite, default=None, metavar="D")
+    cal.add_argument("--ticks-per-rev", type=_finite, default=None, metavar="T")
+    cal.add_argument(
+        "--side",
+        type=_finite,
+        default=None,
+        metavar="S",
+        help="UMBmark square side, m (default: metadata, else from the runs)",
+    )
+    cal.add_argument(
+        "--window",
+        type=_count,
+        default=40,
+        metavar="N",
+        help="trajectory: samples per window (default 40)",
+    )
+    cal.add_argument("--json", action="store_true")
+    cal.set_defaults(func=_cmd_calibrate)
     d = sub.add_parser(
         "demo",
         help="recompute Chong & Kleeman's Tables 1-7 (theory) beside the printed values",
@@ -508,6 +548,66 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     md_path.write_text(to_markdown(rows, summary))
     csv_path.write_text(to_csv(rows))
     print(f"wrote {md_path} and {csv_path} ({summary['seconds']} s)")
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from odokit.calibration.noise import fit_noise, group_from_runs
+    from odokit.calibration.trajectory import calibrate_trajectory
+    from odokit.calibration.umbmark import endpoint_errors, umbmark
+    from odokit.io.optiodom import read_run_csv, read_set
+    from odokit.robot import DiffDrive
+
+    groups: list[list[object]] = []
+    side = args.side
+    meta_robot = None
+    if args.optiodom:
+        for d in args.optiodom:
+            st = read_set(d)
+            meta_robot = meta_robot or st.robot()
+            side = side if side is not None else st.side
+            groups.append(list(st.runs))
+    else:
+        groups = [[read_run_csv(f)] for f in args.csv]
+    given = {
+        "wheel_base": args.wheel_base,
+        "left_diameter": args.left_diameter,
+        "right_diameter": args.right_diameter,
+        "ticks_per_rev": args.ticks_per_rev,
+    }
+    if meta_robot is None:
+        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
+        if missing:
+            raise CliError(f"plain CSV runs need {', '.join(missing)}")
+        robot = DiffDrive(*(float(v) for v in given.values() if v is not None))
+    else:
+        robot = DiffDrive(
+            *(v if v is not None else getattr(meta_robot, k) for k, v in given.items())
+        )
+    runs = [r for g in groups for r in g]
+    if args.method == "umbmark":
+        res: dict[str, object] = umbmark(runs, robot, side=side).as_dict()  # type: ignore[arg-type]
+    elif args.method == "trajectory":
+        res = calibrate_trajectory(runs, robot, window=args.window).as_dict()  # type: ignore[arg-type]
+    else:
+        ng = []
+        for g in groups:
+            for sense in ("cw", "ccw"):
+                rs = [r for r in g if r.sense == sense]  # type: ignore[attr-defined]
+                if rs:
+                    ng.append(
+                        group_from_runs(
+                            endpoint_errors(rs, robot),  # type: ignore[arg-type]
+                            [r.wheel_distances(robot) for r in rs],  # type: ignore[attr-defined]
+                            robot.wheel_base,
+                        )
+                    )
+        res = fit_noise(ng, gt_sigma=(1e-3, 1e-3, 2e-3)).as_dict()
+    if args.json:
+        print(json.dumps(res))
+    else:
+        for k, v in res.items():
+            print(f"{k}: {v}")
     return 0
 
 

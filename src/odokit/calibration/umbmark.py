@@ -84,7 +84,7 @@ def square_moves(side: float, wheel_base: float, sense: str, n: int = 20) -> Flo
     """Wheel moves (K, 2) of a square driven by odometry: 4 x (leg in n parts, 90 deg turn)."""
     q = math.pi / 2 * wheel_base / 2 * (1.0 if sense == "ccw" else -1.0)
     leg = [(side / n, side / n)] * n
-    return np.array((leg + [(-q, q)]) * 4)
+    return np.array(([*leg, (-q, q)]) * 4)
 
 
 def endpoint_errors(runs: Sequence[OptiOdomRun], robot: DiffDrive) -> FloatArray:

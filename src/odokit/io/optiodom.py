@@ -136,7 +136,7 @@ def _number(meta: dict[str, list[str]], key: str, path: Path, index: int = 0) ->
             "Li": "the wheel base (Li)",
             "Di": "the wheel diameters (Di, right then left)",
         }.get(key, key)
-        raise DataFormatError(f"{path}: metadata has no {what}")
+        raise DataFormatError(f"{path}: metadata lacks {what}")
     try:
         v = float(vals[index])
     except ValueError:

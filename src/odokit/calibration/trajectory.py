@@ -1,0 +1,214 @@
+"""Trajectory calibration: wheel diameters and wheel base from whole runs with ground truth.
+
+Beyond UMBmark's end points, every run is cut into windows of ``window`` samples. Each
+window starts from the ground-truth pose, is dead-reckoned with the candidate parameters
+and compared with the ground truth at its end; the residuals of non-overlapping windows are
+independent, and each is weighted by its covariance under the wheel-noise model
+(:func:`odokit.dead_reckon`, constants ``k``) plus the ground truth's own noise at both
+ends. The weighted least-squares estimate (the maximum-likelihood one for Gaussian
+errors) is found by Gauss-Newton with a truncated pseudo-inverse: directions of the
+parameter space the data do not determine are reported and left at their nominal values
+instead of being filled with noise. End points of closed loops alone (``window=None``,
+one residual per run) carry no scale: a uniform scale of both diameters and the wheel base
+leaves them unchanged, and the diagnostics say so.
+
+Parameters are ``(left_diameter, right_diameter, wheel_base)``; their covariance is
+``(J^T J)^+`` of the whitened problem, also scaled by the reduced chi-square.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from odokit._validation import FloatArray
+from odokit.dead_reckoning import dead_reckon
+from odokit.errors import OdokitInputError
+from odokit.io.optiodom import OptiOdomRun
+from odokit.kinematics import integrate
+from odokit.robot import DiffDrive
+
+__all__ = ["NAMES", "TrajectoryCalibration", "calibrate_trajectory", "window_residuals"]
+
+NAMES = ("left_diameter", "right_diameter", "wheel_base")
+
+
+@dataclass(frozen=True)
+class TrajectoryCalibration:
+    """Result of :func:`calibrate_trajectory`."""
+
+    robot: DiffDrive
+    cov: FloatArray  # (3, 3), scaled by the reduced chi-square when it exceeds 1
+    cov_unscaled: FloatArray
+    chi2: float
+    dof: int
+    singular_values: FloatArray  # relative, of the whitened Jacobian in relative parameters
+    undetermined: tuple[dict[str, float], ...]  # directions the data do not determine
+    windows: int
+
+    @property
+    def determined(self) -> dict[str, bool]:
+        """Whether each parameter is determined by the data on its own."""
+        out = dict.fromkeys(NAMES, True)
+        for d in self.undetermined:
+            for k, v in d.items():
+                if abs(v) > 0.1:
+                    out[k] = False
+        return out
+
+    def as_dict(self) -> dict[str, object]:
+        std = np.sqrt(np.diag(self.cov))
+        return {
+            "wheel_base": self.robot.wheel_base,
+            "left_diameter": self.robot.left_diameter,
+            "right_diameter": self.robot.right_diameter,
+            "std": dict(zip(NAMES, std.tolist(), strict=True)),
+            "cov": self.cov.tolist(),
+            "chi2": self.chi2,
+            "dof": self.dof,
+            "reduced_chi2": self.chi2 / max(self.dof, 1),
+            "singular_values": self.singular_values.tolist(),
+            "determined": self.determined,
+            "undetermined_directions": list(self.undetermined),
+            "windows": self.windows,
+        }
+
+
+@dataclass(frozen=True)
+class _Window:
+    run: int
+    a: int
+    b: int
+
+
+def _windows(runs: Sequence[OptiOdomRun], window: int | None) -> list[_Window]:
+    out = []
+    for i, r in enumerate(runs):
+        n = r.ticks_left.shape[0]
+        w = n if window is None else window
+        out += [_Window(i, a, min(a + w, n)) for a in range(0, n, w) if min(a + w, n) > a]
+    return out
+
+
+def window_residuals(
+    runs: Sequence[OptiOdomRun], robot: DiffDrive, windows: list[_Window]
+) -> FloatArray:
+    """Ground truth minus odometry at each window's end, started from the ground truth."""
+    odo = []
+    for r in runs:
+        dl, dr = r.wheel_distances(robot)
+        odo.append(integrate(dl, dr, robot.wheel_base))
+    out = np.empty((len(windows), 3))
+    for k, w in enumerate(windows):
+        p, g = odo[w.run], runs[w.run].gt
+        d = p[w.b, :2] - p[w.a, :2]
+        rot = g[w.a, 2] - p[w.a, 2]
+        c, s = np.cos(rot), np.sin(rot)
+        pred = np.array(
+            [
+                g[w.a, 0] + c * d[0] - s * d[1],
+                g[w.a, 1] + s * d[0] + c * d[1],
+                g[w.a, 2] + p[w.b, 2] - p[w.a, 2],
+            ]
+        )
+        out[k] = g[w.b] - pred
+    return out
+
+
+def _whiteners(
+    runs: Sequence[OptiOdomRun],
+    robot: DiffDrive,
+    windows: list[_Window],
+    k: tuple[float, float],
+    gt_sigma: FloatArray,
+) -> FloatArray:
+    """Inverse Cholesky factors of each window's residual covariance, (n, 3, 3)."""
+    gt = np.diag(np.asarray(gt_sigma, dtype=float) ** 2)
+    out = np.empty((len(windows), 3, 3))
+    for i, w in enumerate(windows):
+        r = runs[w.run]
+        dl, dr = r.wheel_distances(robot)
+        h = r.gt[w.a, 2]
+        res = dead_reckon(
+            dl[w.a : w.b],
+            dr[w.a : w.b],
+            robot.wheel_base,
+            k[0],
+            k[1],
+            pose0=(0.0, 0.0, h),
+            engine="numpy",
+        )
+        d = res.pose[:2] - res.poses[0, :2]
+        t = np.array([[1, 0, -d[1]], [0, 1, d[0]], [0, 0, 1.0]])
+        cov = res.cov + gt + t @ gt @ t.T
+        out[i] = np.linalg.inv(np.linalg.cholesky(cov))
+    return out
+
+
+def calibrate_trajectory(
+    runs: Sequence[OptiOdomRun],
+    robot: DiffDrive,
+    *,
+    window: int | None = 40,
+    k: tuple[float, float] = (1e-3, 1e-3),
+    gt_sigma: tuple[float, float, float] = (1e-3, 1e-3, 2e-3),
+    rcond: float = 1e-9,
+    max_rel_std: float = 0.02,
+    iterations: int = 20,
+) -> TrajectoryCalibration:
+    """Weighted least squares of ``(left_diameter, right_diameter, wheel_base)``.
+
+    Parameters
+    ----------
+    runs : runs with ground truth (any paths)
+    robot : the nominal robot (start values, ticks per revolution)
+    window : samples per window (default 40, 2 s at 20 Hz); ``None`` for whole runs
+    k : wheel-noise constants for the weights, m^(1/2)
+    gt_sigma : ground-truth noise (x, y in m, theta in rad)
+    rcond : singular values below ``rcond`` times the largest count as undetermined
+    max_rel_std : so does a direction whose standard deviation exceeds this fraction of
+        the nominal parameters (2 %): the data barely constrain it
+    """
+    if not runs:
+        raise OdokitInputError("trajectory calibration needs runs with ground truth, got none")
+    if window is not None and window < 1:
+        raise OdokitInputError(f"Expected `window` >= 1 samples, got {window}")
+    wins = _windows(runs, window)
+    white = _whiteners(runs, robot, wins, k, np.asarray(gt_sigma))
+    nominal = np.array([robot.left_diameter, robot.right_diameter, robot.wheel_base])
+
+    def make(x: FloatArray) -> DiffDrive:
+        p = nominal * (1.0 + x)
+        return robot.with_parameters(left_diameter=p[0], right_diameter=p[1], wheel_base=p[2])
+
+    def resid(x: FloatArray) -> FloatArray:
+        r = window_residuals(runs, make(x), wins)
+        out: FloatArray = np.einsum("nij,nj->ni", white, r).ravel()
+        return out
+
+    x = np.zeros(3)
+    h = 1e-7
+    for _ in range(iterations):
+        r0 = resid(x)
+        jac = np.stack([(resid(x + h * e) - resid(x - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
+        u, s, vt = np.linalg.svd(jac, full_matrices=False)
+        sigma = np.sqrt(max(1.0, float(r0 @ r0) / max(r0.size - 3, 1)))
+        keep = (s > rcond * s[0]) & (sigma / np.where(s > 0, s, np.inf) <= max_rel_std)
+        step = -(vt[keep].T @ ((u[:, keep].T @ r0) / s[keep]))
+        x = x + step
+        if np.max(np.abs(step)) < 1e-12:
+            break
+    r = resid(x)
+    chi2 = float(r @ r)
+    dof = r.size - int(keep.sum())
+    # covariance of relative parameters, then of the parameters themselves
+    inv_s2 = np.where(keep, 1.0 / np.where(keep, s, 1.0) ** 2, 0.0)
+    cov_rel = (vt.T * inv_s2) @ vt
+    cov = cov_rel * np.outer(nominal, nominal)
+    scale = max(1.0, chi2 / max(dof, 1))
+    undetermined = tuple(dict(zip(NAMES, v.tolist(), strict=True)) for v in vt[~keep])
+    return TrajectoryCalibration(
+        make(x), cov * scale, cov, chi2, dof, s / s[0], undetermined, len(wins)
+    )

@@ -1,0 +1,85 @@
+"""The OptiOdom reader: the bundled data and bad files."""
+
+from __future__ import annotations
+
+import gzip
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from odokit.io.optiodom import DataFormatError, bundled_set_dirs, read_run_csv, read_set
+
+
+def test_bundled_sets() -> None:
+    dirs = bundled_set_dirs()
+    assert len(dirs) == 15
+    s = read_set(bundled_set_dirs("square")[0])
+    assert s.set_id == "231220200029" and s.kind == "square" and s.side == 1.7
+    assert s.ticks_per_rev == pytest.approx(2796.8)
+    assert (s.wheel_base, s.right_diameter, s.left_diameter) == (0.2, 0.084, 0.084)
+    r = s.runs[0]
+    assert r.t.shape[0] == r.gt.shape[0] == r.ticks_left.shape[0] + 1
+    assert np.array_equal(r.gt[0], [0, 0, 0])
+    # columns: right first, then left (row 3 of run-01 reads ..., 6, 5)
+    assert (r.ticks_right[1], r.ticks_left[1]) == (6.0, 5.0)
+    assert [x.sense for x in s.runs] == ["cw"] * 3 + ["ccw"] * 3
+
+
+def copy_set(tmp: Path) -> Path:
+    src = bundled_set_dirs("ivanjko")[-1]
+    dst = tmp / src.name
+    shutil.copytree(src, dst)
+    for p in dst.glob("*.gz"):
+        p.with_suffix("").write_bytes(gzip.decompress(p.read_bytes()))
+        p.unlink()
+    return dst
+
+
+def test_nan_in_a_run(tmp_path: Path) -> None:
+    d = copy_set(tmp_path)
+    run = sorted(d.glob("*_run-*.csv"))[0]
+    lines = run.read_text().splitlines()
+    lines[5] = ",".join(["0.25", "nan", *lines[5].split(",")[2:]])
+    run.write_text("\n".join(lines))
+    with pytest.raises(DataFormatError, match=rf"{run.name}: row 6, column 2 is nan"):
+        read_set(d)
+
+
+def test_empty_run(tmp_path: Path) -> None:
+    d = copy_set(tmp_path)
+    run = sorted(d.glob("*_run-*.csv"))[0]
+    run.write_text("")
+    with pytest.raises(DataFormatError, match=rf"{run.name}: empty file"):
+        read_set(d)
+
+
+def test_metadata_without_tick_resolution(tmp_path: Path) -> None:
+    d = copy_set(tmp_path)
+    meta = next(d.glob("*_metadata.csv"))
+    meta.write_text(
+        "\n".join(ln for ln in meta.read_text().splitlines() if not ln.startswith("encRes"))
+    )
+    with pytest.raises(
+        DataFormatError, match=r"_metadata.csv: metadata lacks the encoder resolution"
+    ):
+        read_set(d)
+
+
+def test_missing_folder_and_metadata(tmp_path: Path) -> None:
+    with pytest.raises(DataFormatError, match="not a folder"):
+        read_set(tmp_path / "nope")
+    (tmp_path / "x").mkdir()
+    with pytest.raises(DataFormatError, match=r"no x_metadata\.csv"):
+        read_set(tmp_path / "x")
+
+
+def test_plain_csv(tmp_path: Path) -> None:
+    p = tmp_path / "run.csv"
+    p.write_text("t,x,y,theta,ticks_left,ticks_right\n0,0,0,0,0,0\n0.05,0.01,0,0,10,12\n")
+    r = read_run_csv(p)
+    assert r.ticks_left.tolist() == [10.0] and r.ticks_right.tolist() == [12.0]
+    p.write_text("t,x,y,theta,ticks_left\n0,0,0,0,0\n")
+    with pytest.raises(DataFormatError, match="header lacks column"):
+        read_run_csv(p)
