@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from odokit.plot import CHI2_2DOF_95, _pyplot, ellipse_points, plot_endpoint_errors  # noqa: E402
+from odokit.plot import CHI2_2DOF_95, _pyplot, ellipse_points, plot_endpoint_errors
 
 
 def test_ellipse_semi_axes_follow_the_chi_square_quantile() -> None:
