@@ -118,8 +118,8 @@ def test_zero_wheel_base(capsys: pytest.CaptureFixture[str]) -> None:
     assert code == 2 and "`wheel_base` to be > 0" in err
 
 
-def test_demo_prints_all_tables(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(capsys, "demo")
+def test_tables_prints_all_tables(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "tables")
     assert code == 0
     assert "139 cells read cleanly agree" in out and "[misprint]" in out
 

@@ -12,6 +12,7 @@ import math
 import re
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 import numpy as np
@@ -337,17 +338,79 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="trajectory: samples per window (default 40)",
     )
+    cal.add_argument(
+        "--write-robot",
+        metavar="FILE",
+        default=None,
+        help="write the calibrated robot description (TOML)",
+    )
+    cal.add_argument("--force", action="store_true", help="overwrite --write-robot FILE")
     cal.add_argument("--json", action="store_true")
     cal.set_defaults(func=_cmd_calibrate)
     d = sub.add_parser(
-        "demo",
+        "tables",
         help="recompute Chong & Kleeman's Tables 1-7 (theory) beside the printed values",
         description="Recompute every 'Theory' cell of Chong & Kleeman's Tables 1-7 and print "
         "it beside the paper's value.",
-        epilog="example:\n  odokit demo",
+        epilog="example:\n  odokit tables",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    d.set_defaults(func=_cmd_demo)
+    d.set_defaults(func=_cmd_tables)
+    dm = sub.add_parser(
+        "demo",
+        help="the whole story on the bundled real robot: writes a report",
+        description="Dead reckoning with covariance, UMBmark and trajectory calibration, the "
+        "noise fit and validation on held-out runs of the bundled real robot, and a quick "
+        "reproduction of the paper's tables; writes Markdown with PNG figures.",
+        epilog="example:\n  odokit demo --out odokit-report",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    dm.add_argument("--out", default="odokit-report", help="report folder")
+    dm.add_argument("--force", action="store_true", help="overwrite an existing report")
+    dm.set_defaults(func=_cmd_demo)
+    dk = sub.add_parser(
+        "dead-reckon",
+        help="a whole encoder log to a trajectory with covariance (CSV, NPZ or TUM)",
+        description="Dead-reckon a CSV encoder log (header line; columns t, ticks_left, "
+        "ticks_right as increments, or distances with --distances, or cumulative counts "
+        "with --cumulative) in bounded memory, chunk by chunk. Output by extension: .csv "
+        "(t,x,y,theta and six covariance entries), .npz, .tum (for evo).",
+        epilog="example:\n  odokit dead-reckon log.csv --robot robot.toml -o trajectory.csv",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    dk.add_argument("log")
+    dk.add_argument("--robot", required=True, metavar="FILE", help="robot TOML")
+    dk.add_argument("-o", "--output", required=True, metavar="OUT")
+    dk.add_argument("--time-column", default="t")
+    dk.add_argument("--left-column", default=None)
+    dk.add_argument("--right-column", default=None)
+    dk.add_argument("--distances", action="store_true", help="columns are metres")
+    dk.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
+    dk.add_argument("--pose0", type=_pose, default=[0.0, 0.0, 0.0], metavar="x,y,theta")
+    dk.add_argument("--chunk-rows", type=_count, default=500_000)
+    dk.add_argument("--force", action="store_true", help="overwrite the output")
+    dk.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    dk.set_defaults(func=_cmd_dead_reckon)
+    ro = sub.add_parser(
+        "ros-odometry",
+        help="JointState bag in, nav_msgs/Odometry bag with propagated covariance out",
+        description="Read the wheel joints of sensor_msgs/JointState messages from a ROS 1 "
+        "or ROS 2 bag, dead-reckon them with covariance, write nav_msgs/Odometry (pose "
+        "covariance x, y, yaw from odokit; z, roll, pitch unobserved). OUT ending in .bag "
+        "is ROS 1, otherwise a ROS 2 bag folder. Needs the extra: pip install 'odokit[ros]'.",
+        epilog="example:\n  odokit ros-odometry in.bag out.bag --robot robot.toml "
+        "--left-joint wheel_left_joint --right-joint wheel_right_joint",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ro.add_argument("input")
+    ro.add_argument("output")
+    ro.add_argument("--robot", required=True, metavar="FILE")
+    ro.add_argument("--left-joint", default="left_wheel_joint")
+    ro.add_argument("--right-joint", default="right_wheel_joint")
+    ro.add_argument("--topic", default=None, help="JointState topic (default: any)")
+    ro.add_argument("--odom-topic", default="/odom")
+    ro.add_argument("--force", action="store_true")
+    ro.set_defaults(func=_cmd_ros_odometry)
     return parser
 
 
@@ -551,6 +614,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _num(v: object) -> float:
+    if not isinstance(v, int | float):  # pragma: no cover - internal results are numbers
+        raise CliError(f"expected a number, got {v!r}")
+    return float(v)
+
+
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     from odokit.calibration.noise import fit_noise, group_from_runs
     from odokit.calibration.trajectory import calibrate_trajectory
@@ -558,6 +627,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     from odokit.io.optiodom import read_run_csv, read_set
     from odokit.robot import DiffDrive
 
+    if args.write_robot and Path(args.write_robot).exists() and not args.force:
+        raise CliError(f"{args.write_robot} exists; pass --force to overwrite it")
     groups: list[list[object]] = []
     side = args.side
     meta_robot = None
@@ -603,6 +674,30 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
                         )
                     )
         res = fit_noise(ng, gt_sigma=(1e-3, 1e-3, 2e-3)).as_dict()
+    if args.write_robot:
+        from odokit.io.robot_file import write_robot
+        from odokit.robot import WheelNoise
+
+        if args.method == "noise":
+            write_robot(
+                args.write_robot,
+                robot,
+                WheelNoise(_num(res["k_left"]), _num(res["k_right"])),
+                force=args.force,
+                comment="noise constants by odokit calibrate noise",
+            )
+        else:
+            new = robot.with_parameters(
+                wheel_base=_num(res["wheel_base"]),
+                left_diameter=_num(res["left_diameter"]),
+                right_diameter=_num(res["right_diameter"]),
+            )
+            write_robot(
+                args.write_robot,
+                new,
+                force=args.force,
+                comment=f"by odokit calibrate {args.method}",
+            )
     if args.json:
         print(json.dumps(res))
     else:
@@ -636,7 +731,7 @@ def _summary(pose: np.ndarray, cov: np.ndarray, model: str) -> str:
     )
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
+def _cmd_tables(args: argparse.Namespace) -> int:
     from odokit.paper_tables import load_tables, theory_value
 
     cells = load_tables()
@@ -678,6 +773,96 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
             out.append(a)
             i += 1
     return out
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from odokit.report import write_report
+
+    tty = sys.stderr.isatty()
+
+    def note(msg: str) -> None:
+        if tty:
+            print(f"\r{msg:<50}", end="", file=sys.stderr, flush=True)
+
+    path = write_report(args.out, force=args.force, note=note)
+    if tty:
+        print(file=sys.stderr)
+    print(f"report written to {path}")
+    return 0
+
+
+def _cmd_dead_reckon(args: argparse.Namespace) -> int:
+    import os
+
+    from odokit.dead_reckoning import dead_reckon
+    from odokit.io.logs import LogColumns, TrajectoryWriter, iter_log_chunks
+    from odokit.io.robot_file import read_robot
+
+    rf = read_robot(args.robot)
+    robot, noise = rf.robot, rf.noise
+    kind = "d" if args.distances else "ticks"
+    cols = LogColumns(
+        args.time_column,
+        args.left_column or f"{kind}_left",
+        args.right_column or f"{kind}_right",
+        args.distances,
+        args.cumulative,
+    )
+    writer = TrajectoryWriter(args.output, force=args.force)
+    show = sys.stderr.isatty() if args.progress is None else args.progress
+    bar = None
+    if show:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=os.path.getsize(args.log),
+            unit="B",
+            unit_scale=True,
+            desc="dead-reckon",
+            leave=False,
+        )
+    pose = np.array(args.pose0, dtype=float)
+    cov = np.zeros((3, 3))
+    n = 0
+    try:
+        for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
+            if args.distances:
+                dl, dr = left, right
+            else:
+                dl, dr = robot.wheel_distances(left, right)
+            r = dead_reckon(
+                dl, dr, robot.wheel_base, noise.k_left, noise.k_right, pose0=pose, cov0=cov
+            )
+            writer.write(t, r.poses[1:], r.covs[1:])
+            pose, cov = r.pose, r.cov
+            n += t.shape[0]
+            if bar is not None:
+                bar.update(int(t.shape[0] * 24))
+    finally:
+        writer.close()
+        if bar is not None:
+            bar.close()
+    print(f"wrote {n} poses to {args.output}")
+    return 0
+
+
+def _cmd_ros_odometry(args: argparse.Namespace) -> int:
+    from odokit.dead_reckoning import dead_reckon
+    from odokit.io.robot_file import read_robot
+    from odokit.io.rosbag import read_joint_states, write_odometry
+
+    rf = read_robot(args.robot)
+    robot, noise = rf.robot, rf.noise
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        raise CliError(f"{out} exists; pass --force to overwrite it")
+    log = read_joint_states(args.input, args.left_joint, args.right_joint, args.topic)
+    dl = np.diff(log.left) * robot.left_diameter / 2
+    dr = np.diff(log.right) * robot.right_diameter / 2
+    r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
+    write_odometry(out, log.t, r.poses, r.covs, topic=args.odom_topic, force=args.force)
+    print(f"wrote {log.t.shape[0]} nav_msgs/Odometry messages to {out}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

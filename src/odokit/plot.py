@@ -8,6 +8,7 @@ chi-square quantile ``-2 ln 0.05 = 5.991`` (2 dof); its semi-axes are
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -15,7 +16,15 @@ from numpy.typing import ArrayLike
 
 from odokit.errors import OdokitInputError
 
-__all__ = ["ellipse_points", "plot_endpoint_errors"]
+__all__ = [
+    "ellipse_points",
+    "plot_covariance_elements",
+    "plot_endpoint_errors",
+    "plot_path_ellipses",
+    "plot_simulated_endpoints",
+    "plot_trajectories",
+    "plot_umbmark",
+]
 
 CHI2_2DOF_95 = -2.0 * math.log(0.05)
 
@@ -69,4 +78,97 @@ def plot_endpoint_errors(
         ax.plot(q[:, 0], q[:, 1], style, label=name)
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_path_ellipses(
+    ax: Any,
+    poses: ArrayLike,
+    covs: ArrayLike,
+    *,
+    every: int = 50,
+    truth: ArrayLike | None = None,
+    label: str = "odometry",
+) -> None:
+    """A path with the 95 % position ellipse every ``every`` samples (and the truth)."""
+    p = np.asarray(poses, dtype=float)
+    c = np.asarray(covs, dtype=float)
+    if truth is not None:
+        g = np.asarray(truth, dtype=float)
+        ax.plot(g[:, 0], g[:, 1], "k-", lw=1, label="ground truth")
+    ax.plot(p[:, 0], p[:, 1], "b-", lw=1, label=label)
+    for k in range(every, p.shape[0], every):
+        q = ellipse_points(p[k], c[k], n=80)
+        ax.plot(q[:, 0], q[:, 1], "r-", lw=0.7)
+    ax.plot([], [], "r-", lw=0.7, label="95 % ellipses")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.axis("equal")
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_covariance_elements(ax: Any, t: ArrayLike, covs: ArrayLike) -> None:
+    """The six covariance elements over time (Kelly Fig. 3)."""
+    tt = np.asarray(t, dtype=float)
+    c = np.asarray(covs, dtype=float)
+    names = [
+        ("xx", 0, 0),
+        ("xy", 0, 1),
+        ("x theta", 0, 2),
+        ("yy", 1, 1),
+        ("y theta", 1, 2),
+        ("theta theta", 2, 2),
+    ]
+    for name, i, j in names:
+        ax.plot(tt, c[:, i, j], label=f"sigma {name}")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("covariance (m^2, m rad, rad^2)")
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_umbmark(ax: Any, before: Mapping[str, ArrayLike], after: Mapping[str, ArrayLike]) -> None:
+    """Chong & Kleeman Fig. 3: UMBmark end points and centres of gravity, before and after.
+
+    ``before``/``after``: ``{"cw": errors (n, 2+), "ccw": errors (n, 2+)}`` in m.
+    """
+    styles = {"cw": "o", "ccw": "s"}
+    for tag, data, color in (("before", before, "r"), ("after", after, "g")):
+        for sense, e in data.items():
+            e = np.asarray(e, dtype=float) * 1e3
+            ax.plot(
+                e[:, 0], e[:, 1], styles[sense], color=color, mfc="none", label=f"{sense} {tag}"
+            )
+            cg = e[:, :2].mean(axis=0)
+            ax.plot(cg[0], cg[1], "x", color=color, ms=12, mew=2)
+    ax.axhline(0, color="0.8", lw=0.5)
+    ax.axvline(0, color="0.8", lw=0.5)
+    ax.set_xlabel("e_x (mm)")
+    ax.set_ylabel("e_y (mm)")
+    ax.set_title("UMBmark end points (x: centres of gravity)")
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_simulated_endpoints(ax: Any, samples: ArrayLike, mean: ArrayLike, cov: ArrayLike) -> None:
+    """Chong & Kleeman Fig. 4 style for a simulation: end points against the predicted
+    95 % ellipse."""
+    s = np.asarray(samples, dtype=float)
+    ax.plot(s[:, 0], s[:, 1], ".", color="0.5", ms=2, label="simulated end points")
+    q = ellipse_points(mean, cov)
+    ax.plot(q[:, 0], q[:, 1], "r-", label="95 % predicted")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.axis("equal")
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_trajectories(ax: Any, truth: ArrayLike, paths: Mapping[str, ArrayLike]) -> None:
+    """Ground truth against dead-reckoned paths (e.g. nominal and calibrated)."""
+    g = np.asarray(truth, dtype=float)
+    ax.plot(g[:, 0], g[:, 1], "k-", lw=1.5, label="ground truth")
+    for name, p in paths.items():
+        q = np.asarray(p, dtype=float)
+        ax.plot(q[:, 0], q[:, 1], lw=1, label=name)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.axis("equal")
     ax.legend(loc="best", fontsize="small")
