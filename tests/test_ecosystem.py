@@ -189,3 +189,37 @@ def test_demo_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert "Trajectory calibration beats UMBmark by 45%" in md
     assert main(["demo", "--out", str(out)]) == 2  # not overwritten without --force
     assert "pass --force" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["path", "covariance", "umbmark", "trajectories", "montecarlo"])
+def test_plot_command(
+    kind: str, tmp_path: Path, robot_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("matplotlib")
+    from odokit.io.optiodom import bundled_set_dirs
+
+    log = tmp_path / "log.csv"
+    make_log(log, n=500)
+    args = {
+        "path": [str(log), "--robot", str(robot_file)],
+        "covariance": [str(log), "--robot", str(robot_file)],
+        "umbmark": ["--optiodom", *map(str, bundled_set_dirs("square")[:2])],
+        "trajectories": ["--optiodom", str(bundled_set_dirs("ivanjko")[0])],
+        "montecarlo": [
+            "--wheel-base",
+            "0.4",
+            "--k-left",
+            "0.01",
+            "--move",
+            "3,1",
+            "--runs",
+            "300",
+            "--partitions",
+            "20",
+        ],
+    }[kind]
+    out = tmp_path / "fig.png"
+    assert main(["plot", kind, *args, "-o", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG" and out.stat().st_size > 5000
+    assert main(["plot", kind, *args, "-o", str(out)]) == 2
+    assert "pass --force" in capsys.readouterr().err

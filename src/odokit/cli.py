@@ -356,6 +356,33 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     d.set_defaults(func=_cmd_tables)
+    pl = sub.add_parser(
+        "plot",
+        help="figures: ellipses along a path, covariance over time, UMBmark, Monte Carlo",
+        description="Draw one figure to a PNG (needs the extra: pip install 'odokit[plot]'). "
+        "path / covariance: a CSV encoder log with --robot (ellipses along the path, the "
+        "covariance elements over time); umbmark / trajectories: OptiOdom sets (end points "
+        "and centres of gravity before and after UMBmark; nominal and calibrated paths "
+        "against the ground truth); montecarlo: the predict flags with --runs, "
+        "--partitions, --seed (simulated end points against the predicted ellipse).",
+        epilog="examples:\n  odokit plot path log.csv --robot robot.toml -o path.png\n"
+        "  odokit plot umbmark --optiodom DIR DIR -o umbmark.png",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    pl.add_argument("kind", choices=["path", "covariance", "umbmark", "trajectories", "montecarlo"])
+    pl.add_argument("log", nargs="?", default=None, help="CSV encoder log (path, covariance)")
+    pl.add_argument("--robot", metavar="FILE", default=None)
+    pl.add_argument("--optiodom", nargs="+", metavar="DIR", default=None)
+    pl.add_argument("--wheel-base", type=_finite, default=None)
+    pl.add_argument("--k-left", type=_finite, default=0.0)
+    pl.add_argument("--k-right", type=_finite, default=0.0)
+    pl.add_argument("--move", type=_move, action="append", metavar="L,R", default=None)
+    pl.add_argument("--runs", type=_count, default=2000)
+    pl.add_argument("--partitions", type=_count, default=200)
+    pl.add_argument("--seed", type=_seed, default=1)
+    pl.add_argument("-o", "--output", required=True, metavar="PNG")
+    pl.add_argument("--force", action="store_true")
+    pl.set_defaults(func=_cmd_plot)
     dm = sub.add_parser(
         "demo",
         help="the whole story on the bundled real robot: writes a report",
@@ -773,6 +800,84 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
             out.append(a)
             i += 1
     return out
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from odokit import plot as P
+
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        raise CliError(f"{out} exists; pass --force to overwrite it")
+    plt = P._pyplot()
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    if args.kind in ("path", "covariance"):
+        from odokit.dead_reckoning import dead_reckon
+        from odokit.io.logs import iter_log_chunks
+        from odokit.io.robot_file import read_robot
+
+        if args.log is None or args.robot is None:
+            raise CliError(f"plot {args.kind} needs a LOG and --robot FILE")
+        rf = read_robot(args.robot)
+        chunks = list(iter_log_chunks(args.log))
+        t = np.concatenate([c[0] for c in chunks])
+        dl, dr = rf.robot.wheel_distances(
+            np.concatenate([c[1] for c in chunks]), np.concatenate([c[2] for c in chunks])
+        )
+        r = dead_reckon(dl, dr, rf.robot.wheel_base, rf.noise.k_left, rf.noise.k_right)
+        if args.kind == "path":
+            P.plot_path_ellipses(ax, r.poses, r.covs, every=max(1, t.size // 12))
+        else:
+            P.plot_covariance_elements(ax, np.concatenate((t[:1], t)), r.covs)
+    elif args.kind in ("umbmark", "trajectories"):
+        from odokit.calibration.trajectory import calibrate_trajectory
+        from odokit.calibration.umbmark import endpoint_errors, umbmark
+        from odokit.io.optiodom import read_set
+        from odokit.kinematics import integrate
+
+        if not args.optiodom:
+            raise CliError(f"plot {args.kind} needs --optiodom DIR [DIR ...]")
+        sets = [read_set(d) for d in args.optiodom]
+        robot = sets[0].robot()
+        runs = [x for st in sets for x in st.runs]
+        if args.kind == "umbmark":
+            res = umbmark(runs, robot, side=sets[0].side)
+            by = {sn: [x for x in runs if x.sense == sn] for sn in ("cw", "ccw")}
+            P.plot_umbmark(
+                ax,
+                {k: endpoint_errors(v, robot) for k, v in by.items()},
+                {k: endpoint_errors(v, res.robot) for k, v in by.items()},
+            )
+        else:
+            cal = calibrate_trajectory(runs, robot).robot
+            paths = {}
+            for name, rb in (("nominal", robot), ("calibrated", cal)):
+                a, b = runs[0].wheel_distances(rb)
+                paths[name] = integrate(a, b, rb.wheel_base)
+            P.plot_trajectories(ax, runs[0].gt, paths)
+    else:
+        from odokit.dead_reckoning import dead_reckon
+        from odokit.montecarlo import simulate
+
+        if not args.move or args.wheel_base is None:
+            raise CliError("plot montecarlo needs --wheel-base and --move L,R")
+        m = np.array(args.move)
+        th = dead_reckon(m[:, 0], m[:, 1], args.wheel_base, args.k_left, args.k_right)
+        sim = simulate(
+            m[:, 0],
+            m[:, 1],
+            args.wheel_base,
+            args.k_left,
+            args.k_right,
+            runs=args.runs,
+            partitions=args.partitions,
+            seed=args.seed,
+        )
+        P.plot_simulated_endpoints(ax, sim.samples, th.pose, th.cov)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    print(f"wrote {out}")
+    return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
