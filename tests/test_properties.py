@@ -44,7 +44,10 @@ def test_symmetric_and_psd(
         d = np.sqrt(np.diag(p))
         assert np.all(np.diag(p) >= 0.0)
         if np.all(d > 0):
-            assert np.linalg.eigvalsh(p / np.outer(d, d)).min() >= -1e-12
+            # exactly singular covariances (one wheel noiseless, straight lines) come out
+            # with a normalized eigenvalue of +-(rounding): entries carry relative errors
+            # of about eps times the cancellation of the running sums (paths to 50 m)
+            assert np.linalg.eigvalsh(p / np.outer(d, d)).min() >= -1e-10
 
 
 @given(st.floats(-30, 30), st.floats(-30, 30), st.floats(-7, 7), st.floats(-7, 7))

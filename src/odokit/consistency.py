@@ -1,0 +1,107 @@
+"""Is odokit's covariance honest in a filter? Measured on the bundled real robot.
+
+Held-out runs (the circular and straight-line/turn sets, not used for calibration), the
+trajectory-calibrated parameters and the fitted noise constants of
+:mod:`odokit.calibration.real_robot`. Fixes are taken from the ground truth every
+``fix_every`` seconds with added Gaussian noise of known size (seeded); between fixes the
+EKF predicts with odometry. At every sample the normalized estimation error squared
+``NEES = e^T (P + S_gt)^-1 e`` of the predicted pose against the ground truth (heading
+error wrapped; ``S_gt`` the ground truth's own noise) is collected: a consistent filter
+has mean NEES 3 and 95 % of the samples below ``chi2_3(0.95) = 7.815``.
+
+The same is measured with a constant diagonal process noise per second of the kind ROS
+drivers publish, its two constants (position, heading) chosen on the same data by maximum
+likelihood over a grid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from odokit.calibration.real_robot import run_study
+from odokit.filter import Fix, run_with_fixes
+from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
+from odokit.robot import DiffDrive, WheelNoise
+
+__all__ = ["CHI2_3DOF_95", "ConsistencyResult", "measure"]
+
+CHI2_3DOF_95 = 7.814727903251178
+GT_SIGMA = np.array([1e-3, 1e-3, 2e-3])
+
+
+@dataclass(frozen=True)
+class ConsistencyResult:
+    model: str
+    nees_mean: float
+    inside_95: float
+    samples: int
+    parameters: dict[str, float]
+
+    def as_dict(self) -> dict[str, object]:
+        return {"model": self.model, "nees_mean": self.nees_mean,
+                "inside_95": self.inside_95, "samples": self.samples,
+                "parameters": self.parameters}
+
+
+def _fixes(run: OptiOdomRun, every: int, sigma: np.ndarray, rng: np.random.Generator,
+           position_only: bool) -> list[tuple[int, Fix]]:
+    out = []
+    m = 2 if position_only else 3
+    for k in range(every, run.ticks_left.shape[0], every):
+        z = run.gt[k, :m] + rng.normal(0.0, sigma[:m])
+        out.append((k, Fix(float(run.t[k]), z, np.diag(sigma[:m] ** 2))))
+    return out
+
+
+def _nees(run: OptiOdomRun, poses: np.ndarray, covs: np.ndarray) -> np.ndarray:
+    e = run.gt - poses
+    e[:, 2] = np.remainder(e[:, 2] + np.pi, 2 * np.pi) - np.pi
+    c = covs + np.diag(GT_SIGMA**2)
+    return np.einsum("ni,nij,nj->n", e[1:], np.linalg.inv(c[1:]), e[1:])
+
+
+def _run_all(runs: list[OptiOdomRun], robot: DiffDrive, fixes: list[list[tuple[int, Fix]]],
+             sigma: np.ndarray, **kw: object) -> tuple[np.ndarray, float]:
+    nees, loglik = [], 0.0
+    for run, fx in zip(runs, fixes, strict=True):
+        dl, dr = run.wheel_distances(robot)
+        poses, covs = run_with_fixes(dl, dr, np.diff(run.t), robot, fx,
+                                     cov0=np.diag(sigma**2), **kw)  # type: ignore[arg-type]
+        v = _nees(run, poses, covs)
+        nees.append(v)
+        c = covs[1:] + np.diag(GT_SIGMA**2)
+        loglik -= 0.5 * float(np.sum(v + np.linalg.slogdet(c)[1]))
+    return np.concatenate(nees), loglik
+
+
+def measure(fix_every: float = 5.0, sigma: tuple[float, float, float] = (0.01, 0.01, 0.02),
+            position_only: bool = False, seed: int = 8) -> list[ConsistencyResult]:
+    """NEES of odokit's covariance and of the best constant diagonal, held-out runs."""
+    study = run_study()
+    robot = study.trajectory.robot
+    noise = WheelNoise(study.noise.k_left, study.noise.k_right)
+    runs = [r for k in ("circular", "ivanjko") for d in bundled_set_dirs(k)
+            for r in read_set(d).runs]
+    sg = np.asarray(sigma, dtype=float)
+    rng = np.random.default_rng(seed)
+    every = max(1, round(fix_every / 0.05))
+    fixes = [_fixes(r, every, sg, rng, position_only) for r in runs]
+    out = []
+    v, _ = _run_all(runs, robot, fixes, sg, noise=noise)
+    out.append(ConsistencyResult("odokit", float(v.mean()), float(np.mean(v <= CHI2_3DOF_95)),
+                                 int(v.size), {"k_left": noise.k_left,
+                                               "k_right": noise.k_right}))
+    best = (-math.inf, (0.0, 0.0), np.zeros(0))
+    for qp in 10.0 ** np.arange(-11.0, -2.9, 0.5):
+        for qt in 10.0 ** np.arange(-9.0, -1.9, 0.5):
+            vv, ll = _run_all(runs, robot, fixes, sg, constant_q=(qp, qt))
+            if ll > best[0]:
+                best = (ll, (qp, qt), vv)
+    _, (qp, qt), vv = best
+    out.append(ConsistencyResult("constant diagonal", float(vv.mean()),
+                                 float(np.mean(vv <= CHI2_3DOF_95)), int(vv.size),
+                                 {"q_position_per_s": qp, "q_heading_per_s": qt}))
+    return out
