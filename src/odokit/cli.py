@@ -383,6 +383,26 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", required=True, metavar="PNG")
     pl.add_argument("--force", action="store_true")
     pl.set_defaults(func=_cmd_plot)
+    fl = sub.add_parser(
+        "filter",
+        help="an EKF over an encoder log with absolute fixes; consistency figures",
+        description="Run the extended Kalman filter over a CSV encoder log (t, ticks_left, "
+        "ticks_right; optional ground truth gt_x, gt_y, gt_theta), predicting with odokit's "
+        "odometry and covariance and correcting with the fixes of a CSV (t,x,y,theta,"
+        "var_x,var_y,var_theta; leave theta and var_theta empty for a position-only fix). "
+        "Writes the filtered trajectory (.csv, .npz, .tum). With --json, prints the "
+        "normalized estimation error squared against the ground truth when present.",
+        epilog="example:\n  odokit filter log.csv --robot robot.toml --fixes fixes.csv "
+        "-o filtered.csv --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    fl.add_argument("log")
+    fl.add_argument("--robot", required=True, metavar="FILE")
+    fl.add_argument("--fixes", required=True, metavar="FIXES")
+    fl.add_argument("-o", "--output", required=True, metavar="OUT")
+    fl.add_argument("--force", action="store_true")
+    fl.add_argument("--json", action="store_true")
+    fl.set_defaults(func=_cmd_filter)
     dm = sub.add_parser(
         "demo",
         help="the whole story on the bundled real robot: writes a report",
@@ -877,6 +897,87 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     fig.savefig(out, dpi=100)
     plt.close(fig)
     print(f"wrote {out}")
+    return 0
+
+
+def _read_fixes(path: str) -> list[object]:
+    import csv
+
+    from odokit.filter import Fix
+
+    p = Path(path)
+    try:
+        with p.open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        raise CliError(f"{p}: cannot read: {exc.strerror}") from exc
+    need = {"t", "x", "y", "var_x", "var_y"}
+    if not rows or not need <= set(rows[0]):
+        raise CliError(f"{p}: expected a header with t,x,y,theta,var_x,var_y,var_theta")
+    fixes: list[object] = []
+    for i, r in enumerate(rows):
+        try:
+            full = bool(r.get("theta")) and bool(r.get("var_theta"))
+            z = [float(r["x"]), float(r["y"])] + ([float(r["theta"])] if full else [])
+            var = [float(r["var_x"]), float(r["var_y"])] + ([float(r["var_theta"])] if full else [])
+            fixes.append(Fix(float(r["t"]), np.array(z), np.diag(var)))
+        except ValueError as exc:
+            raise CliError(f"{p}: row {i + 2}: {' '.join(str(exc).split())}") from None
+    return fixes
+
+
+def _cmd_filter(args: argparse.Namespace) -> int:
+    import csv
+
+    from odokit.consistency import CHI2_3DOF_95
+    from odokit.filter import PoseEKF
+    from odokit.io.logs import TrajectoryWriter
+    from odokit.io.robot_file import read_robot
+
+    rf = read_robot(args.robot)
+    fixes = sorted(_read_fixes(args.fixes), key=lambda f: f.t)  # type: ignore[attr-defined]
+    writer = TrajectoryWriter(args.output, force=args.force)
+    p = Path(args.log)
+    try:
+        with p.open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        raise CliError(f"{p}: cannot read: {exc.strerror}") from exc
+    if not rows or not {"t", "ticks_left", "ticks_right"} <= set(rows[0]):
+        raise CliError(f"{p}: expected a header with t,ticks_left,ticks_right")
+    has_gt = {"gt_x", "gt_y", "gt_theta"} <= set(rows[0])
+    ekf = PoseEKF(rf.robot, rf.noise)
+    cl = cr = 0
+    ts, poses, covs, nees = [], [], [], []
+    k = 0
+    for i, r in enumerate(rows):
+        try:
+            t = float(r["t"])
+            cl += round(float(r["ticks_left"]))
+            cr += round(float(r["ticks_right"]))
+        except ValueError:
+            raise CliError(f"{p}: row {i + 2} is not numeric") from None
+        ekf.update(t, cl, cr)
+        if has_gt and i > 0:
+            e = np.array([float(r["gt_x"]), float(r["gt_y"]), float(r["gt_theta"])]) - ekf.pose
+            e[2] = math.remainder(e[2], 2 * math.pi)
+            nees.append(float(e @ np.linalg.solve(ekf.cov + 1e-12 * np.eye(3), e)))
+        while k < len(fixes) and fixes[k].t <= t:  # type: ignore[attr-defined]
+            ekf.correct(fixes[k])  # type: ignore[arg-type]
+            k += 1
+        ts.append(t)
+        poses.append(ekf.pose)
+        covs.append(ekf.cov)
+    writer.write(np.array(ts), np.array(poses), np.array(covs))
+    writer.close()
+    if args.json:
+        out: dict[str, object] = {"samples": len(rows), "fixes_applied": k}
+        if nees:
+            v = np.array(nees)
+            out |= {"nees_mean": float(v.mean()), "inside_95": float(np.mean(v <= CHI2_3DOF_95))}
+        print(json.dumps(out))
+    else:
+        print(f"wrote {len(rows)} filtered poses to {args.output} ({k} fixes applied)")
     return 0
 
 

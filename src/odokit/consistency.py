@@ -39,15 +39,38 @@ class ConsistencyResult:
     inside_95: float
     samples: int
     parameters: dict[str, float]
+    nees_early: float  # first quarter of each gap between fixes
+    nees_late: float  # last quarter of each gap
 
     def as_dict(self) -> dict[str, object]:
-        return {"model": self.model, "nees_mean": self.nees_mean,
-                "inside_95": self.inside_95, "samples": self.samples,
-                "parameters": self.parameters}
+        return {
+            "model": self.model,
+            "nees_mean": self.nees_mean,
+            "inside_95": self.inside_95,
+            "samples": self.samples,
+            "nees_early": self.nees_early,
+            "nees_late": self.nees_late,
+            "parameters": self.parameters,
+        }
 
 
-def _fixes(run: OptiOdomRun, every: int, sigma: np.ndarray, rng: np.random.Generator,
-           position_only: bool) -> list[tuple[int, Fix]]:
+def _result(
+    model: str, v: np.ndarray, phase: np.ndarray, params: dict[str, float]
+) -> ConsistencyResult:
+    return ConsistencyResult(
+        model,
+        float(v.mean()),
+        float(np.mean(v <= CHI2_3DOF_95)),
+        int(v.size),
+        params,
+        float(v[phase < 0.25].mean()),
+        float(v[phase >= 0.75].mean()),
+    )
+
+
+def _fixes(
+    run: OptiOdomRun, every: int, sigma: np.ndarray, rng: np.random.Generator, position_only: bool
+) -> list[tuple[int, Fix]]:
     out = []
     m = 2 if position_only else 3
     for k in range(every, run.ticks_left.shape[0], every):
@@ -60,16 +83,31 @@ def _nees(run: OptiOdomRun, poses: np.ndarray, covs: np.ndarray) -> np.ndarray:
     e = run.gt - poses
     e[:, 2] = np.remainder(e[:, 2] + np.pi, 2 * np.pi) - np.pi
     c = covs + np.diag(GT_SIGMA**2)
-    return np.einsum("ni,nij,nj->n", e[1:], np.linalg.inv(c[1:]), e[1:])
+    out: np.ndarray = np.einsum("ni,nij,nj->n", e[1:], np.linalg.inv(c[1:]), e[1:])
+    return out
 
 
-def _run_all(runs: list[OptiOdomRun], robot: DiffDrive, fixes: list[list[tuple[int, Fix]]],
-             sigma: np.ndarray, **kw: object) -> tuple[np.ndarray, float]:
+def _run_all(
+    runs: list[OptiOdomRun],
+    robot: DiffDrive,
+    fixes: list[list[tuple[int, Fix]]],
+    sigma: np.ndarray,
+    noise: WheelNoise | None = None,
+    constant_q: tuple[float, float] | None = None,
+) -> tuple[np.ndarray, float]:
     nees, loglik = [], 0.0
     for run, fx in zip(runs, fixes, strict=True):
         dl, dr = run.wheel_distances(robot)
-        poses, covs = run_with_fixes(dl, dr, np.diff(run.t), robot, fx,
-                                     cov0=np.diag(sigma**2), **kw)  # type: ignore[arg-type]
+        poses, covs = run_with_fixes(
+            dl,
+            dr,
+            np.diff(run.t),
+            robot,
+            fx,
+            noise=noise,
+            constant_q=constant_q,
+            cov0=np.diag(sigma**2),
+        )
         v = _nees(run, poses, covs)
         nees.append(v)
         c = covs[1:] + np.diag(GT_SIGMA**2)
@@ -77,31 +115,38 @@ def _run_all(runs: list[OptiOdomRun], robot: DiffDrive, fixes: list[list[tuple[i
     return np.concatenate(nees), loglik
 
 
-def measure(fix_every: float = 5.0, sigma: tuple[float, float, float] = (0.01, 0.01, 0.02),
-            position_only: bool = False, seed: int = 8) -> list[ConsistencyResult]:
+def measure(
+    fix_every: float = 5.0,
+    sigma: tuple[float, float, float] = (0.01, 0.01, 0.02),
+    position_only: bool = False,
+    seed: int = 8,
+) -> list[ConsistencyResult]:
     """NEES of odokit's covariance and of the best constant diagonal, held-out runs."""
     study = run_study()
     robot = study.trajectory.robot
     noise = WheelNoise(study.noise.k_left, study.noise.k_right)
-    runs = [r for k in ("circular", "ivanjko") for d in bundled_set_dirs(k)
-            for r in read_set(d).runs]
+    runs = [
+        r for k in ("circular", "ivanjko") for d in bundled_set_dirs(k) for r in read_set(d).runs
+    ]
     sg = np.asarray(sigma, dtype=float)
     rng = np.random.default_rng(seed)
     every = max(1, round(fix_every / 0.05))
     fixes = [_fixes(r, every, sg, rng, position_only) for r in runs]
     out = []
+    # where each sample sits in its gap between fixes: 0 just after a fix, up to 1
+    phase = np.concatenate(
+        [(np.arange(1, r.ticks_left.shape[0] + 1) % every) / every for r in runs]
+    )
     v, _ = _run_all(runs, robot, fixes, sg, noise=noise)
-    out.append(ConsistencyResult("odokit", float(v.mean()), float(np.mean(v <= CHI2_3DOF_95)),
-                                 int(v.size), {"k_left": noise.k_left,
-                                               "k_right": noise.k_right}))
+    out.append(_result("odokit", v, phase, {"k_left": noise.k_left, "k_right": noise.k_right}))
     best = (-math.inf, (0.0, 0.0), np.zeros(0))
     for qp in 10.0 ** np.arange(-11.0, -2.9, 0.5):
         for qt in 10.0 ** np.arange(-9.0, -1.9, 0.5):
-            vv, ll = _run_all(runs, robot, fixes, sg, constant_q=(qp, qt))
+            vv, ll = _run_all(runs, robot, fixes, sg, constant_q=(float(qp), float(qt)))
             if ll > best[0]:
                 best = (ll, (qp, qt), vv)
     _, (qp, qt), vv = best
-    out.append(ConsistencyResult("constant diagonal", float(vv.mean()),
-                                 float(np.mean(vv <= CHI2_3DOF_95)), int(vv.size),
-                                 {"q_position_per_s": qp, "q_heading_per_s": qt}))
+    out.append(
+        _result("constant diagonal", vv, phase, {"q_position_per_s": qp, "q_heading_per_s": qt})
+    )
     return out

@@ -82,10 +82,18 @@ class PoseEKF:
     ((3,), (3, 3))
     """
 
-    def __init__(self, robot: DiffDrive, noise: WheelNoise, *, pose0: ArrayLike = (0, 0, 0),
-                 cov0: ArrayLike | None = None, counter_bits: int | None = None) -> None:
-        self.odo = OdometryEstimator(robot, noise, counter_bits=counter_bits,
-                                     pose0=pose0, cov0=cov0)
+    def __init__(
+        self,
+        robot: DiffDrive,
+        noise: WheelNoise,
+        *,
+        pose0: ArrayLike = (0, 0, 0),
+        cov0: ArrayLike | None = None,
+        counter_bits: int | None = None,
+    ) -> None:
+        self.odo = OdometryEstimator(
+            robot, noise, counter_bits=counter_bits, pose0=pose0, cov0=cov0
+        )
         self._t: float | None = None
 
     @property
@@ -138,8 +146,16 @@ def run_with_fixes(
         if stop > start:
             a, b = dl[start:stop], dr[start:stop]
             if noise is not None:
-                r = dead_reckon(a, b, robot.wheel_base, noise.k_left, noise.k_right,
-                                pose0=x, cov0=p, engine="numpy")
+                r = dead_reckon(
+                    a,
+                    b,
+                    robot.wheel_base,
+                    noise.k_left,
+                    noise.k_right,
+                    pose0=x,
+                    cov0=p,
+                    engine="numpy",
+                )
                 seg_p, seg_c = r.poses, r.covs
             else:
                 seg_p = integrate(a, b, robot.wheel_base, x)

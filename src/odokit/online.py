@@ -63,14 +63,14 @@ class OdometryEstimator:
     ...                         counter_bits=16)
     >>> est.update(0.00, 65530, 100)     # first reading: sets the reference
     >>> est.update(0.05, 4, 110)         # left counter wrapped: +10 ticks
-    >>> round(est.twist[0], 6)           # m/s
-    0.005898
+    >>> round(float(est.twist[0]), 6)    # m/s: 10 ticks of 94.36 um each wheel in 0.05 s
+    0.018871
     """
 
     def __init__(
         self,
         robot: DiffDrive,
-        noise: WheelNoise = WheelNoise(),
+        noise: WheelNoise | None = None,
         *,
         counter_bits: int | None = None,
         max_step: int | None = None,
@@ -79,17 +79,19 @@ class OdometryEstimator:
         cov0: ArrayLike | None = None,
     ) -> None:
         if counter_bits is not None and (
-            isinstance(counter_bits, bool) or not isinstance(counter_bits, int)
+            isinstance(counter_bits, bool)
+            or not isinstance(counter_bits, int)
             or not 2 <= counter_bits <= 64
         ):
             raise OdokitInputError(f"Expected `counter_bits` in 2..64, got {counter_bits!r}")
         self.robot = robot
-        self.noise = noise
+        self.noise = WheelNoise() if noise is None else noise
         self.bits = counter_bits
         self.max_step = max_step
         self.quantization = quantization
-        self._r = np.array([robot.left_distance_per_tick**2,
-                            robot.right_distance_per_tick**2]) / 12.0
+        self._r = (
+            np.array([robot.left_distance_per_tick**2, robot.right_distance_per_tick**2]) / 12.0
+        )
         self.reset(pose0, cov0)
         self._t: float | None = None
         self._counts: tuple[int, int] | None = None
@@ -148,7 +150,7 @@ class OdometryEstimator:
                 f"`{name}` jumped by half the {self.bits}-bit range in one update: "
                 "ambiguous with a wrap-around; update more often"
             )
-        return d
+        return int(d)
 
     def update(self, t: float, left_count: int, right_count: int) -> None:
         """One reading: timestamp (s) and the two raw counts."""
@@ -175,8 +177,9 @@ class OdometryEstimator:
                 f"{self.max_step}; reading rejected"
             )
         dt = float(t) - self._t  # type: ignore[operator]
-        self._step(dtl * self.robot.left_distance_per_tick,
-                   dtr * self.robot.right_distance_per_tick, dt)
+        self._step(
+            dtl * self.robot.left_distance_per_tick, dtr * self.robot.right_distance_per_tick, dt
+        )
         self._t, self._counts = float(t), (left_count, right_count)
 
     def update_distances(self, dt: float, d_left: float, d_right: float) -> None:
@@ -190,15 +193,23 @@ class OdometryEstimator:
         p0 = self._pose
         p1 = arc_step(p0, dl, dr, b)
         ds, dth = 0.5 * (dl + dr), (dr - dl) / b
-        body = motion_covariance_body(np.array([ds]), np.array([dth]), np.array([dl]),
-                                      np.array([dr]), self.noise.k_left, self.noise.k_right, b)
+        body = motion_covariance_body(
+            np.array([ds]),
+            np.array([dth]),
+            np.array([dl]),
+            np.array([dr]),
+            self.noise.k_left,
+            self.noise.k_right,
+            b,
+        )
         u = _sym.rotate(body, np.cos(p0[2:3]), np.sin(p0[2:3]))
         dx, dy = p1[0] - p0[0], p1[1] - p0[1]
         acc = _sym.transition(_sym.from_matrix(self._acc), np.array(dx), np.array(dy))
-        new = _sym.to_matrix(tuple(a + c[0] for a, c in zip(acc, u, strict=True)))  # type: ignore[arg-type]
+        new = _sym.to_matrix(tuple(a + c[0] for a, c in zip(acc, u, strict=True)))
         var = np.array([self.noise.k_left**2 * abs(dl), self.noise.k_right**2 * abs(dr)])
         if self.quantization:
-            j_ds, j_dth = arc_input_jacobians(p0[2], ds, dth)
+            j_ds, j_dth = arc_input_jacobians(p0[2:3], np.array([ds]), np.array([dth]))
+            j_ds, j_dth = j_ds[0], j_dth[0]
             w = np.stack((0.5 * j_ds - j_dth / b, 0.5 * j_ds + j_dth / b), axis=-1)
             if self._w_prev is None:
                 inc = w

@@ -398,13 +398,14 @@ class Quantization:
         w = self._w(traj)
         if traj.n == 0:
             return np.zeros((6, 0))
-        d = traj.poses[1:, :2] - traj.poses[:-1, :2]
-        moved = w.copy()  # Phi(i+1, i) W_i
-        moved[:, 0, :] -= d[:, 1, None] * w[:, 2, :]
-        moved[:, 1, :] += d[:, 0, None] * w[:, 2, :]
+        # D_i = Phi(i+1, i) W_i - W_{i+1}: W of sample i carried across sample i+1
+        d = traj.poses[2:, :2] - traj.poses[1:-1, :2]
+        moved = w[:-1].copy()
+        moved[:, 0, :] -= d[:, 1, None] * w[:-1, 2, :]
+        moved[:, 1, :] += d[:, 0, None] * w[:-1, 2, :]
         inc = np.empty((traj.n, 3, 2))
         inc[0] = w[0]
-        inc[1:] = moved[:-1] - w[1:]
+        inc[1:] = moved - w[1:]
         return self._sandwich(inc)
 
     def current(self, traj: Trajectory) -> FloatArray | None:
