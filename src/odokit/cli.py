@@ -94,9 +94,15 @@ def _finite(text: str) -> float:
 
 
 def _add_motion_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--wheel-base", type=_finite, required=True, help="wheel base B, m")
-    p.add_argument("--k-left", type=_finite, default=0.0, help="left wheel noise k_L, m^1/2")
-    p.add_argument("--k-right", type=_finite, default=0.0, help="right wheel noise k_R, m^1/2")
+    p.add_argument(
+        "--robot",
+        metavar="FILE",
+        default=None,
+        help="robot TOML: wheel base and noise constants (flags override it)",
+    )
+    p.add_argument("--wheel-base", type=_finite, default=None, help="wheel base B, m")
+    p.add_argument("--k-left", type=_finite, default=None, help="left wheel noise k_L, m^1/2")
+    p.add_argument("--k-right", type=_finite, default=None, help="right wheel noise k_R, m^1/2")
     p.add_argument(
         "--move",
         type=_move,
@@ -225,7 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--left-scale-error 0.002 --wheel-base-error 0.001 --json",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sy.add_argument("--wheel-base", type=_finite, required=True, help="wheel base B, m")
+    sy.add_argument("--robot", metavar="FILE", default=None, help="robot TOML (wheel base)")
+    sy.add_argument("--wheel-base", type=_finite, default=None, help="wheel base B, m")
     sy.add_argument("--move", type=_move, action="append", required=True, metavar="L,R")
     sy.add_argument("--pose0", type=_pose, default=[0.0, 0.0, 0.0], metavar="x,y,theta")
     sy.add_argument("--left-scale-error", type=_finite, default=0.0, metavar="E")
@@ -320,6 +327,12 @@ def build_parser() -> argparse.ArgumentParser:
     src = cal.add_mutually_exclusive_group(required=True)
     src.add_argument("--optiodom", nargs="+", metavar="DIR", help="OptiOdom set folders")
     src.add_argument("--csv", nargs="+", metavar="FILE", help="plain CSV runs (see below)")
+    cal.add_argument(
+        "--robot",
+        metavar="FILE",
+        default=None,
+        help="robot TOML with the nominal parameters (flags override it)",
+    )
     cal.add_argument("--wheel-base", type=_finite, default=None, metavar="B")
     cal.add_argument("--left-diameter", type=_finite, default=None, metavar="D")
     cal.add_argument("--right-diameter", type=_finite, default=None, metavar="D")
@@ -805,6 +818,34 @@ def _cmd_tables(args: argparse.Namespace) -> int:
     return 0
 
 
+def _apply_robot_file(args: argparse.Namespace) -> None:
+    """Fill --wheel-base, --k-left, --k-right (and calibrate's nominal parameters) from
+    --robot FILE where the flags were not given; commands that need them check them."""
+    robot_path = getattr(args, "robot", None)
+    has_geometry = hasattr(args, "wheel_base")
+    if robot_path is not None and has_geometry:
+        from odokit.io.robot_file import read_robot
+
+        rf = read_robot(robot_path)
+        defaults = {
+            "wheel_base": rf.robot.wheel_base,
+            "k_left": rf.noise.k_left,
+            "k_right": rf.noise.k_right,
+            "left_diameter": rf.robot.left_diameter,
+            "right_diameter": rf.robot.right_diameter,
+            "ticks_per_rev": rf.robot.ticks_per_rev,
+        }
+        for k, v in defaults.items():
+            if hasattr(args, k) and getattr(args, k) is None:
+                setattr(args, k, v)
+    if has_geometry and args.command in ("predict", "simulate", "requirement", "systematic"):
+        if args.wheel_base is None:
+            raise CliError(f"odokit {args.command}: give --wheel-base B or --robot FILE")
+        for k in ("k_left", "k_right"):
+            if hasattr(args, k) and getattr(args, k) is None:
+                setattr(args, k, 0.0)
+
+
 def _attach_negative_values(argv: list[str]) -> list[str]:
     """``--move -0.5,0.5`` -> ``--move=-0.5,0.5``: argparse takes a leading ``-`` followed by
     anything but a plain number for an option, and moves backward are negative."""
@@ -1077,6 +1118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:
         args = parser.parse_args(argv)
+        _apply_robot_file(args)
         status: int = args.func(args)
         return status
     except (CliError, OdokitInputError) as exc:
