@@ -447,7 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
     dk.add_argument("--distances", action="store_true", help="columns are metres")
     dk.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
     dk.add_argument("--pose0", type=_pose, default=[0.0, 0.0, 0.0], metavar="x,y,theta")
-    dk.add_argument("--chunk-rows", type=_count, default=500_000)
+    dk.add_argument("--chunk-rows", type=_count, default=100_000)
     dk.add_argument("--force", action="store_true", help="overwrite the output")
     dk.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     dk.set_defaults(func=_cmd_dead_reckon)

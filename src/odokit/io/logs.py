@@ -41,7 +41,7 @@ class LogColumns:
 
 
 def iter_log_chunks(
-    path: str | Path, columns: LogColumns = LogColumns(), chunk_rows: int = 500_000
+    path: str | Path, columns: LogColumns = LogColumns(), chunk_rows: int = 100_000
 ) -> Iterator[tuple[FloatArray, FloatArray, FloatArray]]:
     """Yield ``(t, left, right)`` chunks of a CSV log (rows of the file, in order)."""
     p = Path(path)
