@@ -20,6 +20,8 @@ __all__ = [
     "as_nonnegative_scalar",
     "as_pose",
     "as_positive_scalar",
+    "as_wheel_log",
+    "as_wheel_model",
 ]
 
 _PSD_RTOL = 1e-12
@@ -41,6 +43,29 @@ def as_finite(value: ArrayLike, name: str, ndim: int | None = None) -> FloatArra
             f"Expected `{name}` to be finite, got {arr.ravel()[bad]} at flat index {bad}"
         )
     return arr
+
+
+def as_wheel_log(d_left: ArrayLike, d_right: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Per-sample wheel distances: two finite 1-D arrays of one length."""
+    dl = as_finite(d_left, "d_left", ndim=1)
+    dr = as_finite(d_right, "d_right", ndim=1)
+    if dl.shape != dr.shape:
+        raise OdokitInputError(
+            f"Expected `d_left` and `d_right` to have the same length, got {dl.shape[0]} "
+            f"and {dr.shape[0]}"
+        )
+    return dl, dr
+
+
+def as_wheel_model(
+    wheel_base: ArrayLike, k_left: ArrayLike, k_right: ArrayLike
+) -> tuple[float, float, float]:
+    """Wheel base (> 0) and the two noise constants (>= 0)."""
+    return (
+        as_positive_scalar(wheel_base, "wheel_base"),
+        as_nonnegative_scalar(k_left, "k_left"),
+        as_nonnegative_scalar(k_right, "k_right"),
+    )
 
 
 def as_positive_scalar(value: ArrayLike, name: str) -> float:

@@ -35,10 +35,9 @@ from numpy.typing import ArrayLike
 from odokit._validation import (
     FloatArray,
     as_cov,
-    as_finite,
-    as_nonnegative_scalar,
     as_pose,
-    as_positive_scalar,
+    as_wheel_log,
+    as_wheel_model,
 )
 from odokit.covariance import _sym
 from odokit.covariance.chong_kleeman import motion_covariance_body
@@ -129,16 +128,8 @@ def dead_reckon(
     >>> np.round(np.sqrt(np.diag(r.cov)), 6).tolist()  # Table 1 (II): 3.473e-3, 6.494e-3, 0.01392
     [0.003473, 0.006494, 0.013919]
     """
-    dl = as_finite(d_left, "d_left", ndim=1)
-    dr = as_finite(d_right, "d_right", ndim=1)
-    if dl.shape != dr.shape:
-        raise OdokitInputError(
-            f"Expected `d_left` and `d_right` to have the same length, got {dl.shape[0]} "
-            f"and {dr.shape[0]}"
-        )
-    b = as_positive_scalar(wheel_base, "wheel_base")
-    kl = as_nonnegative_scalar(k_left, "k_left")
-    kr = as_nonnegative_scalar(k_right, "k_right")
+    dl, dr = as_wheel_log(d_left, d_right)
+    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     n = dl.shape[0]

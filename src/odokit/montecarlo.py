@@ -37,10 +37,9 @@ from odokit._special import sinc
 from odokit._validation import (
     FloatArray,
     as_cov,
-    as_finite,
-    as_nonnegative_scalar,
     as_pose,
-    as_positive_scalar,
+    as_wheel_log,
+    as_wheel_model,
 )
 from odokit.errors import OdokitInputError
 
@@ -214,16 +213,8 @@ def simulate(
     >>> bool(abs(r.mean[0] - (-0.38357)) < 4 * r.standard_errors()["mean"][0])
     True
     """
-    dl = as_finite(d_left, "d_left", ndim=1)
-    dr = as_finite(d_right, "d_right", ndim=1)
-    if dl.shape != dr.shape:
-        raise OdokitInputError(
-            f"Expected `d_left` and `d_right` to have the same length, got {dl.shape[0]} "
-            f"and {dr.shape[0]}"
-        )
-    b = as_positive_scalar(wheel_base, "wheel_base")
-    kl = as_nonnegative_scalar(k_left, "k_left")
-    kr = as_nonnegative_scalar(k_right, "k_right")
+    dl, dr = as_wheel_log(d_left, d_right)
+    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     m = _as_count(runs, "runs")

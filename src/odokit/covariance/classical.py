@@ -24,10 +24,10 @@ from odokit._validation import (
     as_finite,
     as_nonnegative_scalar,
     as_pose,
-    as_positive_scalar,
+    as_wheel_log,
+    as_wheel_model,
 )
 from odokit.dead_reckoning import DeadReckoning
-from odokit.errors import OdokitInputError
 
 __all__ = ["classical_jacobians", "classical_predict", "classical_step"]
 
@@ -103,16 +103,8 @@ def classical_predict(
     DeadReckoning
         ``.poses`` (N + 1, 3), ``.covs`` (N + 1, 3, 3).
     """
-    dl = as_finite(d_left, "d_left", ndim=1)
-    dr = as_finite(d_right, "d_right", ndim=1)
-    if dl.shape != dr.shape:
-        raise OdokitInputError(
-            f"Expected `d_left` and `d_right` to have the same length, got {dl.shape[0]} "
-            f"and {dr.shape[0]}"
-        )
-    b = as_positive_scalar(wheel_base, "wheel_base")
-    kl = as_nonnegative_scalar(k_left, "k_left")
-    kr = as_nonnegative_scalar(k_right, "k_right")
+    dl, dr = as_wheel_log(d_left, d_right)
+    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
     pose = as_pose(pose0, "pose0")
     cov = as_cov(cov0, "cov0")
     poses = [pose]

@@ -45,6 +45,7 @@ from odokit._validation import (
     as_nonnegative_scalar,
     as_pose,
     as_positive_scalar,
+    as_wheel_log,
 )
 from odokit.covariance import _sym
 from odokit.covariance.chong_kleeman import input_covariance_body, wheel_densities
@@ -113,13 +114,7 @@ class Trajectory:
         speed: float | None = None,
     ) -> Trajectory:
         """From per-sample wheel distances; durations from ``dt`` or a constant ``speed``."""
-        dl = as_finite(d_left, "d_left", ndim=1)
-        dr = as_finite(d_right, "d_right", ndim=1)
-        if dl.shape != dr.shape:
-            raise OdokitInputError(
-                f"Expected `d_left` and `d_right` to have the same length, got {dl.shape[0]} "
-                f"and {dr.shape[0]}"
-            )
+        dl, dr = as_wheel_log(d_left, d_right)
         b = as_positive_scalar(wheel_base, "wheel_base")
         ds, dth = 0.5 * (dl + dr), (dr - dl) / b
         p = _integrate(dl, dr, b, as_pose(pose0))
