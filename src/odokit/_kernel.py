@@ -189,6 +189,8 @@ def _history(dl, dr, b, kl, kr, poses, p0, nt, table, parity, cterms, mexp, sinc
         poses[i + 1, 0] = px
         poses[i + 1, 1] = py
         poses[i + 1, 2] = pt
+        # This loop repeats _arc_moments and _step by hand: calling them here (even with
+        # inline="always") measured 135 ms against 96 ms for 10^6 samples.
         if abs(a) < 1.0:
             # Horner in a^2 for all 14 moments at once (table is (terms, 14)): the inner
             # loop is independent work, so the 14 dependent chains run side by side.
