@@ -225,12 +225,28 @@ def test_plot_command(
     assert "pass --force" in capsys.readouterr().err
 
 
-def test_robot_file_for_predict_and_calibrate(tmp_path: Path, robot_file: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_robot_file_for_predict_and_calibrate(
+    tmp_path: Path, robot_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["predict", "--robot", str(robot_file), "--move", "3,1", "--json"]) == 0
     a = json.loads(capsys.readouterr().out)
-    assert main(["predict", "--wheel-base", "0.3", "--k-left", "0.002", "--k-right", "0.003",
-                 "--move", "3,1", "--json"]) == 0
+    assert (
+        main(
+            [
+                "predict",
+                "--wheel-base",
+                "0.3",
+                "--k-left",
+                "0.002",
+                "--k-right",
+                "0.003",
+                "--move",
+                "3,1",
+                "--json",
+            ]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out) == a
     assert main(["predict", "--move", "3,1"]) == 2
     assert "give --wheel-base B or --robot FILE" in capsys.readouterr().err

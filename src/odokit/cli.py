@@ -210,11 +210,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_motion_args(p)
     p.add_argument(
         "--model",
-        choices=["first-order", "classical", "kelly"],
+        choices=["first-order", "classical", "kelly", "exact"],
         default="first-order",
         help="first-order: Chong & Kleeman's wheel-noise model (default); classical: "
         "rotation then translation with uncorrelated errors; kelly: Kelly's general "
-        "solution with the sources below",
+        "solution with the sources below; exact: the wheel-noise model's exact mean and "
+        "covariance (no linearization)",
     )
     _add_kelly_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -495,6 +496,20 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         names = ", ".join("--" + f.replace("_", "-") for f in kelly_flags)
         raise CliError(f"{names}: needs --model kelly")
     moves = np.array(args.move)
+    if args.model == "exact":
+        from odokit.covariance.exact import exact_moments
+
+        ex = exact_moments(
+            moves[:, 0],
+            moves[:, 1],
+            args.wheel_base,
+            args.k_left,
+            args.k_right,
+            pose0=args.pose0,
+            cov0=_cov0(args),
+        )
+        _print_prediction(args, ex.mean, ex.cov)
+        return 0
     if args.model == "kelly":
         r = _kelly_predict(args)
         _print_prediction(args, r.pose, r.cov)
