@@ -10,4 +10,5 @@ nav:
   - Covariance for filters and factor graphs: filters.md
   - Kelly's general solution: kelly.md
   - Monte Carlo: montecarlo.md
+  - When is first order enough?: first_order.md
   - "Chong & Kleeman tables reproduced": reproduce/chong_kleeman_1997.md
