@@ -146,10 +146,12 @@ def test_ros_round_trip(
         )
         from rosbags.highlevel import AnyReader
 
-        poses, covs = [], []
+        poses, covs, twists, tcovs = [], [], [], []
         with AnyReader([out]) as reader:
             for conn, _, raw in reader.messages():
                 m = reader.deserialize(raw, conn.msgtype)
+                twists.append([m.twist.twist.linear.x, m.twist.twist.angular.z])
+                tcovs.append(np.asarray(m.twist.covariance).reshape(6, 6))
                 q = m.pose.pose.orientation
                 poses.append(
                     [m.pose.pose.position.x, m.pose.pose.position.y, 2 * np.arctan2(q.z, q.w)]
@@ -162,6 +164,17 @@ def test_ros_round_trip(
         c = np.array(covs)[:, [0, 1, 5]][:, :, [0, 1, 5]]
         np.testing.assert_allclose(c, ref.covs, rtol=1e-12, atol=1e-20)
         assert np.all(np.array(covs)[:, 2, 2] == 1e6)
+        # the twist: as the online estimator gives it over each interval
+        from odokit.online import OdometryEstimator
+
+        est = OdometryEstimator(ROBOT, NOISE)
+        assert tcovs[0][0, 0] == -1.0
+        for k in range(1, 6):
+            est.update_distances(
+                0.05, (left[k] - left[k - 1]) * 0.05, (right[k] - right[k - 1]) * 0.051
+            )
+            np.testing.assert_allclose(twists[k], est.twist, rtol=1e-6)
+            np.testing.assert_allclose(tcovs[k][np.ix_([0, 5], [0, 5])], est.twist_cov, rtol=1e-6)
     capsys.readouterr()
 
 

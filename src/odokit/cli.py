@@ -1122,7 +1122,26 @@ def _cmd_ros_odometry(args: argparse.Namespace) -> int:
     dl = np.diff(log.left) * robot.left_diameter / 2
     dr = np.diff(log.right) * robot.right_diameter / 2
     r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
-    write_odometry(out, log.t, r.poses, r.covs, topic=args.odom_topic, force=args.force)
+    dt = np.diff(log.t)
+    if np.any(dt <= 0):
+        raise CliError(f"{args.input}: JointState stamps must increase strictly")
+    from odokit.online import twist
+
+    twists = np.full((log.t.size, 2), np.nan)
+    tc = np.zeros((log.t.size, 2, 2))
+    twists[1:], tc[1:] = twist(
+        dl, dr, dt, robot.wheel_base, noise.k_left**2 * np.abs(dl), noise.k_right**2 * np.abs(dr)
+    )
+    write_odometry(
+        out,
+        log.t,
+        r.poses,
+        r.covs,
+        topic=args.odom_topic,
+        force=args.force,
+        twists=twists,
+        twist_covs=tc,
+    )
     print(f"wrote {log.t.shape[0]} nav_msgs/Odometry messages to {out}")
     return 0
 

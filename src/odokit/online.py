@@ -38,7 +38,30 @@ from odokit.errors import OdokitInputError
 from odokit.kinematics import arc_input_jacobians, arc_step
 from odokit.robot import DiffDrive, WheelNoise
 
-__all__ = ["OdometryEstimator"]
+__all__ = ["OdometryEstimator", "twist"]
+
+
+def twist(
+    d_left: FloatArray,
+    d_right: FloatArray,
+    dt: FloatArray,
+    wheel_base: float,
+    var_left: FloatArray,
+    var_right: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """``[v, omega]`` (..., 2) over intervals ``dt`` and their covariance (..., 2, 2).
+
+    ``var_left``, ``var_right``: the wheel distance errors' variances over each interval.
+    ``Cov = J diag(var_L, var_R) J^T / dt^2`` with ``J = [[1/2, 1/2], [-1/B, 1/B]]``.
+    """
+    b = wheel_base
+    out = np.stack((0.5 * (d_left + d_right) / dt, (d_right - d_left) / (b * dt)), axis=-1)
+    dt2 = np.asarray(dt, dtype=float) ** 2
+    cov = np.empty((*np.shape(out)[:-1], 2, 2))
+    cov[..., 0, 0] = 0.25 * (var_left + var_right) / dt2
+    cov[..., 0, 1] = cov[..., 1, 0] = 0.5 * (var_right - var_left) / b / dt2
+    cov[..., 1, 1] = (var_left + var_right) / (b * b) / dt2
+    return out, cov
 
 
 class OdometryEstimator:
@@ -224,6 +247,6 @@ class OdometryEstimator:
             var = var + 2.0 * self._r
         self._acc = 0.5 * (new + new.T)
         self._pose = p1
-        jac = np.array([[0.5, 0.5], [-1.0 / b, 1.0 / b]])
-        self._twist = np.array([ds / dt, dth / dt])
-        self._twist_cov = (jac * var) @ jac.T / (dt * dt)
+        self._twist, self._twist_cov = twist(
+            np.array(dl), np.array(dr), np.array(dt), b, np.array(var[0]), np.array(var[1])
+        )

@@ -5,7 +5,8 @@ configurable) times the wheel radii give the wheel distances. Out: ``nav_msgs/Od
 whose ``pose.covariance`` (6 x 6, row-major over x, y, z, roll, pitch, yaw) carries the
 propagated covariance: x, y, yaw and their correlations from odokit, the unobserved z,
 roll, pitch set to ``unobserved_variance`` (1e6 by default, as drivers' configurations
-do), ``twist.covariance[0] = -1`` (no twist estimate here). A path ending in ``.bag`` is
+do), and the twist over each interval with its covariance
+(:class:`odokit.online.OdometryEstimator`'s model). A path ending in ``.bag`` is
 written as ROS 1, anything else as a ROS 2 bag folder.
 """
 
@@ -118,8 +119,15 @@ def write_odometry(
     child_frame_id: str = "base_link",
     unobserved_variance: float = 1e6,
     force: bool = False,
+    twists: FloatArray | None = None,
+    twist_covs: FloatArray | None = None,
 ) -> Path:
-    """A bag of ``nav_msgs/Odometry``, one message per pose."""
+    """A bag of ``nav_msgs/Odometry``, one message per pose.
+
+    ``twists`` (N, 2) ``[v, omega]`` in the body frame and ``twist_covs`` (N, 2, 2) fill
+    the twist; where a row is NaN (the first message, before any interval) the twist
+    covariance is marked unknown (``covariance[0] = -1``).
+    """
     p = Path(path)
     if p.exists() and not force:
         raise OdokitInputError(f"{p} exists; pass --force to overwrite it")
@@ -147,12 +155,20 @@ def write_odometry(
                 ),
                 covariance=c.ravel(),
             )
-            tw_cov = np.zeros(36)
-            tw_cov[0] = -1.0
-            zero3 = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+            vec = T["geometry_msgs/msg/Vector3"]
+            tw = np.zeros((6, 6))
+            v = w = 0.0
+            if twists is None or twist_covs is None or not np.all(np.isfinite(twists[k])):
+                tw[0, 0] = -1.0
+            else:
+                v, w = float(twists[k, 0]), float(twists[k, 1])
+                tw[1, 1] = tw[2, 2] = tw[3, 3] = tw[4, 4] = unobserved_variance
+                tw[np.ix_([0, 5], [0, 5])] = twist_covs[k]
             twist = T["geometry_msgs/msg/TwistWithCovariance"](
-                twist=T["geometry_msgs/msg/Twist"](linear=zero3, angular=zero3),
-                covariance=tw_cov,
+                twist=T["geometry_msgs/msg/Twist"](
+                    linear=vec(x=v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=w)
+                ),
+                covariance=tw.ravel(),
             )
             header = _header(store, float(t[k]), frame_id, ros1)
             msg = T[odom_type](header=header, child_frame_id=child_frame_id, pose=pose, twist=twist)
