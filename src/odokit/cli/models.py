@@ -203,17 +203,27 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             raise CliError(f"{p} exists; pass --force to overwrite it")
     if out.exists() and not out.is_dir():
         raise CliError(f"--out {out} exists and is not a folder")
-    tty = sys.stderr.isatty()
+    from tqdm import tqdm
+
+    # one step per setting (7 tables x 3 columns), shown on a terminal only
+    bar = tqdm(
+        total=21, unit="setting", desc="reproduce", disable=not sys.stderr.isatty(), leave=False
+    )
 
     def note(msg: str) -> None:
-        if tty:
-            print(f"\r{msg:<40}", end="", file=sys.stderr, flush=True)
+        bar.set_postfix_str(msg)
+        bar.update(1)
 
-    rows, summary = reproduce_chong_kleeman(
-        runs=runs, partitions=partitions, seed=args.seed, workers=args.workers, progress=note
-    )
-    if tty:
-        print(file=sys.stderr)
+    try:
+        rows, summary = reproduce_chong_kleeman(
+            runs=runs,
+            partitions=partitions,
+            seed=args.seed,
+            workers=args.workers,
+            progress=note,
+        )
+    finally:
+        bar.close()
     out.mkdir(parents=True, exist_ok=True)
     md_path.write_text(to_markdown(rows, summary))
     csv_path.write_text(to_csv(rows))
