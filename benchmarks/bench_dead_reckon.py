@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
-import time
+from functools import partial
 
 import numpy as np
+from _timing import gentle_log, median_time
 
 from odokit import dead_reckon
 
@@ -49,15 +49,6 @@ def baseline_loop(dl: np.ndarray, dr: np.ndarray, b: float, kl: float, kr: float
     return p
 
 
-def median_time(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=1_000_000)
@@ -65,18 +56,14 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    rng = np.random.default_rng(0)
     n = a.samples
-    # a robot at ~0.5 m/s sampled at 20 Hz, turning gently: 2.5 cm per sample
-    ds = 0.025 + 0.005 * rng.standard_normal(n)
-    dth = 0.02 * rng.standard_normal(n)
     b = 0.3
-    dl, dr = ds - dth * b / 2, ds + dth * b / 2
+    dl, dr = gentle_log(n, b)
     times = {}
     for engine in ("numpy", "numba"):
         dead_reckon(dl[:1000], dr[:1000], b, 0.01, 0.012, engine=engine)  # warm-up
         times[engine] = median_time(
-            lambda e=engine: dead_reckon(dl, dr, b, 0.01, 0.012, engine=e), a.repeat
+            partial(dead_reckon, dl, dr, b, 0.01, 0.012, engine=engine), a.repeat
         )
     t_ours = times["numba"]
     m = a.baseline_samples

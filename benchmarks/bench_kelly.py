@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
+from functools import partial
 
 import numpy as np
+from _timing import gentle_log, median_time
 
 from odokit.covariance.kelly import EncoderNoise, GyroNoise, Trajectory, WheelRandomWalk, propagate
 
@@ -38,22 +39,14 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    rng = np.random.default_rng(0)
     n = a.samples
-    ds = 0.025 + 0.005 * rng.standard_normal(n)
-    dth = 0.02 * rng.standard_normal(n)
     b = 0.3
-    traj = Trajectory.from_wheels(ds - dth * b / 2, ds + dth * b / 2, b, speed=0.5)
+    traj = Trajectory.from_wheels(*gentle_log(n, b), b, speed=0.5)
     model = WheelRandomWalk(0.01, 0.012) + EncoderNoise(1e-4) + GyroNoise(1e-6)
     med = {}
     for engine in ("numba", "numpy"):
         propagate(traj, model, engine=engine)  # warm-up (compile or load)
-        times = []
-        for _ in range(a.repeat):
-            t = time.perf_counter()
-            propagate(traj, model, engine=engine)
-            times.append(time.perf_counter() - t)
-        med[engine] = statistics.median(times)
+        med[engine] = median_time(partial(propagate, traj, model, engine=engine), a.repeat)
     ours = med["numba"]
     inc = np.sum([s.increments(traj) for s in model.sources], axis=0)
     t = time.perf_counter()

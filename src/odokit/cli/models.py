@@ -35,35 +35,20 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     if args.model != "kelly" and kelly_flags:
         names = ", ".join("--" + f.replace("_", "-") for f in kelly_flags)
         raise CliError(f"{names}: needs --model kelly")
-    moves = np.array(args.move)
-    if args.model == "exact":
-        from odokit.covariance.exact import exact_moments
-
-        ex = exact_moments(
-            moves[:, 0],
-            moves[:, 1],
-            args.wheel_base,
-            args.k_left,
-            args.k_right,
-            pose0=args.pose0,
-            cov0=_cov0(args),
-        )
-        _print_prediction(args, ex.mean, ex.cov)
-        return 0
     if args.model == "kelly":
         r = _kelly_predict(args)
         _print_prediction(args, r.pose, r.cov)
         return 0
+    moves = np.array(args.move)
+    wheel_args = (moves[:, 0], moves[:, 1], args.wheel_base, args.k_left, args.k_right)
+    if args.model == "exact":
+        from odokit.covariance.exact import exact_moments
+
+        ex = exact_moments(*wheel_args, pose0=args.pose0, cov0=_cov0(args))
+        _print_prediction(args, ex.mean, ex.cov)
+        return 0
     fn = dead_reckon if args.model == "first-order" else classical_predict
-    r = fn(
-        moves[:, 0],
-        moves[:, 1],
-        args.wheel_base,
-        args.k_left,
-        args.k_right,
-        pose0=args.pose0,
-        cov0=_cov0(args),
-    )
+    r = fn(*wheel_args, pose0=args.pose0, cov0=_cov0(args))
     _print_prediction(args, r.pose, r.cov)
     return 0
 
