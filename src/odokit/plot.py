@@ -7,7 +7,6 @@ chi-square quantile ``-2 ln 0.05 = 5.991`` (2 dof); its semi-axes are
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -15,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from odokit.errors import OdokitInputError
+from odokit.sizing import CHI2_2DOF_95
 
 __all__ = [
     "ellipse_points",
@@ -25,8 +25,6 @@ __all__ = [
     "plot_trajectories",
     "plot_umbmark",
 ]
-
-CHI2_2DOF_95 = -2.0 * math.log(0.05)
 
 
 def _pyplot() -> Any:
