@@ -15,7 +15,7 @@ from functools import partial
 import numpy as np
 from _timing import gentle_log, median_time
 
-from odokit.covariance.kelly import EncoderNoise, GyroNoise, Trajectory, WheelRandomWalk, propagate
+from odokit.core.kelly import EncoderNoise, GyroNoise, Trajectory, WheelNoise, propagate
 
 
 def loop(traj: Trajectory, inc: np.ndarray, m: int) -> np.ndarray:
@@ -42,7 +42,7 @@ def main() -> None:
     n = a.samples
     b = 0.3
     traj = Trajectory.from_wheels(*gentle_log(n, b), b, speed=0.5)
-    model = WheelRandomWalk(0.01, 0.012) + EncoderNoise(1e-4) + GyroNoise(1e-6)
+    model = WheelNoise(0.01, 0.012) + EncoderNoise(1e-4) + GyroNoise(1e-6)
     med = {}
     for engine in ("numba", "numpy"):
         propagate(traj, model, engine=engine)  # warm-up (compile or load)

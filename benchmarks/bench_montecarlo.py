@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from odokit.montecarlo import simulate
+from odokit.core.montecarlo import simulate
 
 
 def floor_seconds(n_partitions_total: int, block: int = 1_000_000) -> float:

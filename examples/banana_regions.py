@@ -4,8 +4,8 @@ On Chong & Kleeman's Table 7 path (L = 15 m, R = 10 m, B = 0.4 m) with k_L = k_R
 each k: 20,000 simulated runs (seeded), and the share of their end positions inside
 
 * the first-order Cartesian 95 % ellipse (Chong & Kleeman's covariance, noise-free mean),
-* the exact-moment Cartesian 95 % ellipse (odokit.covariance.exact),
-* the 95 % banana region (odokit.covariance.banana, matched to the exact moments).
+* the exact-moment Cartesian 95 % ellipse (odokit.core.exact),
+* the 95 % banana region (odokit.core.banana, matched to the exact moments).
 
 Prints the table of docs/first_order.md and draws docs/figures/banana.png.
 
@@ -19,9 +19,9 @@ import sys
 import numpy as np
 
 from odokit import dead_reckon
-from odokit.covariance.banana import fit_banana
-from odokit.covariance.exact import exact_moments
-from odokit.montecarlo import simulate
+from odokit.core.banana import fit_banana
+from odokit.core.exact import exact_moments
+from odokit.core.montecarlo import simulate
 
 CHI2_2_95 = -2.0 * np.log(0.05)
 
@@ -53,10 +53,10 @@ def main(out: str | None = None) -> None:
         if k == 0.05:
             keep = (sim, fo, ex, ban)
     if out and keep is not None:
-        from odokit.plot import _pyplot, ellipse_points
+        from odokit.plot import ellipse_points, pyplot
 
         sim, fo, ex, ban = keep
-        plt = _pyplot()
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(7, 6))
         s = sim.samples[:4000]
         ax.plot(s[:, 0], s[:, 1], ".", color="0.6", ms=2, label="simulated end points")

@@ -15,10 +15,10 @@ import sys
 import numpy as np
 
 from odokit import dead_reckon
-from odokit.calibration.real_robot import run_study
 from odokit.calibration.umbmark import endpoint_errors
 from odokit.io.optiodom import bundled_set_dirs, read_set
-from odokit.plot import _pyplot, plot_endpoint_errors
+from odokit.plot import plot_endpoint_errors, pyplot
+from odokit.studies.real_robot import run_study
 
 
 def main(out: str = "fig4_noise.png") -> None:
@@ -26,7 +26,7 @@ def main(out: str = "fig4_noise.png") -> None:
     robot, k = study.trajectory.robot, study.noise
     print(f"k_left = {k.k_left:.2e} m^1/2, 95% CI [{k.k_left_ci[0]:.2e}, {k.k_left_ci[1]:.2e}]")
     print(f"k_right = {k.k_right:.2e} m^1/2, 95% CI [{k.k_right_ci[0]:.2e}, {k.k_right_ci[1]:.2e}]")
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 2, figsize=(10, 9))
     s = read_set(bundled_set_dirs("square")[0])  # one set: same path, one systematic offset
     for row, sense in zip(axes, ("cw", "ccw"), strict=True):

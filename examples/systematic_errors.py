@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from odokit import dead_reckon
-from odokit.covariance.kelly import Trajectory
-from odokit.systematic import SystematicErrors, pose_error
+from odokit.core.kelly import Trajectory
+from odokit.core.systematic import SystematicErrors, pose_error
 
 B = 0.4  # wheel base, m
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from odokit import arc_covariance, spot_turn_covariance, straight_line_covariance
-from odokit.covariance import eq25_printed
+from odokit.core.chong_kleeman import eq25_printed
 from references import eq25_mp, kelly_fine_step, line_mp, relerr
 
 KL, KR = 0.003, 0.002

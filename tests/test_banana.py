@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from odokit import OdokitInputError, dead_reckon
-from odokit.covariance.banana import fit_banana
-from odokit.covariance.exact import exact_moments
-from odokit.montecarlo import simulate
+from odokit.core.banana import fit_banana
+from odokit.core.exact import exact_moments
+from odokit.core.montecarlo import simulate
 
 CHI2_2_95 = -2.0 * np.log(0.05)
 MOVES = ([15.0], [10.0])

@@ -8,8 +8,8 @@ import pytest
 from odokit import DiffDrive, OdokitInputError, dead_reckon, integrate
 from odokit.calibration.noise import fit_noise, group_from_runs
 from odokit.calibration.trajectory import calibrate_trajectory
+from odokit.core.montecarlo import simulate
 from odokit.io.optiodom import OptiOdomRun
-from odokit.montecarlo import simulate
 
 NOMINAL = DiffDrive(0.2, 0.084, 0.084, 2796.8)
 TRUE = DiffDrive(0.2031, 0.0843, 0.0836, 2796.8)
@@ -90,7 +90,7 @@ def test_noise_fit_needs_repeats() -> None:
 
 def test_real_robot_study() -> None:
     """README figures: the bundled real runs (calibrate on squares, validate elsewhere)."""
-    from odokit.calibration.real_robot import run_study
+    from odokit.studies.real_robot import run_study
 
     s = run_study()
     assert s.calibration_runs == 16 and s.heldout_runs == 46

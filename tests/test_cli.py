@@ -143,7 +143,7 @@ def test_console_script_exit_status() -> None:
 
 
 def test_simulate_json_matches_library(capsys: pytest.CaptureFixture[str]) -> None:
-    from odokit.montecarlo import simulate
+    from odokit.core.montecarlo import simulate
 
     code, out, err = run(
         capsys,
@@ -246,7 +246,7 @@ def test_predict_kelly_wheel_only_equals_first_order(capsys: pytest.CaptureFixtu
 
 
 def test_predict_kelly_sources(capsys: pytest.CaptureFixture[str]) -> None:
-    from odokit.covariance.kelly import (
+    from odokit.core.kelly import (
         EncoderNoise,
         GyroNoise,
         Trajectory,
@@ -324,8 +324,8 @@ def test_predict_kelly_bad_input(
 
 
 def test_systematic_json(capsys: pytest.CaptureFixture[str]) -> None:
-    from odokit.covariance.kelly import Trajectory
-    from odokit.systematic import SystematicErrors, pose_error
+    from odokit.core.kelly import Trajectory
+    from odokit.core.systematic import SystematicErrors, pose_error
 
     code, out, _ = run(
         capsys,

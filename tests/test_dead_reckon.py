@@ -7,8 +7,8 @@ import importlib.util
 import numpy as np
 import pytest
 
-from odokit import arc_covariance, dead_reckon, integrate, propagate
-from odokit.dead_reckoning import _BLOCK
+from odokit import arc_covariance, dead_reckon, integrate, propagate_arc
+from odokit.core.engine import _BLOCK
 from references import relerr
 
 
@@ -80,7 +80,7 @@ def test_matches_propagate_step_by_step(n: int, engine: str) -> None:
     if n < 50:  # and the public one-step function agrees
         p, c = pose0, cov0
         for i in range(n):
-            p, c = propagate(p, c, dl[i], dr[i], 0.3, 0.01, 0.02)
+            p, c = propagate_arc(p, c, dl[i], dr[i], 0.3, 0.01, 0.02)
         assert relerr(r.cov, c) < 1e-13
 
 

@@ -165,7 +165,7 @@ def test_ros_round_trip(
         np.testing.assert_allclose(c, ref.covs, rtol=1e-12, atol=1e-20)
         assert np.all(np.array(covs)[:, 2, 2] == 1e6)
         # the twist: as the online estimator gives it over each interval
-        from odokit.online import OdometryEstimator
+        from odokit.core.online import OdometryEstimator
 
         est = OdometryEstimator(ROBOT, NOISE)
         assert tcovs[0][0, 0] == -1.0

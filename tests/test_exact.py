@@ -10,8 +10,8 @@ import pytest
 
 from odokit import OdokitInputError, dead_reckon
 from odokit.cli import main
-from odokit.covariance.exact import exact_moments
-from odokit.montecarlo import simulate
+from odokit.core.exact import exact_moments
+from odokit.core.montecarlo import simulate
 from references import relerr
 
 B = 0.4

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from odokit import arc_jacobians, arc_step
-from odokit.covariance.classical import classical_jacobians
+from odokit.core.classical import classical_jacobians
 
 
 def fd(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -42,7 +42,7 @@ def test_arc_jacobians(dl: float, dr: float) -> None:
 
 @pytest.mark.parametrize(("d", "a"), [(1.0, 0.0), (2.0, 0.4), (-1.5, -2.0), (0.0, 1.0)])
 def test_classical_jacobians(d: float, a: float) -> None:
-    from odokit.covariance.classical import classical_step
+    from odokit.core.classical import classical_step
 
     pose = np.array([0.2, 0.1, -0.6])
     j_pose, j_input = classical_jacobians(pose, d, a)

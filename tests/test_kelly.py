@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from odokit import OdokitInputError, dead_reckon
-from odokit.covariance.kelly import (
+from odokit.core.kelly import (
     CorrelatedEncoderGyro,
     EncoderNoise,
     ErrorModel,
@@ -16,7 +16,7 @@ from odokit.covariance.kelly import (
     InputDensity,
     Quantization,
     Trajectory,
-    WheelRandomWalk,
+    WheelNoise,
     initial_response,
     input_response,
     input_transition_matrix,
@@ -34,14 +34,14 @@ COV0 = np.diag([1e-4, 2e-4, 3e-5])
 
 def test_wheel_source_is_chong_kleeman_exactly() -> None:
     t = Trajectory.from_wheels(DL, DR, B, (1.0, -2.0, 0.4))
-    a = propagate(t, WheelRandomWalk(0.003, 0.002), COV0)
+    a = propagate(t, WheelNoise(0.003, 0.002), COV0)
     b = dead_reckon(DL, DR, B, 0.003, 0.002, pose0=(1.0, -2.0, 0.4), cov0=COV0, engine="numpy")
     assert np.array_equal(a.covs, b.covs) and np.array_equal(a.poses, b.poses)
 
 
 def test_responses_add() -> None:
     t = Trajectory.from_wheels(DL, DR, B, speed=0.5)
-    s1, s2 = WheelRandomWalk(0.003, 0.002), GyroNoise(2e-5)
+    s1, s2 = WheelNoise(0.003, 0.002), GyroNoise(2e-5)
     total = propagate(t, s1 + s2, COV0).covs
     parts = initial_response(t, COV0) + input_response(t, s1) + input_response(t, s2)
     assert max(relerr(total[k], parts[k]) for k in range(1, t.n + 1)) < 1e-13
@@ -123,7 +123,7 @@ def test_quantization_matches_monte_carlo_and_stays_bounded() -> None:
     assert np.all(np.abs(s - model[-1]) <= 4.5 * se)
     # not a random walk: the heading variance is that of two readings' differences
     assert model[-1, 2, 2] == pytest.approx(2 * 2 * res**2 / 12 / B**2, rel=1e-9)
-    rw = propagate(t, WheelRandomWalk(np.sqrt(res**2 / 6 / 0.02), np.sqrt(res**2 / 6 / 0.02)))
+    rw = propagate(t, WheelNoise(np.sqrt(res**2 / 6 / 0.02), np.sqrt(res**2 / 6 / 0.02)))
     assert rw.cov[2, 2] > 50 * model[-1, 2, 2]
 
 
@@ -194,11 +194,7 @@ def test_bad_input(build, match: str) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_model_algebra() -> None:
-    m = (
-        WheelRandomWalk(0.001, 0.002)
-        + EncoderNoise(1e-4)
-        + (GyroNoise(1e-6) + Quantization(1e-4, 1e-4))
-    )
+    m = WheelNoise(0.001, 0.002) + EncoderNoise(1e-4) + (GyroNoise(1e-6) + Quantization(1e-4, 1e-4))
     assert isinstance(m, ErrorModel) and len(m.sources) == 4
     s = m.scaled(4.0)
     assert s.parameters()["k_left"] == pytest.approx(0.002)
@@ -209,7 +205,7 @@ def test_model_algebra() -> None:
 def test_engines_agree() -> None:
     pytest.importorskip("numba")
     t = Trajectory.from_wheels(DL, DR, B, (3.0, 1.0, -0.5), speed=0.4)
-    m = WheelRandomWalk(0.003, 0.002) + CorrelatedEncoderGyro(1e-4, 2e-5, -0.3)
+    m = WheelNoise(0.003, 0.002) + CorrelatedEncoderGyro(1e-4, 2e-5, -0.3)
     a = propagate(t, m, COV0, engine="numpy").covs
     b = propagate(t, m, COV0, engine="numba").covs
     assert max(relerr(a[k], b[k]) for k in range(t.n + 1)) < 1e-12

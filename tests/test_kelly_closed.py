@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from odokit.covariance.kelly import (
+from odokit.core.kelly import (
     CorrelatedEncoderGyro,
     EncoderNoise,
     GyroNoise,
@@ -14,7 +14,7 @@ from odokit.covariance.kelly import (
     propagate,
     propagate_direct,
 )
-from odokit.covariance.kelly_closed import (
+from odokit.core.kelly.closed_form import (
     arc_direct,
     arc_integrated,
     line_direct,

@@ -15,8 +15,8 @@ from scipy.integrate import quad
 from scipy.stats import chi2
 
 from odokit import classical_predict, dead_reckon
-from odokit.montecarlo import simulate
-from odokit.paper_tables import WHEEL_BASE, settings
+from odokit.core.montecarlo import simulate
+from odokit.studies.paper_tables import WHEEL_BASE, settings
 
 Z = 4.5
 M = 4000

@@ -6,7 +6,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from odokit.covariance._moments import MOMENT_NAMES, arc_moments, series_coefficients
+from odokit.core._moments import MOMENT_NAMES, arc_moments, series_coefficients
 
 
 def defining_integral(name: str, a: float) -> float:

@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-import odokit.montecarlo as mc
+import odokit.core.montecarlo as mc
 from odokit import OdokitInputError
-from odokit.montecarlo import SimulationError, simulate
+from odokit.core.montecarlo import SimulationError, simulate
 
 ENGINES = [
     "numpy",

@@ -10,9 +10,9 @@ import pytest
 
 from odokit import DiffDrive, OdokitInputError, WheelNoise, dead_reckon
 from odokit.cli import main
-from odokit.covariance.kelly import Quantization, Trajectory, WheelRandomWalk, propagate
-from odokit.filter import Fix, PoseEKF, run_with_fixes
-from odokit.online import OdometryEstimator
+from odokit.core.ekf import Fix, PoseEKF, run_with_fixes
+from odokit.core.kelly import Quantization, Trajectory, propagate
+from odokit.core.online import OdometryEstimator
 from references import relerr
 
 ROBOT = DiffDrive(0.2, 0.084, 0.085, 2796.8)
@@ -87,7 +87,7 @@ def test_quantization_matches_the_kelly_source() -> None:
         est.update(0.05 * i, int(cl[i]), int(cr[i]))
     dl, dr = ROBOT.wheel_distances(tl, tr)
     t = Trajectory.from_wheels(dl, dr, ROBOT.wheel_base)
-    model = WheelRandomWalk(NOISE.k_left, NOISE.k_right) + Quantization(
+    model = WheelNoise(NOISE.k_left, NOISE.k_right) + Quantization(
         ROBOT.left_distance_per_tick, ROBOT.right_distance_per_tick
     )
     assert relerr(est.cov, propagate(t, model).cov) < 1e-12
@@ -211,7 +211,7 @@ def test_filter_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_consistency_on_the_real_robot() -> None:
     """The figures of the issue note: fixes every 5 s (pose, 1 cm / 0.02 rad)."""
-    from odokit.consistency import measure
+    from odokit.studies.consistency import measure
 
     ours, const = measure(fix_every=5.0)
     assert ours.samples == const.samples == 45_360

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from odokit.paper_tables import TableCell, load_tables, theory_value
+from odokit.studies.paper_tables import TableCell, load_tables, theory_value
 
 CELLS = load_tables()
 

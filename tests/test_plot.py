@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from odokit.plot import CHI2_2DOF_95, _pyplot, ellipse_points, plot_endpoint_errors
+from odokit.plot import CHI2_2DOF_95, ellipse_points, plot_endpoint_errors, pyplot
 
 
 def test_ellipse_semi_axes_follow_the_chi_square_quantile() -> None:
@@ -21,7 +21,7 @@ def test_ellipse_semi_axes_follow_the_chi_square_quantile() -> None:
 
 
 def test_fig4_panel(tmp_path: Path) -> None:
-    plt = _pyplot()
+    plt = pyplot()
     rng = np.random.default_rng(0)
     errors = rng.normal(0, 0.01, size=(30, 3))
     fig, ax = plt.subplots()

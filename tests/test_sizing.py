@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from odokit import OdokitInputError
-from odokit.covariance.kelly import GyroNoise, Trajectory, WheelRandomWalk, propagate
-from odokit.sizing import CHI2_2DOF_95, ellipse_95_semi_major, required_scale
+from odokit.core.kelly import GyroNoise, Trajectory, WheelNoise, propagate
+from odokit.core.sizing import CHI2_2DOF_95, ellipse_95_semi_major, required_scale
 
 TRAJ = Trajectory.from_wheels(np.full(50, 0.1), np.full(50, 0.102), 0.4, speed=0.5)
-BUDGET = WheelRandomWalk(0.003, 0.002) + GyroNoise(1e-5)
+BUDGET = WheelNoise(0.003, 0.002) + GyroNoise(1e-5)
 COV0 = np.diag([1e-6, 1e-6, 1e-6])
 
 
@@ -50,6 +50,6 @@ def test_bad_requirements() -> None:
     with pytest.raises(OdokitInputError, match="initial covariance alone"):
         required_scale(TRAJ, BUDGET, cov0=np.eye(3), max_std_theta=0.1)
     with pytest.raises(OdokitInputError, match="does not affect"):
-        required_scale(TRAJ, WheelRandomWalk(0.0, 0.0), max_std_x=0.1)
+        required_scale(TRAJ, WheelNoise(0.0, 0.0), max_std_x=0.1)
     with pytest.raises(OdokitInputError, match="`max_std_x` to be > 0"):
         required_scale(TRAJ, BUDGET, max_std_x=-1.0)

@@ -6,7 +6,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from odokit._special import dsinc, sinc
+from odokit.core._special import dsinc, sinc
 
 H = [0.0, 1e-300, 1e-8, 0.3, np.nextafter(1.0, 0), 1.0, 1.7, -25.0, 1e6]
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from odokit import dead_reckon, integrate
-from odokit.covariance.kelly import Trajectory
-from odokit.systematic import SystematicErrors, pose_error, sensitivities
+from odokit.core.kelly import Trajectory
+from odokit.core.systematic import SystematicErrors, pose_error, sensitivities
 
 B = 0.4
 RNG = np.random.default_rng(3)

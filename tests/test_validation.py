@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from odokit import OdokitInputError, arc_covariance, dead_reckon, propagate
+from odokit import OdokitInputError, arc_covariance, dead_reckon, propagate_arc
 
 
 @pytest.mark.parametrize(
@@ -59,7 +59,7 @@ def test_arc_covariance_rejects_unbroadcastable() -> None:
 
 def test_propagate_rejects_bad_cov() -> None:
     with pytest.raises(OdokitInputError, match="`cov` to have shape"):
-        propagate([0, 0, 0], np.eye(4), 1.0, 1.0, 0.4)
+        propagate_arc([0, 0, 0], np.eye(4), 1.0, 1.0, 0.4)
 
 
 def test_input_not_modified() -> None:

@@ -1,4 +1,4 @@
-"""Derive the arc moments of odokit.covariance._moments with sympy and check the table.
+"""Derive the arc moments of odokit.core._moments with sympy and check the table.
 
 Run by hand when changing the moments (needs sympy, not a runtime dependency):
 
@@ -14,7 +14,7 @@ import sys
 
 import sympy as sp
 
-from odokit.covariance._moments import NUMERATORS
+from odokit.core._moments import NUMERATORS
 
 
 def main() -> int:

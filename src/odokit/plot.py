@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from odokit.core.sizing import CHI2_2DOF_95
 from odokit.errors import OdokitInputError
-from odokit.sizing import CHI2_2DOF_95
 
 __all__ = [
     "ellipse_points",
@@ -27,7 +27,7 @@ __all__ = [
 ]
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
     try:
         import matplotlib
 

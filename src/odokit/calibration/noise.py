@@ -22,7 +22,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize, minimize_scalar
 
 from odokit._validation import FloatArray
-from odokit.dead_reckoning import dead_reckon
+from odokit.core.dead_reckoning import dead_reckon
 from odokit.errors import OdokitInputError
 
 __all__ = ["CHI2_1DOF_95", "NoiseFit", "NoiseGroup", "fit_noise", "group_from_runs"]

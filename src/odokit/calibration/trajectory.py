@@ -24,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from odokit._validation import FloatArray
-from odokit.dead_reckoning import dead_reckon
+from odokit.core.dead_reckoning import dead_reckon
+from odokit.core.kinematics import integrate
+from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
-from odokit.io.optiodom import OptiOdomRun
-from odokit.kinematics import integrate
-from odokit.robot import DiffDrive
+from odokit.calibration.runs import RunWithTruth, wheel_distances
 
 __all__ = ["NAMES", "TrajectoryCalibration", "calibrate_trajectory", "window_residuals"]
 
@@ -83,7 +83,7 @@ class _Window:
     b: int
 
 
-def _windows(runs: Sequence[OptiOdomRun], window: int | None) -> list[_Window]:
+def _windows(runs: Sequence[RunWithTruth], window: int | None) -> list[_Window]:
     out = []
     for i, r in enumerate(runs):
         n = r.ticks_left.shape[0]
@@ -93,12 +93,12 @@ def _windows(runs: Sequence[OptiOdomRun], window: int | None) -> list[_Window]:
 
 
 def window_residuals(
-    runs: Sequence[OptiOdomRun], robot: DiffDrive, windows: list[_Window]
+    runs: Sequence[RunWithTruth], robot: DiffDrive, windows: list[_Window]
 ) -> FloatArray:
     """Ground truth minus odometry at each window's end, started from the ground truth."""
     odo = []
     for r in runs:
-        dl, dr = r.wheel_distances(robot)
+        dl, dr = wheel_distances(r, robot)
         odo.append(integrate(dl, dr, robot.wheel_base))
     out = np.empty((len(windows), 3))
     for k, w in enumerate(windows):
@@ -118,7 +118,7 @@ def window_residuals(
 
 
 def _whiteners(
-    runs: Sequence[OptiOdomRun],
+    runs: Sequence[RunWithTruth],
     robot: DiffDrive,
     windows: list[_Window],
     k: tuple[float, float],
@@ -129,7 +129,7 @@ def _whiteners(
     out = np.empty((len(windows), 3, 3))
     for i, w in enumerate(windows):
         r = runs[w.run]
-        dl, dr = r.wheel_distances(robot)
+        dl, dr = wheel_distances(r, robot)
         h = r.gt[w.a, 2]
         res = dead_reckon(
             dl[w.a : w.b],
@@ -148,7 +148,7 @@ def _whiteners(
 
 
 def calibrate_trajectory(
-    runs: Sequence[OptiOdomRun],
+    runs: Sequence[RunWithTruth],
     robot: DiffDrive,
     *,
     window: int | None = 40,

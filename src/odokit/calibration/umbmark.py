@@ -6,14 +6,14 @@ averaged per sense into centres of gravity (eqs. 5-6). Two systematic errors are
 to superpose: a wheel-base error (type A: every nominal 90 deg turn is off by ``alpha``)
 and unequal wheel diameters (type B: every straight leg bends by ``beta``).
 
-Conventions (odokit's, see :mod:`odokit.robot`): the square starts at the origin heading
+Conventions (odokit's, see :mod:`odokit.core.robot`): the square starts at the origin heading
 along +x; ``alpha > 0`` when the true wheel base is larger than the nominal one (the robot
 turns less than odometry believes, ``alpha = (pi/2) dB / B`` to first order); ``beta > 0``
 when the right wheel is truly larger (the legs bend left, ``beta = 2 L e / B`` for wheel
 scale errors ``+e`` right and ``-e`` left). The coefficients that map ``(alpha, beta)`` to
 the four centre-of-gravity coordinates are not copied from the paper, whose signs depend
 on its start corner and turning order: they are the first-order sensitivities of the
-nominal squares computed by :mod:`odokit.systematic`, so eqs. 7-8 become a least-squares
+nominal squares computed by :mod:`odokit.core.systematic`, so eqs. 7-8 become a least-squares
 solve of four equations in two unknowns (for the ideal square it reduces to the paper's
 averages, ``|x|, |y| = 2 L alpha, 2 L beta`` combinations).
 
@@ -38,12 +38,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from odokit._validation import FloatArray
-from odokit.covariance.kelly import Trajectory
+from odokit.core.kelly import Trajectory
+from odokit.core.kinematics import integrate
+from odokit.core.robot import DiffDrive
+from odokit.core.systematic import sensitivities
 from odokit.errors import OdokitInputError
-from odokit.io.optiodom import OptiOdomRun
-from odokit.kinematics import integrate
-from odokit.robot import DiffDrive
-from odokit.systematic import sensitivities
+from odokit.calibration.runs import RunWithTruth, wheel_distances
 
 __all__ = ["UMBmarkResult", "endpoint_errors", "square_moves", "umbmark", "umbmark_from_errors"]
 
@@ -87,11 +87,11 @@ def square_moves(side: float, wheel_base: float, sense: str, n: int = 20) -> Flo
     return np.array(([*leg, (-q, q)]) * 4)
 
 
-def endpoint_errors(runs: Sequence[OptiOdomRun], robot: DiffDrive) -> FloatArray:
+def endpoint_errors(runs: Sequence[RunWithTruth], robot: DiffDrive) -> FloatArray:
     """``(true end) - (odometry end)`` of each run, shape (n, 3)."""
     out = np.empty((len(runs), 3))
     for i, run in enumerate(runs):
-        dl, dr = run.wheel_distances(robot)
+        dl, dr = wheel_distances(run, robot)
         out[i] = run.gt[-1] - integrate(dl, dr, robot.wheel_base)[-1]
     return out
 
@@ -146,7 +146,7 @@ def umbmark_from_errors(
 
 
 def umbmark(
-    runs: Sequence[OptiOdomRun], robot: DiffDrive, side: float | None = None
+    runs: Sequence[RunWithTruth], robot: DiffDrive, side: float | None = None
 ) -> UMBmarkResult:
     """UMBmark from square runs with ground truth; the sense of each run from its turn.
 
@@ -154,12 +154,12 @@ def umbmark(
     """
     if not runs:
         raise OdokitInputError("UMBmark needs square runs, got none")
-    cw = [r for r in runs if r.sense == "cw"]
-    ccw = [r for r in runs if r.sense == "ccw"]
+    cw = [r for r in runs if r.gt[-1, 2] <= 0]  # clockwise: the total turn is negative
+    ccw = [r for r in runs if r.gt[-1, 2] > 0]
     if side is None:
         lengths = []
         for r in runs:
-            dl, dr = r.wheel_distances(robot)
+            dl, dr = wheel_distances(r, robot)
             lengths.append(float(np.sum(np.abs(dl + dr)) / 2))
         side = float(np.mean(lengths)) / 4
     res = umbmark_from_errors(endpoint_errors(cw, robot), endpoint_errors(ccw, robot), robot, side)

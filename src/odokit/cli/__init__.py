@@ -41,8 +41,8 @@ from odokit.cli.models import (
     _cmd_systematic,
     _cmd_tables,
 )
+from odokit.core.montecarlo import SimulationError
 from odokit.errors import OdokitInputError
-from odokit.montecarlo import SimulationError
 
 __all__ = ["build_parser", "main"]
 

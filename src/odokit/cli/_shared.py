@@ -154,11 +154,11 @@ def _add_kelly_args(p: argparse.ArgumentParser, heading: bool = True) -> None:
 
 
 def _kelly_model(args: argparse.Namespace) -> object:
-    from odokit.covariance.kelly import EncoderNoise, ErrorModel, GyroNoise, WheelRandomWalk
+    from odokit.core.kelly import EncoderNoise, ErrorModel, GyroNoise, WheelNoise
 
     sources: list[object] = []
     if args.k_left or args.k_right:
-        sources.append(WheelRandomWalk(args.k_left, args.k_right))
+        sources.append(WheelNoise(args.k_left, args.k_right))
     if args.encoder_alpha:
         sources.append(EncoderNoise(args.encoder_alpha))
     if args.gyro_density:
@@ -167,7 +167,7 @@ def _kelly_model(args: argparse.Namespace) -> object:
 
 
 def _trajectory(args: argparse.Namespace) -> object:
-    from odokit.covariance.kelly import Trajectory
+    from odokit.core.kelly import Trajectory
 
     moves = np.array(args.move)
     timed = (

@@ -17,8 +17,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     from odokit.calibration.noise import fit_noise, group_from_runs
     from odokit.calibration.trajectory import calibrate_trajectory
     from odokit.calibration.umbmark import endpoint_errors, umbmark
+    from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import read_run_csv, read_set
-    from odokit.robot import DiffDrive
 
     if args.write_robot and Path(args.write_robot).exists() and not args.force:
         raise CliError(f"{args.write_robot} exists; pass --force to overwrite it")
@@ -68,8 +68,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
                     )
         res = fit_noise(ng, gt_sigma=(1e-3, 1e-3, 2e-3)).as_dict()
     if args.write_robot:
+        from odokit.core.error_model import WheelNoise
         from odokit.io.robot_file import write_robot
-        from odokit.robot import WheelNoise
 
         if args.method == "noise":
             write_robot(
@@ -102,7 +102,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 def _cmd_dead_reckon(args: argparse.Namespace) -> int:
     import os
 
-    from odokit.dead_reckoning import dead_reckon
+    from odokit.core.dead_reckoning import dead_reckon
     from odokit.io.logs import LogColumns, TrajectoryWriter, iter_log_chunks
     from odokit.io.robot_file import read_robot
 
@@ -155,7 +155,7 @@ def _cmd_dead_reckon(args: argparse.Namespace) -> int:
 
 
 def _cmd_ros_odometry(args: argparse.Namespace) -> int:
-    from odokit.dead_reckoning import dead_reckon
+    from odokit.core.dead_reckoning import dead_reckon
     from odokit.io.robot_file import read_robot
     from odokit.io.rosbag import read_joint_states, write_odometry
 
@@ -171,7 +171,7 @@ def _cmd_ros_odometry(args: argparse.Namespace) -> int:
     dt = np.diff(log.t)
     if np.any(dt <= 0):
         raise CliError(f"{args.input}: JointState stamps must increase strictly")
-    from odokit.online import twist
+    from odokit.core.online import twist
 
     twists = np.full((log.t.size, 2), np.nan)
     tc = np.zeros((log.t.size, 2, 2))
@@ -195,7 +195,7 @@ def _cmd_ros_odometry(args: argparse.Namespace) -> int:
 def _read_fixes(path: str) -> list[object]:
     import csv
 
-    from odokit.filter import Fix
+    from odokit.core.ekf import Fix
 
     p = Path(path)
     try:
@@ -221,10 +221,10 @@ def _read_fixes(path: str) -> list[object]:
 def _cmd_filter(args: argparse.Namespace) -> int:
     import csv
 
-    from odokit.consistency import CHI2_3DOF_95
-    from odokit.filter import PoseEKF
+    from odokit.core.ekf import PoseEKF
     from odokit.io.logs import TrajectoryWriter
     from odokit.io.robot_file import read_robot
+    from odokit.studies.consistency import CHI2_3DOF_95
 
     rf = read_robot(args.robot)
     fixes = sorted(_read_fixes(args.fixes), key=lambda f: f.t)  # type: ignore[attr-defined]
@@ -279,10 +279,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.exists() and not args.force:
         raise CliError(f"{out} exists; pass --force to overwrite it")
-    plt = P._pyplot()
+    plt = P.pyplot()
     fig, ax = plt.subplots(figsize=(7, 5.5))
     if args.kind in ("path", "covariance"):
-        from odokit.dead_reckoning import dead_reckon
+        from odokit.core.dead_reckoning import dead_reckon
         from odokit.io.logs import iter_log_chunks
         from odokit.io.robot_file import read_robot
 
@@ -302,8 +302,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     elif args.kind in ("umbmark", "trajectories"):
         from odokit.calibration.trajectory import calibrate_trajectory
         from odokit.calibration.umbmark import endpoint_errors, umbmark
+        from odokit.core.kinematics import integrate
         from odokit.io.optiodom import read_set
-        from odokit.kinematics import integrate
 
         if not args.optiodom:
             raise CliError(f"plot {args.kind} needs --optiodom DIR [DIR ...]")
@@ -326,8 +326,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
                 paths[name] = integrate(a, b, rb.wheel_base)
             P.plot_trajectories(ax, runs[0].gt, paths)
     else:
-        from odokit.dead_reckoning import dead_reckon
-        from odokit.montecarlo import simulate
+        from odokit.core.dead_reckoning import dead_reckon
+        from odokit.core.montecarlo import simulate
 
         if not args.move or args.wheel_base is None:
             raise CliError("plot montecarlo needs --wheel-base and --move L,R")
@@ -352,7 +352,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from odokit.report import write_report
+    from odokit.studies.report import write_report
 
     tty = sys.stderr.isatty()
 

@@ -24,8 +24,8 @@ from odokit.cli._shared import (
 
 
 def _cmd_predict(args: argparse.Namespace) -> int:
-    from odokit.covariance.classical import classical_predict
-    from odokit.dead_reckoning import dead_reckon
+    from odokit.core.classical import classical_predict
+    from odokit.core.dead_reckoning import dead_reckon
 
     kelly_flags = (
         [f for f in ("encoder_alpha", "gyro_density", "compass_density") if getattr(args, f)]
@@ -42,7 +42,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     moves = np.array(args.move)
     wheel_args = (moves[:, 0], moves[:, 1], args.wheel_base, args.k_left, args.k_right)
     if args.model == "exact":
-        from odokit.covariance.exact import exact_moments
+        from odokit.core.exact import exact_moments
 
         ex = exact_moments(*wheel_args, pose0=args.pose0, cov0=_cov0(args))
         _print_prediction(args, ex.mean, ex.cov)
@@ -54,7 +54,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
 
 
 def _kelly_predict(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from odokit.covariance.kelly import propagate, propagate_direct
+    from odokit.core.kelly import propagate, propagate_direct
 
     traj = _trajectory(args)
     if (args.heading or "integrated") == "direct":
@@ -74,8 +74,8 @@ def _kelly_predict(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def _cmd_systematic(args: argparse.Namespace) -> int:
-    from odokit.covariance.kelly import Trajectory
-    from odokit.systematic import PARAMETERS, SystematicErrors, pose_error, sensitivities
+    from odokit.core.kelly import Trajectory
+    from odokit.core.systematic import PARAMETERS, SystematicErrors, pose_error, sensitivities
 
     moves = np.array(args.move)
     if args.gyro_bias and args.speed is None:
@@ -102,7 +102,7 @@ def _cmd_systematic(args: argparse.Namespace) -> int:
 
 
 def _cmd_requirement(args: argparse.Namespace) -> int:
-    from odokit.sizing import ellipse_95_semi_major, required_scale
+    from odokit.core.sizing import ellipse_95_semi_major, required_scale
 
     traj = _trajectory(args)
     r = required_scale(
@@ -133,7 +133,7 @@ def _cmd_requirement(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from odokit.montecarlo import simulate
+    from odokit.core.montecarlo import simulate
 
     moves = np.array(args.move)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
@@ -177,7 +177,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
 
-    from odokit.reproduce import reproduce_chong_kleeman, to_csv, to_markdown
+    from odokit.studies.reproduce import reproduce_chong_kleeman, to_csv, to_markdown
 
     runs = args.runs or (1000 if args.quick else 10_000)
     partitions = args.partitions or (1000 if args.quick else 10_000)
@@ -217,7 +217,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_tables(args: argparse.Namespace) -> int:
-    from odokit.paper_tables import load_tables, theory_value
+    from odokit.studies.paper_tables import load_tables, theory_value
 
     cells = load_tables()
     print("Chong & Kleeman 1997, Tables 1-7, 'Theory' columns: printed vs odokit")

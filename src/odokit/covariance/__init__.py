@@ -1,17 +1,14 @@
-"""Covariance models of odometry: Chong & Kleeman's wheel-noise model and the classical one."""
+"""Deprecated old path ``odokit.covariance`` (see :mod:`odokit._deprecated`)."""
 
-from odokit.covariance.chong_kleeman import (
-    arc_covariance,
-    eq25_printed,
-    propagate,
-    spot_turn_covariance,
-    straight_line_covariance,
+from odokit._deprecated import forward
+
+__getattr__ = forward(
+    __name__,
+    {
+        "arc_covariance": "odokit.core.chong_kleeman",
+        "eq25_printed": "odokit.core.chong_kleeman",
+        "propagate": "odokit.core.chong_kleeman:propagate_arc",
+        "spot_turn_covariance": "odokit.core.chong_kleeman",
+        "straight_line_covariance": "odokit.core.chong_kleeman",
+    },
 )
-
-__all__ = [
-    "arc_covariance",
-    "eq25_printed",
-    "propagate",
-    "spot_turn_covariance",
-    "straight_line_covariance",
-]

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from odokit._validation import FloatArray
+from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
-from odokit.robot import DiffDrive
 
 __all__ = [
     "DataFormatError",

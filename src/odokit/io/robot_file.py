@@ -21,8 +21,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from odokit.core.error_model import WheelNoise
+from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
-from odokit.robot import DiffDrive, WheelNoise
 
 __all__ = ["RobotFile", "read_robot", "write_robot"]
 

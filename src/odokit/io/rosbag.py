@@ -6,7 +6,7 @@ whose ``pose.covariance`` (6 x 6, row-major over x, y, z, roll, pitch, yaw) carr
 propagated covariance: x, y, yaw and their correlations from odokit, the unobserved z,
 roll, pitch set to ``unobserved_variance`` (1e6 by default, as drivers' configurations
 do), and the twist over each interval with its covariance
-(:class:`odokit.online.OdometryEstimator`'s model). A path ending in ``.bag`` is
+(:class:`odokit.core.online.OdometryEstimator`'s model). A path ending in ``.bag`` is
 written as ROS 1, anything else as a ROS 2 bag folder.
 """
 

@@ -17,7 +17,7 @@ __all__ = ["dsinc", "sinc"]
 
 _SWITCH = 1.0
 # Taylor coefficients in h**2 (|h| < 1: the first omitted term is below 1e-19).
-_SINC_C = np.array([(-1.0) ** n / math.factorial(2 * n + 1) for n in range(11)])
+SINC_COEFFICIENTS = np.array([(-1.0) ** n / math.factorial(2 * n + 1) for n in range(11)])
 # d/dh sinc(h) = sum_{n>=1} (-1)^n 2n h^(2n-1) / (2n+1)!  = h * sum_m c_m h^(2m)
 _DSINC_C = np.array(
     [(-1.0) ** (m + 1) * 2 * (m + 1) / math.factorial(2 * m + 3) for m in range(11)]
@@ -41,7 +41,7 @@ def sinc(h: FloatArray) -> FloatArray:
     small = np.abs(h) < _SWITCH
     out = np.empty_like(h)
     hs = h[small]
-    out[small] = _horner(_SINC_C, hs * hs)
+    out[small] = _horner(SINC_COEFFICIENTS, hs * hs)
     hl = h[~small]
     out[~small] = np.sin(hl) / hl
     return out

@@ -125,19 +125,19 @@ def _build_series() -> dict[str, tuple[int, FloatArray]]:
     return out
 
 
-_SERIES = _build_series()
-_TABLE = np.array([coef for _, coef in _SERIES.values()])  # (14, n_coef)
+SERIES = _build_series()
+_TABLE = np.array([coef for _, coef in SERIES.values()])  # (14, n_coef)
 
 
-def _n_terms(a_max: float) -> int:
+def n_terms(a_max: float) -> int:
     """Number of series terms (in ``a**2``) needed for ``|a| <= a_max < 1``."""
     need = 1
-    for parity, coef in _SERIES.values():
+    for parity, coef in SERIES.values():
         scale = np.abs(coef) * a_max ** (2 * np.arange(coef.size) + parity)
         lead = scale[np.flatnonzero(coef)[0]]
         big = np.flatnonzero(scale > _TAIL * lead)
         need = max(need, int(big[-1]) + 2 if big.size else 1)
-    return min(need, _SERIES["cc"][1].size)
+    return min(need, SERIES["cc"][1].size)
 
 
 def _closed_terms(name: str) -> tuple[tuple[float, int, str, int], ...]:
@@ -164,7 +164,7 @@ def _closed_terms(name: str) -> tuple[tuple[float, int, str, int], ...]:
     return tuple(out)
 
 
-_CLOSED = {name: _closed_terms(name) for name in NUMERATORS}
+CLOSED_TERMS = {name: _closed_terms(name) for name in NUMERATORS}
 
 
 def _closed_form(name: str, a: FloatArray, trig: dict[tuple[str, int], FloatArray]) -> FloatArray:
@@ -174,7 +174,7 @@ def _closed_form(name: str, a: FloatArray, trig: dict[tuple[str, int], FloatArra
         return out_sy
     m = NUMERATORS[name][0]
     num = np.zeros_like(a)
-    for coef, p, kind, k in _CLOSED[name]:
+    for coef, p, kind, k in CLOSED_TERMS[name]:
         f = 1.0 if kind == "1" else trig[(kind, k)]
         num = num + coef * a**p * f
     out: FloatArray = num / a**m
@@ -190,7 +190,7 @@ def arc_moments(a: FloatArray) -> dict[str, FloatArray]:
     if np.any(small):
         idx = None if bool(small.all()) else small
         asml = flat if idx is None else flat[idx]
-        nt = _n_terms(float(np.max(np.abs(asml))))
+        nt = n_terms(float(np.max(np.abs(asml))))
         a2 = asml * asml
         powers = np.empty((nt, asml.size))
         powers[0] = 1.0
@@ -199,7 +199,7 @@ def arc_moments(a: FloatArray) -> dict[str, FloatArray]:
         vals = _TABLE[:, :nt] @ powers  # (14, n): one row per moment, contiguous
         for i, n in enumerate(NUMERATORS):
             v = vals[i]
-            if _SERIES[n][0]:
+            if SERIES[n][0]:
                 v *= asml
             if idx is None:
                 out[n] = v

@@ -1,6 +1,6 @@
 """Compiled partition integrator of the Monte Carlo (optional: needs numba).
 
-The same arithmetic as :func:`odokit.montecarlo._integrate_block_numpy`, run by run and
+The same arithmetic as :func:`odokit.core.montecarlo._integrate_block_numpy`, run by run and
 partition by partition, without the temporaries.
 """
 
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from odokit._special import _SINC_C
 from odokit._validation import FloatArray
+from odokit.core._special import SINC_COEFFICIENTS
 
 __all__ = ["integrate_block"]
 
@@ -47,4 +47,4 @@ def integrate_block(
     state: FloatArray, z: FloatArray, dl: float, dr: float, sl: float, sr: float, b: float
 ) -> None:
     """Advance ``state`` (runs, 3) through the partitions of ``z`` (runs, nb, 2), in place."""
-    _block(state, z, dl, dr, sl, sr, b, _SINC_C)
+    _block(state, z, dl, dr, sl, sr, b, SINC_COEFFICIENTS)

@@ -2,12 +2,12 @@
 
 Imported only when :func:`odokit.dead_reckon` runs on a log long enough to repay numba's
 import (about 0.3 s) and, on the very first run, its compilation (cached on disk after
-that). It computes exactly what the numpy path of :mod:`odokit.dead_reckoning` computes:
+that). It computes exactly what the numpy path of :mod:`odokit.core.dead_reckoning` computes:
 the same arc moments (same series length, same closed forms, taken from the tables of
-:mod:`odokit.covariance._moments`), the same world-frame motion covariance, then the
+:mod:`odokit.core._moments`), the same world-frame motion covariance, then the
 recursion ``P_i = T(p_i - p_{i-1}) P_{i-1} T^T + U_i`` sample by sample. Sequential
 composition uses only local differences, so it needs no blocking to stay accurate. Poses are
-composed in the same loop; they agree with :func:`odokit.kinematics.integrate` to the last
+composed in the same loop; they agree with :func:`odokit.core.kinematics.integrate` to the last
 bit or two (libm's and numpy's sines may differ by an ulp).
 """
 
@@ -16,21 +16,21 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from odokit._special import _SINC_C
 from odokit._validation import FloatArray
-from odokit.covariance._moments import _CLOSED, _SERIES, MOMENT_NAMES, NUMERATORS, _n_terms
+from odokit.core._moments import CLOSED_TERMS, MOMENT_NAMES, NUMERATORS, SERIES, n_terms
+from odokit.core._special import SINC_COEFFICIENTS
 
 __all__ = ["covariance_history", "dead_reckon_compiled"]
 
 _KIND = {"1": 0, "sin": 1, "cos": 2, "vers": 3}
-_TABLE = np.ascontiguousarray(np.array([_SERIES[n][1] for n in MOMENT_NAMES]).T)
-_PARITY = np.array([_SERIES[n][0] for n in MOMENT_NAMES], dtype=np.int64)
+_TABLE = np.ascontiguousarray(np.array([SERIES[n][1] for n in MOMENT_NAMES]).T)
+_PARITY = np.array([SERIES[n][0] for n in MOMENT_NAMES], dtype=np.int64)
 _MEXP = np.array([NUMERATORS[n][0] for n in MOMENT_NAMES], dtype=np.int64)
 _CTERMS = np.array(
     [
         (j, coef, p, _KIND[kind], k)
         for j, n in enumerate(MOMENT_NAMES)
-        for coef, p, kind, k in _CLOSED[n]
+        for coef, p, kind, k in CLOSED_TERMS[n]
     ],
     dtype=np.float64,
 )
@@ -168,7 +168,7 @@ def _history(dl, dr, b, kl, kr, poses, p0, nt, table, parity, cterms, mexp, sinc
     for i in range(dl.shape[0]):
         ds = 0.5 * (dl[i] + dr[i])
         a = (dr[i] - dl[i]) / b
-        # the exact arc (odokit.kinematics): chord ds sinc(a/2) towards theta + a/2
+        # the exact arc (odokit.core.kinematics): chord ds sinc(a/2) towards theta + a/2
         h = 0.5 * a
         if abs(h) < 1.0:
             h2 = h * h
@@ -248,12 +248,14 @@ def dead_reckon_compiled(
     """Poses (N + 1, 3) and covariances (N + 1, 3, 3) for validated inputs
     (``p0`` the initial covariance as six components)."""
     a_max = _max_small_angle(dl, dr, b)
-    nt = _n_terms(a_max) if a_max >= 0.0 else 1
+    nt = n_terms(a_max) if a_max >= 0.0 else 1
     n = dl.shape[0]
     poses = np.empty((n + 1, 3))
     poses[0] = pose0
     covs = np.empty((n + 1, 3, 3))
-    _history(dl, dr, b, kl, kr, poses, p0, nt, _TABLE, _PARITY, _CTERMS, _MEXP, _SINC_C, covs)
+    _history(
+        dl, dr, b, kl, kr, poses, p0, nt, _TABLE, _PARITY, _CTERMS, _MEXP, SINC_COEFFICIENTS, covs
+    )
     return poses, covs
 
 
@@ -273,7 +275,7 @@ def covariance_history(
     densities ``q = (q_ss, q_st, q_tt)``; ``p0`` the initial covariance's six components."""
     small = np.abs(dth)
     small = small[small < 1.0]
-    nt = _n_terms(float(small.max())) if small.size else 1
+    nt = n_terms(float(small.max())) if small.size else 1
     covs = np.empty((ds.shape[0] + 1, 3, 3))
     q_ss, q_st, q_tt = (np.ascontiguousarray(v, dtype=np.float64) for v in q)
     _history_given(ds, dth, q_ss, q_st, q_tt, poses, p0, nt, _TABLE, _PARITY, _CTERMS, _MEXP, covs)

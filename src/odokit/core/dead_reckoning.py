@@ -1,0 +1,131 @@
+"""Dead reckoning of a whole encoder log with the covariance history.
+
+Each sample's wheel increments ``(d_left[i], d_right[i])`` are an exact arc
+(:mod:`odokit.core.kinematics`); its world-frame motion covariance ``U_i`` is Chong &
+Kleeman eq. 25 (:mod:`odokit.core.chong_kleeman`), and the covariance history is
+accumulated by :mod:`odokit.core.engine` (Kelly eq. 9 in discrete form, blocked sums or
+the compiled recursion).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from odokit._validation import (
+    FloatArray,
+    as_cov,
+    as_pose,
+    as_wheel_log,
+    as_wheel_model,
+)
+from odokit.core import _sym
+from odokit.core.chong_kleeman import motion_covariance_body
+from odokit.core.engine import accumulate_covariance, use_kernel
+from odokit.core.kinematics import integrate_unchecked
+
+__all__ = ["DeadReckoning", "dead_reckon"]
+
+
+@dataclass(frozen=True)
+class DeadReckoning:
+    """Poses and first-order covariances of a dead-reckoned log.
+
+    Attributes
+    ----------
+    poses : ndarray, shape (N + 1, 3)
+        ``[x, y, theta]`` before the first sample and after each sample; ``theta``
+        accumulated (not wrapped), rad.
+    covs : ndarray, shape (N + 1, 3, 3)
+        World-frame covariance of each pose.
+    """
+
+    poses: FloatArray
+    covs: FloatArray
+
+    @property
+    def pose(self) -> FloatArray:
+        """The final pose, shape (3,)."""
+        out: FloatArray = self.poses[-1]
+        return out
+
+    @property
+    def cov(self) -> FloatArray:
+        """The final covariance, shape (3, 3)."""
+        out: FloatArray = self.covs[-1]
+        return out
+
+
+def dead_reckon(
+    d_left: ArrayLike,
+    d_right: ArrayLike,
+    wheel_base: float,
+    k_left: float = 0.0,
+    k_right: float = 0.0,
+    pose0: ArrayLike = (0.0, 0.0, 0.0),
+    cov0: ArrayLike | None = None,
+    *,
+    engine: str = "auto",
+) -> DeadReckoning:
+    """Dead-reckon a log of wheel increments, with the covariance after every sample.
+
+    Parameters
+    ----------
+    d_left, d_right : array_like, shape (N,)
+        Distance travelled by each wheel during each sample, m (negative backward).
+    wheel_base : float
+        Distance between the wheels, m (> 0).
+    k_left, k_right : float
+        Wheel-noise constants, m^(1/2) (Chong & Kleeman eq. 4; >= 0).
+    pose0 : array_like, shape (3,)
+        Initial pose ``[x, y, theta]``.
+    cov0 : array_like, shape (3, 3), optional
+        Initial covariance (symmetric positive semi-definite); zero if omitted.
+    engine : {"auto", "numpy", "numba"}
+        ``"numpy"``: the vectorized blocked sums (module docstring). ``"numba"``: a
+        compiled sample-by-sample recursion (optional extra ``odokit[fast]``), about four
+        times faster on long logs. ``"auto"`` takes numba for long logs when it is
+        installed. Both give the same result to rounding (1e-13 relative, tested).
+
+    Returns
+    -------
+    DeadReckoning
+        ``.poses`` shape (N + 1, 3) and ``.covs`` shape (N + 1, 3, 3).
+
+    References
+    ----------
+    Chong & Kleeman 1997, eqs. 21, 23, 25; Kelly 2002, eqs. 9, 11.
+
+    Examples
+    --------
+    The path of Chong & Kleeman's Table 1, column (II), in one arc:
+
+    >>> r = dead_reckon([3.0], [1.0], 0.4, k_left=0.003, k_right=0.002)
+    >>> r.poses.shape, r.covs.shape
+    ((2, 3), (2, 3, 3))
+    >>> np.round(np.sqrt(np.diag(r.cov)), 6).tolist()  # Table 1 (II): 3.473e-3, 6.494e-3, 0.01392
+    [0.003473, 0.006494, 0.013919]
+    """
+    dl, dr = as_wheel_log(d_left, d_right)
+    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
+    p0 = as_pose(pose0, "pose0")
+    c0 = as_cov(cov0, "cov0")
+    n = dl.shape[0]
+    if use_kernel(engine, n) and (kl or kr or np.any(c0)):
+        from odokit.core._kernels import dead_reckon_compiled
+
+        return DeadReckoning(
+            *dead_reckon_compiled(dl, dr, b, kl, kr, p0, np.array(_sym.from_matrix(c0)))
+        )
+    poses = integrate_unchecked(dl, dr, b, p0)
+    if kl == 0.0 and kr == 0.0 and not np.any(c0):
+        return DeadReckoning(poses, np.zeros((n + 1, 3, 3)))
+    ds = 0.5 * (dl + dr)
+    dth = (dr - dl) / b
+    body = motion_covariance_body(ds, dth, dl, dr, kl, kr, b)
+    h0 = poses[:-1, 2]
+    u = np.array(_sym.rotate(body, np.cos(h0), np.sin(h0)))
+    # (9, N+1) rows -> an (N+1, 3, 3) view: no transposing copy of the whole history
+    return DeadReckoning(poses, accumulate_covariance(poses, u, c0))

@@ -1,0 +1,175 @@
+"""An extended Kalman filter that predicts with odokit's odometry and corrects with fixes.
+
+Prediction: the exact arc of each sample and its first-order covariance
+(``P <- Phi P Phi^T + U``, Chong & Kleeman eq. 23, as :func:`odokit.dead_reckon`).
+Correction: an absolute fix of the full pose (``z = [x, y, theta]``, ``H = I``) or of the
+position only (``H = [I 0]``), each with its own covariance; the heading innovation is
+wrapped to ``(-pi, pi]``; the Joseph form keeps the covariance symmetric positive
+semi-definite.
+
+A fix whose covariance is not positive definite, of the wrong shape, or older than the
+filter's state raises :class:`OdokitInputError` and leaves the filter unchanged.
+
+:func:`run_with_fixes` runs a whole log with fixes at given samples, vectorized between
+fixes, with either odokit's covariance or a constant diagonal process noise per second
+(what ROS drivers publish), for the consistency study of :mod:`odokit.studies.consistency`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from odokit._validation import FloatArray, as_cov, as_finite, as_pose
+from odokit.core.dead_reckoning import dead_reckon
+from odokit.core.engine import accumulate_covariance
+from odokit.core.error_model import WheelNoise
+from odokit.core.kinematics import integrate
+from odokit.core.online import OdometryEstimator
+from odokit.core.robot import DiffDrive
+from odokit.errors import OdokitInputError
+
+__all__ = ["Fix", "PoseEKF", "run_with_fixes"]
+
+
+@dataclass(frozen=True)
+class Fix:
+    """An absolute measurement: ``z`` shape (3,) (pose) or (2,) (position), ``cov`` to match."""
+
+    t: float
+    z: FloatArray
+    cov: FloatArray
+
+    def __post_init__(self) -> None:
+        z = as_finite(self.z, "fix z")
+        c = as_finite(self.cov, "fix cov")
+        if z.shape not in ((2,), (3,)) or c.shape != (z.size, z.size):
+            raise OdokitInputError(
+                f"Expected a fix z of shape (3,) or (2,) with cov ({z.size}, {z.size}), got "
+                f"{z.shape} and {c.shape}"
+            )
+        if not np.allclose(c, c.T, rtol=1e-12, atol=0):
+            raise OdokitInputError("Expected the fix covariance to be symmetric")
+        if np.linalg.eigvalsh(0.5 * (c + c.T)).min() <= 0:
+            raise OdokitInputError("Expected the fix covariance to be positive definite")
+        object.__setattr__(self, "z", z)
+        object.__setattr__(self, "cov", 0.5 * (c + c.T))
+
+
+def _correct(x: FloatArray, p: FloatArray, fix: Fix) -> tuple[FloatArray, FloatArray]:
+    m = fix.z.size
+    h = np.eye(3)[:m]
+    y = fix.z - x[:m]
+    if m == 3:
+        y[2] = math.remainder(y[2], 2 * math.pi)
+    s = h @ p @ h.T + fix.cov
+    k = p @ h.T @ np.linalg.inv(s)
+    a = np.eye(3) - k @ h
+    p_new = a @ p @ a.T + k @ fix.cov @ k.T  # Joseph form
+    return x + k @ y, 0.5 * (p_new + p_new.T)
+
+
+class PoseEKF:
+    """Online EKF: ``update`` with encoder counts (an :class:`OdometryEstimator` inside),
+    ``correct`` with fixes.
+
+    >>> f = PoseEKF(DiffDrive(0.2, 0.084, 0.084, 2796.8), WheelNoise(1e-3, 1e-3))
+    >>> f.update(0.0, 0, 0); f.update(0.1, 500, 500)
+    >>> f.correct(Fix(0.1, np.array([0.05, 0.0]), np.eye(2) * 1e-4))
+    >>> f.pose.shape, f.cov.shape
+    ((3,), (3, 3))
+    """
+
+    def __init__(
+        self,
+        robot: DiffDrive,
+        noise: WheelNoise,
+        *,
+        pose0: ArrayLike = (0, 0, 0),
+        cov0: ArrayLike | None = None,
+        counter_bits: int | None = None,
+    ) -> None:
+        self.odo = OdometryEstimator(
+            robot, noise, counter_bits=counter_bits, pose0=pose0, cov0=cov0
+        )
+        self._t: float | None = None
+
+    @property
+    def pose(self) -> FloatArray:
+        return self.odo.pose
+
+    @property
+    def cov(self) -> FloatArray:
+        return self.odo.cov
+
+    def update(self, t: float, left_count: int, right_count: int) -> None:
+        self.odo.update(t, left_count, right_count)
+        self._t = float(t)
+
+    def correct(self, fix: Fix) -> None:
+        if self._t is not None and fix.t < self._t:
+            raise OdokitInputError(
+                f"fix at t = {fix.t} is older than the filter's state (t = {self._t})"
+            )
+        x, p = _correct(self.odo.pose, self.odo.cov, fix)
+        self.odo.reset(x, p)
+
+
+def run_with_fixes(
+    dl: FloatArray,
+    dr: FloatArray,
+    dt: FloatArray,
+    robot: DiffDrive,
+    fixes: Sequence[tuple[int, Fix]],
+    *,
+    noise: WheelNoise | None = None,
+    constant_q: tuple[float, float] | None = None,
+    pose0: ArrayLike = (0.0, 0.0, 0.0),
+    cov0: ArrayLike | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Predicted poses and covariances (N + 1) of the EKF over a log, fixes applied after
+    the samples given (``(k, fix)``: after sample k). Process noise: odokit's wheel model
+    (``noise``) or a constant diagonal ``(q_position, q_heading)`` per second."""
+    if (noise is None) == (constant_q is None):
+        raise OdokitInputError("give exactly one of `noise` and `constant_q`")
+    n = dl.shape[0]
+    poses = np.empty((n + 1, 3))
+    covs = np.empty((n + 1, 3, 3))
+    x, p = as_pose(pose0).copy(), as_cov(cov0)
+    poses[0], covs[0] = x, p
+    bounds = sorted(k for k, _ in fixes)
+    by_k = dict(fixes)
+    start = 0
+    for stop in [*bounds, n]:
+        if stop > start:
+            a, b = dl[start:stop], dr[start:stop]
+            if noise is not None:
+                r = dead_reckon(
+                    a,
+                    b,
+                    robot.wheel_base,
+                    noise.k_left,
+                    noise.k_right,
+                    pose0=x,
+                    cov0=p,
+                    engine="numpy",
+                )
+                seg_p, seg_c = r.poses, r.covs
+            else:
+                seg_p = integrate(a, b, robot.wheel_base, x)
+                qp, qt = constant_q  # type: ignore[misc]
+                h = dt[start:stop]
+                z = np.zeros_like(h)
+                u = np.array((qp * h, z, z, qp * h, z, qt * h))
+                seg_c = accumulate_covariance(seg_p, u, p)
+            poses[start + 1 : stop + 1] = seg_p[1:]
+            covs[start + 1 : stop + 1] = seg_c[1:]
+            x, p = seg_p[-1].copy(), np.array(seg_c[-1])
+        if stop in by_k:
+            x, p = _correct(x, p, by_k[stop])
+        start = stop
+    return poses, covs

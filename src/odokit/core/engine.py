@@ -1,0 +1,135 @@
+"""The covariance-history engine: Kelly eq. 9 in discrete form, blocked, and the engine choice.
+
+For samples ``i = 1..N`` with wheel increments ``(d_left[i], d_right[i])``, each an exact
+arc (:mod:`odokit.core.kinematics`), the first-order covariance after sample ``k`` is Kelly's
+eq. 9 in discrete form (Chong & Kleeman eq. 23 composed over segments)::
+
+    P_k = T(p_k - p_0) P_0 T(p_k - p_0)^T + sum_{i<=k} T(p_k - p_i) U_i T(p_k - p_i)^T
+
+where ``p_i`` is the position after sample ``i``, ``T(d) = [[1, 0, -d_y], [0, 1, d_x],
+[0, 0, 1]]`` is the transition matrix (Kelly's Phi, a function of the end points only)
+and ``U_i`` the world-frame motion covariance of arc ``i`` (Chong & Kleeman eq. 25).
+
+Since ``T(a) T(b) = T(a + b)``, the sum is a running sum of ``T(-q_i) U_i T(-q_i)^T``
+carried to ``p_k`` by ``T(q_k)``, with ``q = p - r`` for any reference point ``r``. Taken
+from the world origin this cancels catastrophically far from it (a 10 km log loses about
+eight digits), so the sum is blocked: every block of ``_BLOCK`` samples uses its own start
+point as the reference, and the covariances at the block boundaries are themselves the
+same problem on the coarser log of block end points, solved recursively. Every running
+sum is then over points within one block's extent of its reference, and the result agrees
+with a sample-by-sample recursion to rounding (checked in the tests on a 10 km log).
+No Python loop runs over samples. With numba installed (``odokit[fast]``), long logs go
+to a compiled sample-by-sample recursion instead (:mod:`odokit.core._kernels`), which computes
+the same thing about four times faster.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import numpy as np
+
+from odokit._validation import FloatArray
+from odokit.core import _sym
+from odokit.errors import OdokitInputError
+
+__all__ = ["ENGINES", "accumulate_covariance", "use_kernel"]
+
+_BLOCK = 256
+
+_FULL = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
+
+
+def accumulate_covariance(poses: FloatArray, u: FloatArray, cov0: FloatArray) -> FloatArray:
+    """``P_k`` for k = 0..N from world-frame increments ``u`` (6, N) located at ``poses[1:]``.
+
+    The engine behind :func:`dead_reckon` and :mod:`odokit.core.kelly.propagation` (blocked
+    running sums, module docstring); inputs are trusted. Returns shape (N + 1, 3, 3).
+    """
+    n = u.shape[1]
+    packed = np.empty((6, n + 1))
+    packed[:, 0] = _sym.from_matrix(cov0)
+    _accumulate(np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]), u, packed)
+    out: FloatArray = packed[_FULL].T.reshape(n + 1, 3, 3)
+    return out
+
+
+# engine="auto": the compiled kernel (numba installed) runs logs of at least
+# _KERNEL_ALWAYS samples, where it repays numba's one-off import and load (about 0.4 s)
+# even on first use, and logs of at least _KERNEL_WARM samples once numba is loaded.
+_KERNEL_ALWAYS = 1_000_000
+_KERNEL_WARM = 20_000
+ENGINES = ("auto", "numpy", "numba")
+
+
+def check_engine(engine: str) -> bool:
+    """Validate ``engine`` (one of :data:`ENGINES`); return whether numba is installed.
+
+    ``engine="numba"`` without numba is an error. The one place engine names are checked,
+    for the covariance history and for :func:`odokit.core.montecarlo.simulate`.
+    """
+    if engine not in ENGINES:
+        raise OdokitInputError(f"Expected `engine` to be one of {ENGINES}, got {engine!r}")
+    have = importlib.util.find_spec("numba") is not None
+    if engine == "numba" and not have:
+        raise OdokitInputError(
+            "engine='numba' needs numba: pip install 'odokit[fast]' (or use engine='auto')"
+        )
+    return have
+
+
+def use_kernel(engine: str, n: int) -> bool:
+    """Whether the covariance history of ``n`` samples runs on the compiled kernel.
+
+    ``"auto"`` takes the kernel for logs of at least ``_KERNEL_ALWAYS`` samples, or
+    ``_KERNEL_WARM`` once numba is loaded (its import is then paid already).
+    """
+    have = check_engine(engine)
+    if engine != "auto":
+        return engine == "numba"
+    return have and (n >= _KERNEL_ALWAYS or (n >= _KERNEL_WARM and "numba" in sys.modules))
+
+
+def _accumulate(x: FloatArray, y: FloatArray, u: FloatArray, out: FloatArray) -> None:
+    """Fill ``out[:, 1:]`` with ``P_k``, k = 1..n, given ``out[:, 0] = P_0``.
+
+    ``x, y`` shape (n+1,) positions; ``u`` shape (6, n) world-frame increments; ``out``
+    shape (6, n+1), the six components of each ``P_k`` (module docstring).
+    """
+    n = u.shape[1]
+    if n <= _BLOCK:
+        _one_block(x, y, u, out)
+        return
+    nb = n // _BLOCK
+    m = nb * _BLOCK
+    # Local offsets of each full block's points from the block's start point.
+    qx = x[1 : m + 1].reshape(nb, _BLOCK) - x[0:m:_BLOCK, None]
+    qy = y[1 : m + 1].reshape(nb, _BLOCK) - y[0:m:_BLOCK, None]
+    s = u[:, :m].reshape(6, nb, _BLOCK).copy()
+    _sym.transition_inplace(s, -qx, -qy)
+    np.cumsum(s, axis=2, out=s)
+    # Each block, seen from outside, is one increment located at its end point; the
+    # boundaries' covariances are the same problem on the coarse log of block ends.
+    w = s[:, :, -1].copy()
+    _sym.transition_inplace(w, qx[:, -1], qy[:, -1])
+    coarse = np.empty((6, nb + 1))
+    coarse[:, 0] = out[:, 0]
+    _accumulate(x[0 : m + 1 : _BLOCK].copy(), y[0 : m + 1 : _BLOCK].copy(), w, coarse)
+    s += coarse[:, :-1, None]
+    _sym.transition_inplace(s, qx, qy)
+    out[:, 1 : m + 1] = s.reshape(6, m)
+    if m < n:  # the last, partial block starts from the last boundary
+        _one_block(x[m:], y[m:], u[:, m:], out[:, m:])
+
+
+def _one_block(x: FloatArray, y: FloatArray, u: FloatArray, out: FloatArray) -> None:
+    """One block with its start point as the reference (``out[:, 0]`` holds P_0)."""
+    qx = x[1:] - x[0]
+    qy = y[1:] - y[0]
+    s = out[:, 1:]
+    s[...] = u
+    _sym.transition_inplace(s, -qx, -qy)
+    np.cumsum(s, axis=1, out=s)
+    s += out[:, :1]
+    _sym.transition_inplace(s, qx, qy)

@@ -1,0 +1,157 @@
+"""The error model: independent error sources that add, Chong & Kleeman's wheel noise first.
+
+Every source gives, per sample of a :class:`~odokit.core.kelly.Trajectory`, the world-frame
+covariance it adds (six components ``xx, xy, xt, yy, yt, tt``, shape (6, N)); Kelly's engine
+(:func:`odokit.core.kelly.propagate`) carries them to every pose. A
+:class:`DensitySource` gives the variances of its (distance, heading) input errors over each
+sample, spread uniformly along the arc; the integral of Kelly eq. 9 over the arc is then
+exact. :class:`WheelNoise` (Chong & Kleeman eq. 4) is the model every robot file, the
+command line, the online estimator and the filter use; :class:`ErrorModel` is a sum of
+sources, built with ``+``. Units: m, rad, s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from odokit._validation import FloatArray, as_nonnegative_scalar
+from odokit.core import _sym
+from odokit.core.chong_kleeman import input_covariance_body, wheel_densities, wheel_variances
+from odokit.core.trajectory import Trajectory
+from odokit.errors import OdokitInputError
+
+__all__ = [
+    "DensitySource",
+    "ErrorModel",
+    "ErrorSource",
+    "WheelNoise",
+    "as_error_model",
+]
+
+Densities = tuple[FloatArray, FloatArray, FloatArray]
+
+
+class ErrorSource(Protocol):
+    """What the engine asks of a source (all sources are frozen dataclasses)."""
+
+    def increments(self, traj: Trajectory) -> FloatArray:
+        """World-frame covariance added by each sample, six components, shape (6, N)."""
+        ...
+
+    def current(self, traj: Trajectory) -> FloatArray | None:
+        """A term added to ``P_k`` (k >= 1) and not propagated, or None; shape (6, N)."""
+        ...
+
+    def scaled(self, f: float) -> ErrorSource:
+        """The source with all its variances multiplied by ``f``."""
+        ...
+
+    def parameters(self) -> dict[str, float]:
+        """Its parameters by name (for reports and the CLI)."""
+        ...
+
+
+class DensitySource:
+    """A source given by its input-error variances over each sample (:meth:`densities`)."""
+
+    def densities(self, traj: Trajectory) -> Densities:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def increments(self, traj: Trajectory) -> FloatArray:
+        body = input_covariance_body(traj.ds, traj.dtheta, *self.densities(traj))
+        h0 = traj.poses[:-1, 2]
+        return np.array(_sym.rotate(body, np.cos(h0), np.sin(h0)))
+
+    def current(self, traj: Trajectory) -> FloatArray | None:
+        return None
+
+    def __add__(self, other: ErrorSource | ErrorModel) -> ErrorModel:
+        return ErrorModel((self,)) + other  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class WheelNoise(DensitySource):
+    """Random wheel-distance error with variance proportional to distance (Chong & Kleeman
+    eq. 4): a wheel that travels ``d`` metres has a distance error of variance
+    ``k**2 * |d|``, independent between wheels and between samples.
+
+    Parameters
+    ----------
+    k_left, k_right : float
+        Noise constants, m^(1/2) (>= 0).
+
+    Examples
+    --------
+    >>> WheelNoise(0.003, 0.002).variances(3.0, 1.0)
+    (2.7e-05, 4e-06)
+    >>> m = WheelNoise(0.003, 0.002) + WheelNoise(0.001, 0.0)
+    >>> len(m.sources)
+    2
+    """
+
+    k_left: float = 0.0
+    k_right: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "k_left", as_nonnegative_scalar(self.k_left, "k_left"))
+        object.__setattr__(self, "k_right", as_nonnegative_scalar(self.k_right, "k_right"))
+
+    def variances(self, d_left: ArrayLike, d_right: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Variances of the two wheels' distance errors over moves ``d_left, d_right`` (eq. 4).
+
+        Scalars in, floats out; arrays in, arrays out.
+        """
+        ql, qr = wheel_variances(d_left, d_right, self.k_left, self.k_right)
+        if np.ndim(ql) == 0:
+            return float(ql), float(qr)  # type: ignore[return-value]
+        return ql, qr
+
+    def densities(self, traj: Trajectory) -> Densities:
+        if traj.d_left is None or traj.d_right is None or traj.wheel_base is None:
+            raise OdokitInputError("WheelNoise needs a trajectory built from wheels")
+        return wheel_densities(
+            traj.d_left, traj.d_right, self.k_left, self.k_right, traj.wheel_base
+        )
+
+    def scaled(self, f: float) -> WheelNoise:
+        return WheelNoise(self.k_left * math.sqrt(f), self.k_right * math.sqrt(f))
+
+    def parameters(self) -> dict[str, float]:
+        return {"k_left": self.k_left, "k_right": self.k_right}
+
+
+@dataclass(frozen=True)
+class ErrorModel:
+    """A sum of independent error sources; build with ``+``.
+
+    >>> from odokit.core.kelly import GyroNoise
+    >>> m = WheelNoise(0.003, 0.002) + GyroNoise(1e-6)
+    >>> [type(s).__name__ for s in m.sources]
+    ['WheelNoise', 'GyroNoise']
+    """
+
+    sources: tuple[ErrorSource, ...] = ()
+
+    def __add__(self, other: ErrorSource | ErrorModel) -> ErrorModel:
+        extra = other.sources if isinstance(other, ErrorModel) else (other,)
+        return ErrorModel(self.sources + tuple(extra))
+
+    def scaled(self, f: float) -> ErrorModel:
+        """All variances multiplied by ``f``."""
+        return ErrorModel(tuple(s.scaled(f) for s in self.sources))
+
+    def parameters(self) -> dict[str, float]:
+        out: dict[str, float] = {}
+        for s in self.sources:
+            out.update(s.parameters())
+        return out
+
+
+def as_error_model(model: ErrorSource | ErrorModel) -> ErrorModel:
+    """``model`` as an :class:`ErrorModel` (a single source becomes a model of one)."""
+    return model if isinstance(model, ErrorModel) else ErrorModel((model,))

@@ -1,0 +1,178 @@
+"""Exact dead reckoning of a differential-drive robot.
+
+Each sample's wheel increments ``(d_left, d_right)`` are one arc of constant curvature
+(both wheels turning at constant rates during the sample). With
+``ds = (d_left + d_right) / 2`` and ``dtheta = (d_right - d_left) / wheel_base``, the arc
+moves the axle centre along the chord of length ``ds * sinc(dtheta / 2)`` in the direction
+``theta0 + dtheta / 2`` (``sinc(h) = sin(h) / h``). This form is exact, has no division by
+the curvature, and is well-behaved on straight lines, turns on the spot, zero motion and
+backward motion alike. Poses follow the conventions of :mod:`odokit.core.robot`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from odokit._validation import FloatArray, as_finite, as_pose, as_positive_scalar
+from odokit.core._special import dsinc, sinc
+from odokit.errors import OdokitInputError
+
+__all__ = ["arc_input_jacobians", "arc_jacobians", "arc_step", "integrate", "wheel_increments"]
+
+
+def wheel_increments(
+    d_left: FloatArray, d_right: FloatArray, wheel_base: float
+) -> tuple[FloatArray, FloatArray]:
+    """Distance ``ds`` of the axle centre and heading change ``dtheta`` of each arc."""
+    return 0.5 * (d_left + d_right), (d_right - d_left) / wheel_base
+
+
+def _check_wheels(d_left: ArrayLike, d_right: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    dl = as_finite(d_left, "d_left")
+    dr = as_finite(d_right, "d_right")
+    if dl.shape != dr.shape:
+        raise OdokitInputError(
+            f"Expected `d_left` and `d_right` to have the same shape, got {dl.shape} and {dr.shape}"
+        )
+    return dl, dr
+
+
+def arc_step(
+    pose: ArrayLike, d_left: ArrayLike, d_right: ArrayLike, wheel_base: float
+) -> FloatArray:
+    """Pose after one constant-curvature arc, exactly.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,)
+        Start pose ``[x, y, theta]``.
+    d_left, d_right : float
+        Wheel distances of the arc, m (negative backward).
+    wheel_base : float
+        m.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+
+    Examples
+    --------
+    A quarter circle of radius 1 m to the left:
+
+    >>> import math
+    >>> B = 0.4
+    >>> p = arc_step([0.0, 0.0, 0.0], (1 - B / 2) * math.pi / 2, (1 + B / 2) * math.pi / 2, B)
+    >>> np.round(p, 12).tolist()
+    [1.0, 1.0, 1.570796326795]
+    """
+    p = as_pose(pose, "pose")
+    dl, dr = _check_wheels(d_left, d_right)
+    if dl.shape != ():
+        raise OdokitInputError(f"Expected `d_left` to be a scalar, got shape {dl.shape}")
+    b = as_positive_scalar(wheel_base, "wheel_base")
+    ds, dth = wheel_increments(dl, dr, b)
+    chord = ds * sinc(0.5 * dth)
+    phi = p[2] + 0.5 * dth
+    return np.array([p[0] + chord * np.cos(phi), p[1] + chord * np.sin(phi), p[2] + dth])
+
+
+def arc_input_jacobians(
+    theta0: FloatArray, ds: FloatArray, dth: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """World-frame derivatives of arc end poses w.r.t. the arcs' length and turn.
+
+    For arcs starting at headings ``theta0`` with lengths ``ds`` and turns ``dth`` (any
+    shape): ``d pose_end / d ds`` and ``d pose_end / d dth``, each of shape (..., 3).
+    A wheel-distance error maps through ``d ds = (e_L + e_R) / 2``,
+    ``d dth = (e_R - e_L) / B``.
+    """
+    h = 0.5 * dth
+    sh = sinc(h)
+    chord = ds * sh
+    phi = theta0 + h
+    c, s = np.cos(phi), np.sin(phi)
+    dchord = 0.5 * ds * dsinc(h)
+    zero = np.zeros_like(chord)
+    j_ds = np.stack((sh * c, sh * s, zero), axis=-1)
+    j_dth = np.stack(
+        (dchord * c - 0.5 * chord * s, dchord * s + 0.5 * chord * c, zero + 1.0), axis=-1
+    )
+    return j_ds, j_dth
+
+
+def arc_jacobians(
+    pose: ArrayLike, d_left: ArrayLike, d_right: ArrayLike, wheel_base: float
+) -> tuple[FloatArray, FloatArray]:
+    """Jacobians of :func:`arc_step`.
+
+    Returns
+    -------
+    J_out_pose : ndarray, shape (3, 3)
+        ``d pose1 / d pose0``: the transition matrix of the arc
+        ``[[1, 0, -(y1 - y0)], [0, 1, x1 - x0], [0, 0, 1]]`` (Kelly's Phi, Chong & Kleeman
+        eq. 21 with k = 1).
+    J_out_wheels : ndarray, shape (3, 2)
+        ``d pose1 / d (d_left, d_right)``.
+    """
+    p = as_pose(pose, "pose")
+    dl, dr = _check_wheels(d_left, d_right)
+    b = as_positive_scalar(wheel_base, "wheel_base")
+    ds, dth = wheel_increments(dl, dr, b)
+    j_ds, j_dth = arc_input_jacobians(p[2], ds, dth)
+    p1 = arc_step(p, dl, dr, b)
+    j_pose = np.eye(3)
+    j_pose[0, 2] = -(p1[1] - p[1])
+    j_pose[1, 2] = p1[0] - p[0]
+    j_wheels = np.empty((3, 2))
+    j_wheels[:, 0] = 0.5 * j_ds - j_dth / b
+    j_wheels[:, 1] = 0.5 * j_ds + j_dth / b
+    return j_pose, j_wheels
+
+
+def integrate(
+    d_left: ArrayLike,
+    d_right: ArrayLike,
+    wheel_base: float,
+    pose0: ArrayLike = (0.0, 0.0, 0.0),
+) -> FloatArray:
+    """Poses before the first and after every sample, by exact arcs.
+
+    Parameters
+    ----------
+    d_left, d_right : array_like, shape (N,)
+        Per-sample wheel distances, m.
+    wheel_base : float
+    pose0 : array_like, shape (3,)
+
+    Returns
+    -------
+    ndarray, shape (N + 1, 3)
+        ``[x, y, theta]``; ``theta`` accumulated, not wrapped.
+    """
+    dl, dr = _check_wheels(d_left, d_right)
+    if dl.ndim != 1:
+        raise OdokitInputError(f"Expected `d_left` to have shape (N,), got {dl.shape}")
+    b = as_positive_scalar(wheel_base, "wheel_base")
+    return integrate_unchecked(dl, dr, b, as_pose(pose0))
+
+
+def integrate_unchecked(dl: FloatArray, dr: FloatArray, b: float, pose0: FloatArray) -> FloatArray:
+    ds, dth = wheel_increments(dl, dr, b)
+    n = ds.shape[0]
+    # Running sums that start from the initial pose add in exactly the order of a
+    # sample-by-sample composition, so the two agree to the last bit.
+    theta = np.empty(n + 1)
+    theta[0] = pose0[2]
+    theta[1:] = dth
+    np.cumsum(theta, out=theta)
+    chord = ds * sinc(0.5 * dth)
+    phi = theta[:-1] + 0.5 * dth
+    x = np.empty(n + 1)
+    y = np.empty(n + 1)
+    x[0], y[0] = pose0[0], pose0[1]
+    np.multiply(chord, np.cos(phi), out=x[1:])
+    np.multiply(chord, np.sin(phi), out=y[1:])
+    np.cumsum(x, out=x)
+    np.cumsum(y, out=y)
+    return np.stack((x, y, theta), axis=-1)

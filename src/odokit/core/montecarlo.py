@@ -1,0 +1,365 @@
+"""Monte Carlo simulation of the continuous wheel-noise model (Chong & Kleeman section 6.1).
+
+Model
+-----
+Each move ``(L, R)`` is split into ``partitions`` equal parts. Every part's two wheel
+distances are perturbed by independent Gaussian errors of variance ``k**2 |d_part|``
+(eq. 4) and integrated as one exact arc (:mod:`odokit.core.kinematics`); the initial pose is
+drawn from ``N(pose0, cov0)``. As ``partitions`` grows this converges to the continuous
+model whose first-order moments :func:`odokit.dead_reckon` gives, and whose exact moments
+differ from those by the nonlinearity (Chong & Kleeman Table 7).
+
+Reproducibility
+---------------
+Run ``r`` draws from its own stream, ``numpy.random.Generator(PCG64(SeedSequence(seed,
+spawn_key=(r,))))``: first the 3 normals of its initial pose, then, move by move,
+``partitions x 2`` normals (left, right). Every run is integrated sample by sample in a
+fixed order, so the result is identical bit for bit for a given seed and engine whatever
+the number of workers, the executor or the chunk size. Memory is bounded: a chunk of runs
+holds at most ``_PART_BLOCK`` partitions at a time.
+
+Outputs are world-frame end poses ``[x, y, theta]``, theta accumulated (not wrapped).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from odokit._validation import (
+    FloatArray,
+    as_cov,
+    as_pose,
+    as_wheel_log,
+    as_wheel_model,
+)
+from odokit.core._special import sinc
+from odokit.core.engine import check_engine
+from odokit.errors import OdokitInputError
+
+__all__ = ["SimulationError", "SimulationResult", "simulate"]
+
+_PART_BLOCK = 4096  # partitions integrated per block of a chunk
+_INLINE_WORK = 2_000_000  # runs x partitions below which the default is no process pool
+
+
+class SimulationError(RuntimeError):
+    """A simulation that did not complete (a worker or the executor failed)."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """End poses of ``runs`` simulated runs and their sample moments.
+
+    Attributes
+    ----------
+    samples : ndarray, shape (runs, 3)
+        End pose of every run, in run order.
+    mean : ndarray, shape (3,)
+    cov : ndarray, shape (3, 3)
+        Sample covariance (``ddof=1``).
+    runs, partitions, seed : int
+    engine : str
+        The integrator used ("numpy" or "numba"); part of what makes a result reproducible.
+    """
+
+    samples: FloatArray = field(repr=False)
+    mean: FloatArray
+    cov: FloatArray
+    runs: int
+    partitions: int
+    seed: int
+    engine: str
+
+    def standard_errors(self) -> dict[str, FloatArray]:
+        """Sampling standard errors of the moments (Gaussian approximations).
+
+        ``mean``: ``sigma / sqrt(M)``; ``std``: ``sigma / sqrt(2 (M - 1))``; ``cov``:
+        the Wishart spread ``sqrt((S_ij^2 + S_ii S_jj) / (M - 1))``; ``corr``:
+        ``(1 - rho^2) / sqrt(M - 3)``.
+        """
+        m = self.runs
+        var = np.diag(self.cov)
+        std = np.sqrt(var)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rho = self.cov / np.outer(std, std)
+        return {
+            "mean": std / math.sqrt(m),
+            "std": std / math.sqrt(2.0 * (m - 1)),
+            "cov": np.sqrt((self.cov**2 + np.outer(var, var)) / (m - 1)),
+            "corr": (1.0 - rho**2) / math.sqrt(max(m - 3, 1)),
+        }
+
+
+@dataclass(frozen=True)
+class _Task:
+    """What one worker needs to simulate runs ``r0 .. r1 - 1`` (picklable)."""
+
+    seed: int
+    r0: int
+    r1: int
+    moves: FloatArray
+    wheel_base: float
+    k_left: float
+    k_right: float
+    pose0: FloatArray
+    cov0_sqrt: FloatArray
+    partitions: int
+    engine: str
+
+
+def _as_count(value: object, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise OdokitInputError(f"Expected `{name}` to be an integer, got {value!r}")
+    if value <= 0:
+        raise OdokitInputError(f"Expected `{name}` to be >= 1, got {value}")
+    return int(value)
+
+
+def _as_seed(value: object) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise OdokitInputError(f"Expected `seed` to be a non-negative integer, got {value!r}")
+    if value < 0:
+        raise OdokitInputError(f"Expected `seed` to be a non-negative integer, got {value}")
+    return int(value)
+
+
+def _sqrtm_psd(cov: FloatArray) -> FloatArray:
+    """``S`` with ``S S^T = cov`` for a symmetric PSD ``cov`` (eigen-decomposition)."""
+    lam, vec = np.linalg.eigh(cov)
+    out: FloatArray = vec * np.sqrt(np.clip(lam, 0.0, None))
+    return out
+
+
+def _resolve_engine(engine: str) -> str:
+    # "auto" is numba whenever installed: a simulation's work (runs x partitions) always
+    # repays the compilation, unlike a short log (odokit.core.engine.use_kernel).
+    have = check_engine(engine)
+    if engine == "auto":
+        return "numba" if have else "numpy"
+    return engine
+
+
+def simulate(
+    d_left: ArrayLike,
+    d_right: ArrayLike,
+    wheel_base: float,
+    k_left: float = 0.0,
+    k_right: float = 0.0,
+    pose0: ArrayLike = (0.0, 0.0, 0.0),
+    cov0: ArrayLike | None = None,
+    *,
+    runs: int,
+    partitions: int,
+    seed: int,
+    workers: int | None = None,
+    executor: Executor | None = None,
+    chunk_runs: int | None = None,
+    progress: bool | Callable[[int, int], None] = False,
+    engine: str = "auto",
+) -> SimulationResult:
+    """Simulate ``runs`` noisy executions of a path of moves.
+
+    Parameters
+    ----------
+    d_left, d_right : array_like, shape (K,)
+        The moves: left and right wheel distances of each constant-curvature segment, m.
+    wheel_base, k_left, k_right, pose0, cov0
+        As in :func:`odokit.dead_reckon`.
+    runs : int
+        Number of simulated runs M (>= 1).
+    partitions : int
+        Parts each move is split into (>= 1).
+    seed : int
+        Non-negative integer; with ``engine`` it fixes the result bit for bit.
+    workers : int, optional
+        Processes of the default pool (default: the machine's cores for large jobs, none
+        for small ones). Ignored when ``executor`` is given.
+    executor : concurrent.futures.Executor, optional
+        Any executor, e.g. ``dask.distributed.Client(...).get_executor()`` for a cluster.
+        It is used, not shut down.
+    chunk_runs : int, optional
+        Runs per task (default: enough tasks for four per worker, at most 256 runs each).
+    progress : bool or callable
+        ``True`` for a progress bar on stderr (tqdm), or ``f(done_runs, total_runs)``.
+    engine : {"auto", "numpy", "numba"}
+        The integrator; "auto" takes numba when it is installed.
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    OdokitInputError
+        Bad arguments.
+    SimulationError
+        A worker or the executor failed; no partial result is returned.
+
+    Examples
+    --------
+    >>> r = simulate([3.0], [1.0], 0.4, 0.003, 0.002, runs=2000, partitions=50, seed=1)
+    >>> r.samples.shape, r.mean.shape, r.cov.shape
+    ((2000, 3), (3,), (3, 3))
+    >>> bool(abs(r.mean[0] - (-0.38357)) < 4 * r.standard_errors()["mean"][0])
+    True
+    """
+    dl, dr = as_wheel_log(d_left, d_right)
+    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
+    p0 = as_pose(pose0, "pose0")
+    c0 = as_cov(cov0, "cov0")
+    m = _as_count(runs, "runs")
+    n = _as_count(partitions, "partitions")
+    s = _as_seed(seed)
+    eng = _resolve_engine(engine)
+    if workers is not None:
+        workers = _as_count(workers, "workers")
+    if chunk_runs is not None:
+        chunk_runs = _as_count(chunk_runs, "chunk_runs")
+
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    use_pool = executor is None and (
+        (workers is not None and workers > 1)
+        or (workers is None and m * n * max(dl.size, 1) >= _INLINE_WORK and n_workers > 1)
+    )
+    if chunk_runs is None:
+        parallel = n_workers if (use_pool or executor is not None) else 1
+        chunk_runs = max(1, min(256, math.ceil(m / (4 * parallel))))
+    moves = np.stack((dl, dr), axis=-1)
+    sqrt0 = _sqrtm_psd(c0)
+    tasks = [
+        _Task(s, r0, min(r0 + chunk_runs, m), moves, b, kl, kr, p0, sqrt0, n, eng)
+        for r0 in range(0, m, chunk_runs)
+    ]
+    samples = np.empty((m, 3))
+    report = _progress(progress, m)
+    try:
+        if executor is not None:
+            _run_on(executor, tasks, samples, report)
+        elif use_pool:
+            with ProcessPoolExecutor(max_workers=n_workers) as pool:
+                _run_on(pool, tasks, samples, report)
+        else:
+            for t in tasks:
+                samples[t.r0 : t.r1] = _run_chunk(t)
+                report(t.r1 - t.r0)
+    finally:
+        report(-1)
+    mean = samples.mean(axis=0)
+    cov = np.cov(samples, rowvar=False, ddof=1) if m > 1 else np.zeros((3, 3))
+    return SimulationResult(samples, mean, np.asarray(cov), m, n, s, eng)
+
+
+def _run_on(
+    executor: Executor, tasks: list[_Task], samples: FloatArray, report: Callable[[int], None]
+) -> None:
+    futures: dict[Future[FloatArray], _Task] = {}
+    try:
+        for t in tasks:
+            futures[executor.submit(_run_chunk, t)] = t
+        for fut in as_completed(futures):
+            t = futures[fut]
+            try:
+                out = fut.result()
+            except Exception as exc:  # any worker failure ends the whole simulation
+                raise SimulationError(
+                    f"simulation failed in runs {t.r0}..{t.r1 - 1}: {type(exc).__name__}: {exc}"
+                ) from exc
+            if out.shape != (t.r1 - t.r0, 3):
+                raise SimulationError(
+                    f"simulation returned shape {out.shape} for runs {t.r0}..{t.r1 - 1}"
+                )
+            samples[t.r0 : t.r1] = out
+            report(t.r1 - t.r0)
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+
+
+def _progress(progress: bool | Callable[[int, int], None], total: int) -> Callable[[int], None]:
+    """A reporter taking runs done (or -1 at the end)."""
+    if callable(progress):
+        done = [0]
+
+        def call(k: int) -> None:
+            if k > 0:
+                done[0] += k
+                progress(done[0], total)
+
+        return call
+    if not progress:
+        return lambda k: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="run", desc="simulate", leave=False)
+
+    def update(k: int) -> None:
+        if k < 0:
+            bar.close()
+        else:
+            bar.update(k)
+
+    return update
+
+
+def _run_chunk(t: _Task) -> FloatArray:
+    """End poses of runs ``t.r0 .. t.r1 - 1``, shape (r1 - r0, 3)."""
+    count = t.r1 - t.r0
+    gens = [
+        np.random.Generator(np.random.PCG64(np.random.SeedSequence(t.seed, spawn_key=(r,))))
+        for r in range(t.r0, t.r1)
+    ]
+    z0 = np.array([g.standard_normal(3) for g in gens]).reshape(count, 3)
+    state = t.pose0 + z0 @ t.cov0_sqrt.T
+    if t.engine == "numba":
+        from odokit.core._mc_kernels import integrate_block
+    else:
+        integrate_block = _integrate_block_numpy
+    buf = np.empty((count, min(t.partitions, _PART_BLOCK), 2))
+    for left, right in t.moves:
+        dl, dr = left / t.partitions, right / t.partitions
+        sig = np.array([t.k_left * math.sqrt(abs(dl)), t.k_right * math.sqrt(abs(dr))])
+        done = 0
+        while done < t.partitions:
+            nb = min(_PART_BLOCK, t.partitions - done)
+            z = buf[:, :nb]
+            for i, g in enumerate(gens):
+                g.standard_normal(out=z[i])
+            integrate_block(state, z, dl, dr, sig[0], sig[1], t.wheel_base)
+            done += nb
+    return state
+
+
+def _integrate_block_numpy(
+    state: FloatArray, z: FloatArray, dl: float, dr: float, sl: float, sr: float, b: float
+) -> None:
+    """Advance ``state`` (runs, 3) through the partitions of ``z`` (runs, nb, 2), in place.
+
+    Running sums start from the state and add in partition order, as a sample-by-sample
+    composition does, so the result does not depend on how partitions are blocked.
+    """
+    left = dl + sl * z[:, :, 0]
+    right = dr + sr * z[:, :, 1]
+    ds = 0.5 * (left + right)
+    a = (right - left) / b
+    cnt, nb = a.shape
+    theta = np.empty((cnt, nb + 1))
+    theta[:, 0] = state[:, 2]
+    theta[:, 1:] = a
+    np.cumsum(theta, axis=1, out=theta)
+    phi = theta[:, :-1] + 0.5 * a
+    chord = ds * sinc(0.5 * a)
+    acc = np.empty((cnt, nb + 1))
+    for col, trig in ((0, np.cos), (1, np.sin)):
+        acc[:, 0] = state[:, col]
+        np.multiply(chord, trig(phi), out=acc[:, 1:])
+        np.cumsum(acc, axis=1, out=acc)
+        state[:, col] = acc[:, -1]
+    state[:, 2] = theta[:, -1]

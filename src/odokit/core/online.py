@@ -1,0 +1,253 @@
+"""An online odometry estimator for a robot's control loop.
+
+Feed it raw encoder readings one at a time, ``update(t, left_count, right_count)``; it
+keeps the pose, its covariance and the twist with its covariance, in O(1) time and memory
+per update. Its pose and covariance after any sequence of updates equal
+:func:`odokit.dead_reckon` on the same increments (to rounding, 1e-12 relative; tested).
+
+Counters as hardware gives them: with ``counter_bits`` set, readings are taken modulo
+``2**counter_bits`` (signed or unsigned readings alike) and the increment is the
+difference mapped into ``[-2**(bits-1), 2**(bits-1))``. A jump of exactly half the range
+is ambiguous and rejected, as is any increment larger than ``max_step`` ticks (default:
+anything the wrap-around cannot tell from a jump). A timestamp that does not increase, a
+reading out of the counter's range or a rejected jump raises :class:`OdokitInputError` and
+leaves the state unchanged.
+
+Twist (linear and angular velocity over the last update interval ``dt``) and its
+covariance, in the units ROS expects (m^2/s^2, rad^2/s^2): with the wheel errors of the
+interval ``e_L, e_R`` of variances ``k^2 |d|`` (Chong & Kleeman eq. 4) plus, with
+``quantization=True``, ``2 res^2 / 12`` each (the difference of two rounded readings),
+``v = (d_L + d_R) / (2 dt)`` and ``omega = (d_R - d_L) / (B dt)`` have the covariance
+``J diag(var_L, var_R) J^T / dt^2`` with ``J = [[1/2, 1/2], [-1/B, 1/B]]``.
+
+With ``quantization=True`` the pose covariance also carries the rounding of the readings
+as :class:`odokit.core.kelly.propagation.Quantization` does (not a random walk).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from odokit._validation import FloatArray, as_cov, as_pose
+from odokit.core import _sym
+from odokit.core.chong_kleeman import motion_covariance_body
+from odokit.core.error_model import WheelNoise
+from odokit.core.kinematics import arc_input_jacobians, arc_step
+from odokit.core.robot import DiffDrive
+from odokit.errors import OdokitInputError
+
+__all__ = ["OdometryEstimator", "twist"]
+
+
+def twist(
+    d_left: FloatArray,
+    d_right: FloatArray,
+    dt: FloatArray,
+    wheel_base: float,
+    var_left: FloatArray,
+    var_right: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """``[v, omega]`` (..., 2) over intervals ``dt`` and their covariance (..., 2, 2).
+
+    ``var_left``, ``var_right``: the wheel distance errors' variances over each interval.
+    ``Cov = J diag(var_L, var_R) J^T / dt^2`` with ``J = [[1/2, 1/2], [-1/B, 1/B]]``.
+    """
+    b = wheel_base
+    out = np.stack((0.5 * (d_left + d_right) / dt, (d_right - d_left) / (b * dt)), axis=-1)
+    dt2 = np.asarray(dt, dtype=float) ** 2
+    cov = np.empty((*np.shape(out)[:-1], 2, 2))
+    cov[..., 0, 0] = 0.25 * (var_left + var_right) / dt2
+    cov[..., 0, 1] = cov[..., 1, 0] = 0.5 * (var_right - var_left) / b / dt2
+    cov[..., 1, 1] = (var_left + var_right) / (b * b) / dt2
+    return out, cov
+
+
+class OdometryEstimator:
+    """Pose, covariance and twist from raw encoder counts, one reading at a time.
+
+    Parameters
+    ----------
+    robot : DiffDrive
+    noise : WheelNoise
+    counter_bits : int, optional
+        Width of the hardware counters (16, 32, ...); None for unbounded counts.
+    max_step : int, optional
+        Largest plausible increment per update, ticks.
+    quantization : bool
+        Include the rounding of the readings (``res^2 / 12``) in pose and twist.
+    pose0, cov0
+        Start pose and covariance.
+
+    Examples
+    --------
+    >>> est = OdometryEstimator(DiffDrive(0.2, 0.084, 0.084, 2796.8), WheelNoise(1e-3, 1e-3),
+    ...                         counter_bits=16)
+    >>> est.update(0.00, 65530, 100)     # first reading: sets the reference
+    >>> est.update(0.05, 4, 110)         # left counter wrapped: +10 ticks
+    >>> round(float(est.twist[0]), 6)    # m/s: 10 ticks of 94.36 um each wheel in 0.05 s
+    0.018871
+    """
+
+    def __init__(
+        self,
+        robot: DiffDrive,
+        noise: WheelNoise | None = None,
+        *,
+        counter_bits: int | None = None,
+        max_step: int | None = None,
+        quantization: bool = False,
+        pose0: ArrayLike = (0.0, 0.0, 0.0),
+        cov0: ArrayLike | None = None,
+    ) -> None:
+        if counter_bits is not None and (
+            isinstance(counter_bits, bool)
+            or not isinstance(counter_bits, int)
+            or not 2 <= counter_bits <= 64
+        ):
+            raise OdokitInputError(f"Expected `counter_bits` in 2..64, got {counter_bits!r}")
+        self.robot = robot
+        self.noise = WheelNoise() if noise is None else noise
+        self.bits = counter_bits
+        self.max_step = max_step
+        self.quantization = quantization
+        self._r = (
+            np.array([robot.left_distance_per_tick**2, robot.right_distance_per_tick**2]) / 12.0
+        )
+        self.reset(pose0, cov0)
+        self._t: float | None = None
+        self._counts: tuple[int, int] | None = None
+
+    # ------------------------------------------------------------------ state
+    def reset(self, pose: ArrayLike = (0.0, 0.0, 0.0), cov: ArrayLike | None = None) -> None:
+        """Restart from a given pose and covariance (the counters' reference is kept)."""
+        self._pose = as_pose(pose, "pose").copy()
+        self._acc = as_cov(cov, "cov").copy()  # propagated part
+        self._cur = np.zeros((3, 3))  # current reading's quantization (not propagated)
+        self._w_prev: FloatArray | None = None
+        self._twist = np.zeros(2)
+        self._twist_cov = np.zeros((2, 2))
+
+    @property
+    def pose(self) -> FloatArray:
+        return self._pose.copy()
+
+    @property
+    def cov(self) -> FloatArray:
+        out: FloatArray = self._acc + self._cur
+        return out
+
+    @property
+    def twist(self) -> FloatArray:
+        """``[v, omega]`` over the last update interval, m/s and rad/s."""
+        return self._twist.copy()
+
+    @property
+    def twist_cov(self) -> FloatArray:
+        """Covariance of ``[v, omega]``, (m/s)^2, m rad/s^2, (rad/s)^2."""
+        return self._twist_cov.copy()
+
+    def twist_cov_ros(self) -> FloatArray:
+        """The 6 x 6 twist covariance of ``nav_msgs/Odometry`` (vx, vy, vz, wx, wy, wz);
+        the unobserved vy, vz, wx, wy get 1e6."""
+        c = np.diag([0.0, 1e6, 1e6, 1e6, 1e6, 0.0])
+        c[np.ix_([0, 5], [0, 5])] = self._twist_cov
+        return c
+
+    # ----------------------------------------------------------------- update
+    def _increment(self, new: int, old: int, name: str) -> int:
+        if self.bits is None:
+            return new - old
+        lo, hi = -(2 ** (self.bits - 1)), 2**self.bits
+        if not lo <= new < hi:
+            raise OdokitInputError(
+                f"`{name}` = {new} is outside a {self.bits}-bit counter's range [{lo}, {hi})"
+            )
+        m = 2**self.bits
+        d = (new - old) % m
+        if d >= m // 2:
+            d -= m
+        if d == -(m // 2):
+            raise OdokitInputError(
+                f"`{name}` jumped by half the {self.bits}-bit range in one update: "
+                "ambiguous with a wrap-around; update more often"
+            )
+        return int(d)
+
+    def update(self, t: float, left_count: int, right_count: int) -> None:
+        """One reading: timestamp (s) and the two raw counts."""
+        if not isinstance(t, int | float) or not math.isfinite(t):
+            raise OdokitInputError(f"Expected `t` to be a finite number, got {t!r}")
+        for name, c in (("left_count", left_count), ("right_count", right_count)):
+            if isinstance(c, bool) or not isinstance(c, int | np.integer):
+                raise OdokitInputError(f"Expected `{name}` to be an integer count, got {c!r}")
+        left_count, right_count = int(left_count), int(right_count)
+        if self._t is not None and not t > self._t:
+            raise OdokitInputError(
+                f"timestamp {t} does not increase (last {self._t}); reading rejected"
+            )
+        if self._counts is None:
+            self._increment(left_count, left_count, "left_count")  # range check
+            self._increment(right_count, right_count, "right_count")
+            self._t, self._counts = float(t), (left_count, right_count)
+            return
+        dtl = self._increment(left_count, self._counts[0], "left_count")
+        dtr = self._increment(right_count, self._counts[1], "right_count")
+        if self.max_step is not None and max(abs(dtl), abs(dtr)) > self.max_step:
+            raise OdokitInputError(
+                f"counter jumped by {max(abs(dtl), abs(dtr))} ticks, more than max_step = "
+                f"{self.max_step}; reading rejected"
+            )
+        dt = float(t) - self._t  # type: ignore[operator]
+        self._step(
+            dtl * self.robot.left_distance_per_tick, dtr * self.robot.right_distance_per_tick, dt
+        )
+        self._t, self._counts = float(t), (left_count, right_count)
+
+    def update_distances(self, dt: float, d_left: float, d_right: float) -> None:
+        """One sample given as wheel distances (no counters), ``dt`` > 0."""
+        if not (math.isfinite(dt) and dt > 0):
+            raise OdokitInputError(f"Expected `dt` > 0, got {dt}")
+        self._step(float(d_left), float(d_right), float(dt))
+
+    def _step(self, dl: float, dr: float, dt: float) -> None:
+        b = self.robot.wheel_base
+        p0 = self._pose
+        p1 = arc_step(p0, dl, dr, b)
+        ds, dth = 0.5 * (dl + dr), (dr - dl) / b
+        body = motion_covariance_body(
+            np.array([ds]),
+            np.array([dth]),
+            np.array([dl]),
+            np.array([dr]),
+            self.noise.k_left,
+            self.noise.k_right,
+            b,
+        )
+        u = _sym.rotate(body, np.cos(p0[2:3]), np.sin(p0[2:3]))
+        dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+        acc = _sym.transition(_sym.from_matrix(self._acc), np.array(dx), np.array(dy))
+        new = _sym.to_matrix(tuple(a + c[0] for a, c in zip(acc, u, strict=True)))
+        var = np.array([self.noise.k_left**2 * abs(dl), self.noise.k_right**2 * abs(dr)])
+        if self.quantization:
+            j_ds, j_dth = arc_input_jacobians(p0[2:3], np.array([ds]), np.array([dth]))
+            j_ds, j_dth = j_ds[0], j_dth[0]
+            w = np.stack((0.5 * j_ds - j_dth / b, 0.5 * j_ds + j_dth / b), axis=-1)
+            if self._w_prev is None:
+                inc = w
+            else:
+                moved = self._w_prev.copy()
+                moved[0] -= dy * self._w_prev[2]
+                moved[1] += dx * self._w_prev[2]
+                inc = moved - w
+            new = new + (inc * self._r) @ inc.T
+            self._cur = (w * self._r) @ w.T
+            self._w_prev = w
+            var = var + 2.0 * self._r
+        self._acc = 0.5 * (new + new.T)
+        self._pose = p1
+        self._twist, self._twist_cov = twist(
+            np.array(dl), np.array(dr), np.array(dt), b, np.array(var[0]), np.array(var[1])
+        )

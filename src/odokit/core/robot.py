@@ -1,0 +1,119 @@
+"""Robot geometry: the differential drive and its encoders.
+
+Conventions (used everywhere in odokit)
+---------------------------------------
+* The pose is that of the axle centre, ``[x, y, theta]`` in a world frame, in metres and
+  radians; ``theta`` is the heading of the robot's forward axis, measured
+  counter-clockwise from the world x axis, accumulated (never wrapped).
+* ``d_left``, ``d_right`` are the distances travelled by the wheels' contact points,
+  positive forward. The heading grows when the right wheel travels farther:
+  ``dtheta = (d_right - d_left) / wheel_base`` (Chong & Kleeman, section 5).
+* Wheel noise (Chong & Kleeman eq. 4): each wheel's distance error is white and zero mean,
+  its variance ``k**2 * |d|`` over a travelled distance ``d``; ``k`` is in m^(1/2)
+  (:class:`odokit.core.error_model.WheelNoise`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from numpy.typing import ArrayLike
+
+from odokit._validation import FloatArray, as_finite, as_positive_scalar
+from odokit.errors import OdokitInputError
+
+__all__ = ["DiffDrive"]
+
+
+@dataclass(frozen=True)
+class DiffDrive:
+    """Differential-drive geometry and encoders.
+
+    Parameters
+    ----------
+    wheel_base : float
+        Distance between the wheels' contact points, m (> 0).
+    left_diameter, right_diameter : float
+        Effective wheel diameters, m (> 0).
+    ticks_per_rev : float
+        Encoder counts per wheel revolution (> 0), the same for both wheels unless
+        ``ticks_per_rev_right`` is given.
+    ticks_per_rev_right : float, optional
+        Encoder counts per revolution of the right wheel, when it differs.
+
+    Examples
+    --------
+    >>> robot = DiffDrive(0.2, 0.084, 0.084, ticks_per_rev=2796.8)
+    >>> round(robot.left_distance_per_tick * 1e6, 3)  # micrometres per tick
+    94.356
+    >>> dl, dr = robot.wheel_distances([2796.8], [0.0])
+    >>> float(dl[0]) == math.pi * 0.084
+    True
+    """
+
+    wheel_base: float
+    left_diameter: float
+    right_diameter: float
+    ticks_per_rev: float
+    ticks_per_rev_right: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev"):
+            object.__setattr__(self, name, as_positive_scalar(getattr(self, name), name))
+        if self.ticks_per_rev_right is not None:
+            object.__setattr__(
+                self,
+                "ticks_per_rev_right",
+                as_positive_scalar(self.ticks_per_rev_right, "ticks_per_rev_right"),
+            )
+
+    @property
+    def left_distance_per_tick(self) -> float:
+        """Distance travelled by the left wheel per encoder tick, m."""
+        return math.pi * self.left_diameter / self.ticks_per_rev
+
+    @property
+    def right_distance_per_tick(self) -> float:
+        """Distance travelled by the right wheel per encoder tick, m."""
+        ticks = self.ticks_per_rev if self.ticks_per_rev_right is None else self.ticks_per_rev_right
+        return math.pi * self.right_diameter / ticks
+
+    def wheel_distances(
+        self, ticks_left: ArrayLike, ticks_right: ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """Convert per-sample tick increments to wheel distances in metres.
+
+        Parameters
+        ----------
+        ticks_left, ticks_right : array_like, shape (N,)
+            Encoder increments per sample (not cumulative counts).
+
+        Returns
+        -------
+        d_left, d_right : ndarray, shape (N,)
+        """
+        tl = as_finite(ticks_left, "ticks_left")
+        tr = as_finite(ticks_right, "ticks_right")
+        if tl.shape != tr.shape:
+            raise OdokitInputError(
+                f"Expected `ticks_left` and `ticks_right` to have the same shape, got "
+                f"{tl.shape} and {tr.shape}"
+            )
+        return tl * self.left_distance_per_tick, tr * self.right_distance_per_tick
+
+    def with_parameters(
+        self,
+        *,
+        wheel_base: float | None = None,
+        left_diameter: float | None = None,
+        right_diameter: float | None = None,
+    ) -> DiffDrive:
+        """A copy with some geometric parameters replaced (for calibration results)."""
+        return DiffDrive(
+            self.wheel_base if wheel_base is None else wheel_base,
+            self.left_diameter if left_diameter is None else left_diameter,
+            self.right_diameter if right_diameter is None else right_diameter,
+            self.ticks_per_rev,
+            self.ticks_per_rev_right,
+        )

@@ -1,0 +1,1 @@
+"""Studies on the papers and the bundled real robot (tables, reproduction, the demo report)."""

@@ -1,0 +1,220 @@
+"""The demo report: the whole story on the bundled real robot, as Markdown with PNG figures.
+
+``odokit demo`` (and ``make demo``) writes ``odokit-report/report.md`` and its figures:
+dead reckoning of a real run with its covariance; UMBmark and trajectory calibration on the
+1.7 m squares; the noise-constant fit; validation on held-out runs; and a quick
+reproduction of Chong & Kleeman's Tables 1-7.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from odokit.calibration.umbmark import endpoint_errors
+from odokit.core.dead_reckoning import dead_reckon
+from odokit.core.kinematics import integrate
+from odokit.core.montecarlo import simulate
+from odokit.errors import OdokitInputError
+from odokit.io.optiodom import bundled_set_dirs, read_set
+from odokit.plot import (
+    plot_covariance_elements,
+    plot_endpoint_errors,
+    plot_path_ellipses,
+    plot_simulated_endpoints,
+    plot_trajectories,
+    plot_umbmark,
+    pyplot,
+)
+from odokit.studies.paper_tables import load_tables, theory_value
+from odokit.studies.real_robot import run_study
+
+__all__ = ["write_report"]
+
+
+def write_report(
+    out: str | Path = "odokit-report",
+    *,
+    force: bool = False,
+    note: Callable[[str], None] | None = None,
+) -> Path:
+    """Compute everything and write ``out/report.md`` with its PNG figures."""
+    d = Path(out)
+    if d.exists() and any(d.iterdir()) and not force:
+        raise OdokitInputError(f"{d} exists and is not empty; pass --force to overwrite it")
+    d.mkdir(parents=True, exist_ok=True)
+    say = note or (lambda s: None)
+    plt = pyplot()
+    t0 = time.perf_counter()
+    lines = [
+        "# odokit demo report",
+        "",
+        "Everything below was computed by `odokit demo` from the bundled real runs "
+        "(OptiOdom, MIT licence, Sousa et al. 2022) and the papers' settings.",
+        "",
+    ]
+
+    say("calibrating on the real squares")
+    study = run_study()
+    robot, nominal, noise = study.trajectory.robot, study.nominal, study.noise
+
+    # 1. dead reckoning with covariance on a held-out run
+    run = read_set(bundled_set_dirs("circular")[0]).runs[0]
+    dl, dr = run.wheel_distances(robot)
+    r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    plot_path_ellipses(axes[0], r.poses, r.covs, every=200, truth=run.gt)
+    plot_covariance_elements(axes[1], run.t, r.covs)
+    fig.tight_layout()
+    fig.savefig(d / "dead_reckoning.png", dpi=90)
+    plt.close(fig)
+    end = run.gt[-1] - r.pose
+    std = np.sqrt(np.diag(r.cov))
+    lines += [
+        "## 1. Dead reckoning with covariance (a held-out circular run)",
+        "",
+        f"Run `{run.name}`: {run.t[-1]:.1f} s, {np.sum(np.abs(dl + dr)) / 2:.1f} m, "
+        "trajectory-calibrated parameters and fitted noise constants. End error "
+        f"{np.hypot(*end[:2]) * 1e3:.1f} mm and {np.degrees(end[2]):.2f} deg against "
+        f"predicted standard deviations {std[0] * 1e3:.1f} / {std[1] * 1e3:.1f} mm and "
+        f"{np.degrees(std[2]):.2f} deg.",
+        "",
+        "![dead reckoning](dead_reckoning.png)",
+        "",
+    ]
+
+    # 2. UMBmark
+    say("UMBmark figures")
+    squares = [x for dd in bundled_set_dirs("square") for x in read_set(dd).runs]
+    before = {
+        sense: endpoint_errors([x for x in squares if x.sense == sense], nominal)
+        for sense in ("cw", "ccw")
+    }
+    after = {
+        sense: endpoint_errors([x for x in squares if x.sense == sense], study.umbmark.robot)
+        for sense in ("cw", "ccw")
+    }
+    fig, ax = plt.subplots(figsize=(6, 5))
+    plot_umbmark(ax, before, after)
+    fig.tight_layout()
+    fig.savefig(d / "umbmark.png", dpi=90)
+    plt.close(fig)
+    u = study.umbmark.robot
+    lines += [
+        "## 2. UMBmark on the 1.7 m squares (16 runs)",
+        "",
+        f"E_max,syst {study.umbmark.emax_before * 1e3:.1f} mm before, "
+        f"{(study.umbmark.emax_after or 0.0) * 1e3:.1f} mm after. Calibrated: wheel base "
+        f"{u.wheel_base:.5f} m, left {u.left_diameter:.6f} m, right "
+        f"{u.right_diameter:.6f} m.",
+        "",
+        "![UMBmark](umbmark.png)",
+        "",
+    ]
+
+    # 3. trajectory calibration and held-out validation
+    tr = study.trajectory
+    tr_std = np.sqrt(np.diag(tr.cov))
+    rms = study.heldout_rms
+    held = read_set(bundled_set_dirs("ivanjko")[0]).runs[0]
+    paths = {}
+    for name, rb in (
+        ("nominal", nominal),
+        ("UMBmark", study.umbmark.robot),
+        ("trajectory-calibrated", robot),
+    ):
+        a, b = held.wheel_distances(rb)
+        paths[name] = integrate(a, b, rb.wheel_base)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    plot_trajectories(ax, held.gt, paths)
+    fig.tight_layout()
+    fig.savefig(d / "trajectories.png", dpi=90)
+    plt.close(fig)
+    lines += [
+        "## 3. Trajectory calibration and validation on held-out runs",
+        "",
+        "Weighted least squares over 2 s windows of the square runs: wheel base "
+        f"{tr.robot.wheel_base:.5f} m (+-{tr_std[2]:.5f}), left "
+        f"{tr.robot.left_diameter:.6f} m, right {tr.robot.right_diameter:.6f} m.",
+        "",
+        f"RMS end-point error of the {study.heldout_runs} held-out runs (circular and "
+        "straight-line/turn sets):",
+        "",
+        "| parameters | RMS end-point error |",
+        "|---|---|",
+        f"| nominal | {rms['nominal'] * 1e3:.1f} mm |",
+        f"| UMBmark | {rms['umbmark'] * 1e3:.1f} mm |",
+        f"| trajectory calibration | {rms['trajectory'] * 1e3:.1f} mm |",
+        "",
+        f"Trajectory calibration beats UMBmark by {1 - rms['trajectory'] / rms['umbmark']:.0%}.",
+        "",
+        "![trajectories](trajectories.png)",
+        "",
+    ]
+
+    # 4. noise fit
+    one = read_set(bundled_set_dirs("square")[0])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for ax, sense in zip(axes, ("cw", "ccw"), strict=True):
+        sel = [x for x in one.runs if x.sense == sense]
+        covs = [
+            dead_reckon(
+                *x.wheel_distances(robot), robot.wheel_base, noise.k_left, noise.k_right
+            ).cov
+            for x in sel
+        ]
+        plot_endpoint_errors(
+            ax,
+            endpoint_errors(sel, robot),
+            np.mean(covs, axis=0) + np.diag([1e-3, 1e-3, 2e-3]) ** 2,
+        )
+        ax.set_title(f"set {one.set_id}, {sense}")
+    fig.tight_layout()
+    fig.savefig(d / "noise_fit.png", dpi=90)
+    plt.close(fig)
+    lines += [
+        "## 4. Noise constants (maximum likelihood, REML)",
+        "",
+        f"k_left = {noise.k_left:.2e} m^1/2 (95 % CI {noise.k_left_ci[0]:.2e} to "
+        f"{noise.k_left_ci[1]:.2e}), k_right = {noise.k_right:.2e} m^1/2 (95 % CI "
+        f"{noise.k_right_ci[0]:.2e} to {noise.k_right_ci[1]:.2e}), from {noise.runs} "
+        "repeated square runs. The end headings scatter more than the wheel-noise "
+        "model lets the positions scatter: slip in the turns on the spot.",
+        "",
+        "![noise fit](noise_fit.png)",
+        "",
+    ]
+
+    # 5. the paper's tables, quickly
+    say("Chong & Kleeman tables")
+    cells = load_tables()
+    ok = [c for c in cells if c.status == "ok"]
+    worst = max(abs(theory_value(c) - c.printed) / c.last_digit for c in ok)
+    sim = simulate([3.0], [1.0], 0.4, 0.01, 0.02, runs=2000, partitions=200, seed=1, workers=1)
+    th = dead_reckon([3.0], [1.0], 0.4, 0.01, 0.02)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    plot_simulated_endpoints(ax, sim.samples, th.pose, th.cov)
+    ax.set_title("Table 1 (III): 2000 simulated runs")
+    fig.tight_layout()
+    fig.savefig(d / "montecarlo.png", dpi=90)
+    plt.close(fig)
+    z = (np.sqrt(np.diag(sim.cov)) - np.sqrt(np.diag(th.cov))) / sim.standard_errors()["std"]
+    lines += [
+        "## 5. Chong & Kleeman's tables",
+        "",
+        f"All {len(ok)} cleanly printed 'Theory' cells of Tables 1-7 recomputed: worst "
+        f"difference {worst:.2f} of a unit in the last printed digit. A quick Monte "
+        "Carlo of Table 1 (III) (2000 runs x 200 partitions): standard deviations "
+        f"within {np.abs(z).max():.1f} standard errors of first order. The full "
+        "reproduction at the paper's size: `odokit reproduce chong-kleeman-1997`.",
+        "",
+        "![Monte Carlo](montecarlo.png)",
+        "",
+    ]
+    lines += [f"_Computed in {time.perf_counter() - t0:.0f} s._", ""]
+    path = d / "report.md"
+    path.write_text("\n".join(lines))
+    return path
