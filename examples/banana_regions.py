@@ -46,7 +46,7 @@ def main(out: str | None = None) -> None:
         ban = fit_banana(*moves, 0.4, k, k)
         row = (
             np.mean(inside_ellipse(p, fo.pose, fo.cov)),
-            np.mean(inside_ellipse(p, ex.mean, ex.cov)),
+            np.mean(inside_ellipse(p, ex.pose, ex.cov)),
             np.mean(ban.contains_95(p)),
         )
         print(f"| {k} | {np.sqrt(fo.cov[2, 2]):.3f} | {row[0]:.1%} | {row[1]:.1%} | {row[2]:.1%} |")
@@ -62,7 +62,7 @@ def main(out: str | None = None) -> None:
         ax.plot(s[:, 0], s[:, 1], ".", color="0.6", ms=2, label="simulated end points")
         for mean, cov, style, name in (
             (fo.pose, fo.cov, "b--", "first-order ellipse"),
-            (ex.mean, ex.cov, "g-", "exact-moment ellipse"),
+            (ex.pose, ex.cov, "g-", "exact-moment ellipse"),
         ):
             q = ellipse_points(mean, cov)
             ax.plot(q[:, 0], q[:, 1], style, label=name)

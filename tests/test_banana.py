@@ -29,7 +29,7 @@ def test_banana_covers_95_percent(k: float) -> None:
     fo = dead_reckon(*MOVES, 0.4, k, k)
     ex = exact_moments(*MOVES, 0.4, k, k)
     assert in_ellipse(p, fo.pose, fo.cov) < 0.93
-    assert abs(in_ellipse(p, ex.mean, ex.cov) - 0.95) < 0.01
+    assert abs(in_ellipse(p, ex.pose, ex.cov) - 0.95) < 0.01
 
 
 def test_matched_banana_has_the_exact_covariance() -> None:

@@ -26,7 +26,7 @@ def check_against_simulation(
         moves[:, 0], moves[:, 1], B, *k, cov0=cov0, runs=100_000, partitions=partitions, seed=seed
     )
     se = sim.standard_errors()
-    assert np.all(np.abs(ex.mean - sim.mean) <= 3 * se["mean"])
+    assert np.all(np.abs(ex.pose - sim.pose) <= 3 * se["mean"])
     s_ex, s_sim = np.sqrt(np.diag(ex.cov)), np.sqrt(np.diag(sim.cov))
     assert np.all(np.abs(s_ex - s_sim) <= 3 * se["std"])
     r_ex = ex.cov / np.outer(s_ex, s_ex)
@@ -58,7 +58,7 @@ def test_small_noise_tends_to_first_order() -> None:
         ex = exact_moments(moves[:, 0], moves[:, 1], B, k, 1.5 * k)
         fo = dead_reckon(moves[:, 0], moves[:, 1], B, k, 1.5 * k)
         errs.append(relerr(ex.cov, fo.cov))
-        np.testing.assert_allclose(ex.mean[2], fo.pose[2], rtol=1e-12)  # heading unbiased
+        np.testing.assert_allclose(ex.pose[2], fo.pose[2], rtol=1e-12)  # heading unbiased
     # the difference is second order: a factor 100 per decade of k (11 from 1e-3 to 3e-4)
     assert 70 < errs[0] / errs[1] < 130 and 7 < errs[1] / errs[2] < 14
     assert errs[2] < 1e-5

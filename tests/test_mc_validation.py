@@ -88,8 +88,8 @@ def test_mean_matches_simulation(s, sims) -> None:  # type: ignore[no-untyped-de
     se = r.standard_errors()["mean"]
     nominal = dead_reckon([s.d_left], [s.d_right], B).pose
     exact = gaussian_heading_mean(s.d_left, s.d_right, s.k_left, s.k_right, s.var_theta0)
-    assert np.all(np.abs(r.mean[:2] - exact) <= Z * se[:2])
-    assert abs(r.mean[2] - nominal[2]) <= Z * se[2]  # the heading is unbiased
+    assert np.all(np.abs(r.pose[:2] - exact) <= Z * se[:2])
+    assert abs(r.pose[2] - nominal[2]) <= Z * se[2]  # the heading is unbiased
 
 
 def test_nominal_mean_is_biased_where_heading_spreads() -> None:
@@ -102,8 +102,8 @@ def test_nominal_mean_is_biased_where_heading_spreads() -> None:
     se = r.standard_errors()["mean"][1]
     nominal = dead_reckon([s.d_left], [s.d_right], B).pose[1]
     exact = gaussian_heading_mean(s.d_left, s.d_right, s.k_left, s.k_right, 0.0)[1]
-    assert abs(r.mean[1] - nominal) > 6 * se
-    assert abs(r.mean[1] - exact) < Z * se
+    assert abs(r.pose[1] - nominal) > 6 * se
+    assert abs(r.pose[1] - exact) < Z * se
     assert exact == pytest.approx(-0.0193, abs=0.002)  # the paper's draw: -2.249e-2
 
 
@@ -181,4 +181,4 @@ def test_no_dependence_on_partition_count_beyond_discretization(n: int) -> None:
     disc = discrete_first_order(s.d_left, s.d_right, s.k_left, s.k_right, s.cov0, n)
     assert np.all(wishart_ok(r.cov, disc, M))
     exact = gaussian_heading_mean(s.d_left, s.d_right, s.k_left, s.k_right, s.var_theta0)
-    assert np.all(np.abs(r.mean[:2] - exact) <= Z * r.standard_errors()["mean"][:2])
+    assert np.all(np.abs(r.pose[:2] - exact) <= Z * r.standard_errors()["mean"][:2])

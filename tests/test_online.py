@@ -168,6 +168,30 @@ def test_batch_filter_equals_online_filter() -> None:
             f.correct(fx[i])
 
 
+def test_batch_filter_applies_every_fix_at_one_sample_once_in_order() -> None:
+    """Two fixes after the same sample (and one after the last) are each applied once."""
+    tl, tr = ticks(200, 3)
+    dl, dr = ROBOT.wheel_distances(tl, tr)
+    a = Fix(5.0, np.array([0.1, 0.2]), np.eye(2) * 1e-4)
+    b = Fix(5.0, np.array([0.12, 0.18, 0.05]), np.eye(3) * 4e-4)
+    c = Fix(10.0, np.array([0.2, 0.1]), np.eye(2) * 1e-4)
+    run = run_with_fixes(
+        dl, dr, np.full(200, 0.05), ROBOT, [(100, a), (200, c), (100, b)], noise=NOISE
+    )
+    f = PoseEKF(ROBOT, NOISE)
+    cl, cr = np.concatenate(([0], np.cumsum(tl))), np.concatenate(([0], np.cumsum(tr)))
+    f.update(0.0, 0, 0)
+    for i in range(1, 201):
+        f.update(0.05 * i, int(cl[i]), int(cr[i]))
+        assert relerr(f.cov, run.covs[i]) < 1e-10
+        assert np.abs(f.pose - run.poses[i]).max() < 1e-12
+        for k, fix in ((100, a), (100, b), (200, c)):
+            if i == k:
+                f.correct(fix)
+    with pytest.raises(OdokitInputError, match="sample index"):
+        run_with_fixes(dl, dr, np.full(200, 0.05), ROBOT, [(201, a)], noise=NOISE)
+
+
 def test_filter_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from odokit.io.optiodom import bundled_set_dirs, read_set
     from odokit.io.robot_file import write_robot

@@ -9,7 +9,8 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from odokit.plot import CHI2_2DOF_95, ellipse_points, plot_endpoint_errors, pyplot
+from odokit.core.stats import CHI2_2DOF_95
+from odokit.plot import ellipse_points, plot_endpoint_errors, pyplot
 
 
 def test_ellipse_semi_axes_follow_the_chi_square_quantile() -> None:

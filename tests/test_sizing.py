@@ -9,7 +9,8 @@ import pytest
 
 from odokit import OdokitInputError
 from odokit.core.kelly import GyroNoise, Trajectory, WheelNoise, propagate
-from odokit.core.sizing import CHI2_2DOF_95, ellipse_95_semi_major, required_scale
+from odokit.core.sizing import ellipse_95_semi_major, required_scale
+from odokit.core.stats import CHI2_2DOF_95
 
 TRAJ = Trajectory.from_wheels(np.full(50, 0.1), np.full(50, 0.102), 0.4, speed=0.5)
 BUDGET = WheelNoise(0.003, 0.002) + GyroNoise(1e-5)

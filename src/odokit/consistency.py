@@ -5,7 +5,7 @@ from odokit._deprecated import forward
 __getattr__ = forward(
     __name__,
     {
-        "CHI2_3DOF_95": "odokit.studies.consistency",
+        "CHI2_3DOF_95": "odokit.core.stats",
         "ConsistencyResult": "odokit.studies.consistency",
         "measure": "odokit.studies.consistency",
     },

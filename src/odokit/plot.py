@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit.core.sizing import CHI2_2DOF_95
+from odokit.core.stats import CHI2_2DOF_95
 from odokit.errors import OdokitInputError
 
 __all__ = [

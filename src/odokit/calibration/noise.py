@@ -23,11 +23,11 @@ from scipy.optimize import brentq, minimize, minimize_scalar
 
 from odokit._validation import FloatArray
 from odokit.core.dead_reckoning import dead_reckon
+from odokit.core.error_model import WheelNoise
+from odokit.core.stats import CHI2_1DOF_95
 from odokit.errors import OdokitInputError
 
-__all__ = ["CHI2_1DOF_95", "NoiseFit", "NoiseGroup", "fit_noise", "group_from_runs"]
-
-CHI2_1DOF_95 = 3.841458820694124  # chi-square quantile, 1 dof, 95 %
+__all__ = ["NoiseFit", "NoiseGroup", "fit_noise", "group_from_runs"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,11 @@ class NoiseFit:
     k_right_ci: tuple[float, float]
     runs: int
     deviance: float
+
+    @property
+    def model(self) -> WheelNoise:
+        """The fitted constants as the error model."""
+        return WheelNoise(self.k_left, self.k_right)
 
     def as_dict(self) -> dict[str, object]:
         return {

@@ -14,7 +14,11 @@ from typing import Protocol
 from odokit._validation import FloatArray
 from odokit.core.robot import DiffDrive
 
-__all__ = ["RunWithTruth", "wheel_distances"]
+__all__ = ["GROUND_TRUTH_SIGMA", "RunWithTruth", "wheel_distances"]
+
+# Standard deviations of a motion-capture ground truth's own pose error, x, y (m) and theta
+# (rad): the default wherever a ground truth is compared with odometry.
+GROUND_TRUTH_SIGMA = (1e-3, 1e-3, 2e-3)
 
 
 class RunWithTruth(Protocol):

@@ -24,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from odokit._validation import FloatArray
+from odokit.calibration.runs import GROUND_TRUTH_SIGMA, RunWithTruth, wheel_distances
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
-from odokit.calibration.runs import RunWithTruth, wheel_distances
 
 __all__ = ["NAMES", "TrajectoryCalibration", "calibrate_trajectory", "window_residuals"]
 
@@ -153,7 +153,7 @@ def calibrate_trajectory(
     *,
     window: int | None = 40,
     k: tuple[float, float] = (1e-3, 1e-3),
-    gt_sigma: tuple[float, float, float] = (1e-3, 1e-3, 2e-3),
+    gt_sigma: tuple[float, float, float] = GROUND_TRUTH_SIGMA,
     rcond: float = 1e-9,
     max_rel_std: float = 0.02,
     iterations: int = 20,

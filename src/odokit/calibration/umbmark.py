@@ -38,12 +38,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from odokit._validation import FloatArray
+from odokit.calibration.runs import RunWithTruth, wheel_distances
 from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic import sensitivities
 from odokit.errors import OdokitInputError
-from odokit.calibration.runs import RunWithTruth, wheel_distances
 
 __all__ = ["UMBmarkResult", "endpoint_errors", "square_moves", "umbmark", "umbmark_from_errors"]
 

@@ -27,9 +27,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
-from odokit._validation import FloatArray, as_cov, as_pose, as_wheel_log, as_wheel_model
+from odokit._validation import FloatArray, as_cov, as_pose, as_wheel_log
 from odokit.core.dead_reckoning import dead_reckon
+from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.exact import exact_moments
+from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
 __all__ = ["Banana", "fit_banana"]
@@ -124,12 +126,13 @@ class Banana:
 def fit_banana(
     d_left: ArrayLike,
     d_right: ArrayLike,
-    wheel_base: float,
+    wheel_base: float | DiffDrive,
     k_left: float = 0.0,
     k_right: float = 0.0,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
+    noise: WheelNoise | None = None,
     method: str = "exact",
     seed: int = 0,
 ) -> Banana:
@@ -140,7 +143,7 @@ def fit_banana(
     if method not in ("first-order", "exact"):
         raise OdokitInputError(f"Expected `method` 'first-order' or 'exact', got {method!r}")
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
+    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     p0, c0 = as_pose(pose0, "pose0"), as_cov(cov0, "cov0")
     fo = dead_reckon(dl, dr, b, kl, kr, pose0=p0, cov0=c0, engine="numpy")
     if fo.cov[2, 2] <= 0:

@@ -227,11 +227,11 @@ def straight_line_covariance(
     wheel_base: float,
     k_left: float = 0.0,
     k_right: float = 0.0,
-    heading: ArrayLike = 0.0,
+    heading0: ArrayLike = 0.0,
 ) -> FloatArray:
     """``Cov(U_k)`` of a straight line of signed length ``distance`` (eqs. 26-27).
 
-    Eq. 27 (heading 0) in closed form, rotated to ``heading``. This is eq. 26 with its
+    Eq. 27 (heading 0) in closed form, rotated to ``heading0``. This is eq. 26 with its
     (2, 2) entry corrected: the printed ``D**2 / (3 B**2) sin^2(theta)`` term must read
     ``cos^2(theta)`` (the rotation of eq. 27 by ``theta``; checked in the tests).
 
@@ -240,7 +240,7 @@ def straight_line_covariance(
     ndarray, shape (..., 3, 3)
     """
     d = as_finite(distance, "distance")
-    h = as_finite(heading, "heading")
+    h = as_finite(heading0, "heading0")
     d, h = np.broadcast_arrays(d, h)
     b = as_positive_scalar(wheel_base, "wheel_base")
     ksum = (

@@ -25,9 +25,10 @@ from odokit._validation import (
     as_nonnegative_scalar,
     as_pose,
     as_wheel_log,
-    as_wheel_model,
 )
 from odokit.core.dead_reckoning import DeadReckoning
+from odokit.core.error_model import WheelNoise, wheel_model
+from odokit.core.robot import DiffDrive
 
 __all__ = ["classical_jacobians", "classical_predict", "classical_step"]
 
@@ -84,11 +85,13 @@ def classical_step(
 def classical_predict(
     d_left: ArrayLike,
     d_right: ArrayLike,
-    wheel_base: float,
+    wheel_base: float | DiffDrive,
     k_left: float = 0.0,
     k_right: float = 0.0,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
+    *,
+    noise: WheelNoise | None = None,
 ) -> DeadReckoning:
     """The classical model driven by the same wheel moves and wheel noise as eq. 4.
 
@@ -104,7 +107,7 @@ def classical_predict(
         ``.poses`` (N + 1, 3), ``.covs`` (N + 1, 3, 3).
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
+    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     pose = as_pose(pose0, "pose0")
     cov = as_cov(cov0, "cov0")
     poses = [pose]

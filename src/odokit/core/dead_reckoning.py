@@ -19,12 +19,13 @@ from odokit._validation import (
     as_cov,
     as_pose,
     as_wheel_log,
-    as_wheel_model,
 )
 from odokit.core import _sym
 from odokit.core.chong_kleeman import motion_covariance_body
 from odokit.core.engine import accumulate_covariance, use_kernel
+from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.kinematics import integrate_unchecked
+from odokit.core.robot import DiffDrive
 
 __all__ = ["DeadReckoning", "dead_reckon"]
 
@@ -61,12 +62,13 @@ class DeadReckoning:
 def dead_reckon(
     d_left: ArrayLike,
     d_right: ArrayLike,
-    wheel_base: float,
+    wheel_base: float | DiffDrive,
     k_left: float = 0.0,
     k_right: float = 0.0,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
+    noise: WheelNoise | None = None,
     engine: str = "auto",
 ) -> DeadReckoning:
     """Dead-reckon a log of wheel increments, with the covariance after every sample.
@@ -75,8 +77,8 @@ def dead_reckon(
     ----------
     d_left, d_right : array_like, shape (N,)
         Distance travelled by each wheel during each sample, m (negative backward).
-    wheel_base : float
-        Distance between the wheels, m (> 0).
+    wheel_base : float or DiffDrive
+        Distance between the wheels, m (> 0), or the robot.
     k_left, k_right : float
         Wheel-noise constants, m^(1/2) (Chong & Kleeman eq. 4; >= 0).
     pose0 : array_like, shape (3,)
@@ -109,7 +111,7 @@ def dead_reckon(
     [0.003473, 0.006494, 0.013919]
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
+    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     n = dl.shape[0]

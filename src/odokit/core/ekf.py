@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -33,7 +34,7 @@ from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
-__all__ = ["Fix", "PoseEKF", "run_with_fixes"]
+__all__ = ["FilterRun", "Fix", "PoseEKF", "run_with_fixes"]
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,38 @@ class PoseEKF:
         self.odo.reset(x, p)
 
 
+class FilterRun(NamedTuple):
+    """The filter's poses and covariances over a log (unpacks as ``poses, covs``).
+
+    ``poses`` shape (N + 1, 3) and ``covs`` shape (N + 1, 3, 3): the prediction before the
+    first sample and after each sample, before any fixes applied there.
+    """
+
+    poses: FloatArray
+    covs: FloatArray
+
+
+def _segment(
+    dl: FloatArray,
+    dr: FloatArray,
+    dt: FloatArray,
+    robot: DiffDrive,
+    x: FloatArray,
+    p: FloatArray,
+    noise: WheelNoise | None,
+    constant_q: tuple[float, float] | None,
+) -> tuple[FloatArray, FloatArray]:
+    """Prediction over samples between fixes: the wheel model or a constant diagonal."""
+    if noise is not None:
+        r = dead_reckon(dl, dr, robot, pose0=x, cov0=p, noise=noise, engine="numpy")
+        return r.poses, r.covs
+    poses = integrate(dl, dr, robot.wheel_base, x)
+    qp, qt = constant_q  # type: ignore[misc]
+    z = np.zeros_like(dt)
+    u = np.array((qp * dt, z, z, qp * dt, z, qt * dt))
+    return poses, accumulate_covariance(poses, u, p)
+
+
 def run_with_fixes(
     dl: FloatArray,
     dr: FloatArray,
@@ -130,46 +163,36 @@ def run_with_fixes(
     constant_q: tuple[float, float] | None = None,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
-) -> tuple[FloatArray, FloatArray]:
-    """Predicted poses and covariances (N + 1) of the EKF over a log, fixes applied after
-    the samples given (``(k, fix)``: after sample k). Process noise: odokit's wheel model
-    (``noise``) or a constant diagonal ``(q_position, q_heading)`` per second."""
+) -> FilterRun:
+    """The EKF over a log, fixes applied after the samples given.
+
+    ``fixes`` holds ``(k, fix)`` pairs: ``fix`` is applied after sample ``k`` (0 <= k <= N;
+    0 is before the first sample). Several fixes at one sample are applied one after the
+    other, in the order given. Process noise: odokit's wheel model (``noise``) or a
+    constant diagonal ``(q_position, q_heading)`` per second (``constant_q``).
+    """
     if (noise is None) == (constant_q is None):
         raise OdokitInputError("give exactly one of `noise` and `constant_q`")
     n = dl.shape[0]
+    at: dict[int, list[Fix]] = {}
+    for k, fix in sorted(fixes, key=lambda kf: kf[0]):  # stable: same-sample order kept
+        if not 0 <= k <= n:
+            raise OdokitInputError(f"Expected every fix's sample index in [0, {n}], got {k}")
+        at.setdefault(k, []).append(fix)
     poses = np.empty((n + 1, 3))
     covs = np.empty((n + 1, 3, 3))
     x, p = as_pose(pose0).copy(), as_cov(cov0)
     poses[0], covs[0] = x, p
-    bounds = sorted(k for k, _ in fixes)
-    by_k = dict(fixes)
     start = 0
-    for stop in [*bounds, n]:
+    for stop in sorted(set(at) | {n}):
         if stop > start:
-            a, b = dl[start:stop], dr[start:stop]
-            if noise is not None:
-                r = dead_reckon(
-                    a,
-                    b,
-                    robot.wheel_base,
-                    noise.k_left,
-                    noise.k_right,
-                    pose0=x,
-                    cov0=p,
-                    engine="numpy",
-                )
-                seg_p, seg_c = r.poses, r.covs
-            else:
-                seg_p = integrate(a, b, robot.wheel_base, x)
-                qp, qt = constant_q  # type: ignore[misc]
-                h = dt[start:stop]
-                z = np.zeros_like(h)
-                u = np.array((qp * h, z, z, qp * h, z, qt * h))
-                seg_c = accumulate_covariance(seg_p, u, p)
-            poses[start + 1 : stop + 1] = seg_p[1:]
-            covs[start + 1 : stop + 1] = seg_c[1:]
-            x, p = seg_p[-1].copy(), np.array(seg_c[-1])
-        if stop in by_k:
-            x, p = _correct(x, p, by_k[stop])
+            sp, sc = _segment(
+                dl[start:stop], dr[start:stop], dt[start:stop], robot, x, p, noise, constant_q
+            )
+            poses[start + 1 : stop + 1] = sp[1:]
+            covs[start + 1 : stop + 1] = sc[1:]
+            x, p = sp[-1].copy(), np.array(sc[-1])
+        for fix in at.get(stop, []):
+            x, p = _correct(x, p, fix)
         start = stop
-    return poses, covs
+    return FilterRun(poses, covs)

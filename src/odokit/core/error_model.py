@@ -19,9 +19,10 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_nonnegative_scalar
+from odokit._validation import FloatArray, as_nonnegative_scalar, as_wheel_model
 from odokit.core import _sym
 from odokit.core.chong_kleeman import input_covariance_body, wheel_densities, wheel_variances
+from odokit.core.robot import DiffDrive
 from odokit.core.trajectory import Trajectory
 from odokit.errors import OdokitInputError
 
@@ -31,6 +32,7 @@ __all__ = [
     "ErrorSource",
     "WheelNoise",
     "as_error_model",
+    "wheel_model",
 ]
 
 Densities = tuple[FloatArray, FloatArray, FloatArray]
@@ -155,3 +157,29 @@ class ErrorModel:
 def as_error_model(model: ErrorSource | ErrorModel) -> ErrorModel:
     """``model`` as an :class:`ErrorModel` (a single source becomes a model of one)."""
     return model if isinstance(model, ErrorModel) else ErrorModel((model,))
+
+
+def wheel_model(
+    wheel_base: float | DiffDrive,
+    k_left: ArrayLike = 0.0,
+    k_right: ArrayLike = 0.0,
+    noise: WheelNoise | None = None,
+) -> tuple[float, float, float]:
+    """``(wheel_base, k_left, k_right)`` checked, from loose numbers or from objects.
+
+    The one place the functions that take a wheel model (:func:`odokit.dead_reckon`,
+    :func:`odokit.simulate`, :func:`odokit.exact_moments`, ...) read it: ``wheel_base`` is
+    a number in m or a :class:`~odokit.core.robot.DiffDrive`; the noise is given either as
+    ``k_left, k_right`` (m^(1/2), Chong & Kleeman eq. 4, the papers' form) or as ``noise``,
+    not both.
+    """
+    b = wheel_base.wheel_base if isinstance(wheel_base, DiffDrive) else wheel_base
+    if noise is not None:
+        if not isinstance(noise, WheelNoise):
+            raise OdokitInputError(
+                f"Expected `noise` to be a WheelNoise, got {type(noise).__name__}"
+            )
+        if np.any(np.asarray(k_left) != 0.0) or np.any(np.asarray(k_right) != 0.0):
+            raise OdokitInputError("Give the wheel noise as `noise` or as `k_left, k_right`")
+        k_left, k_right = noise.k_left, noise.k_right
+    return as_wheel_model(b, k_left, k_right)

@@ -26,6 +26,7 @@ World-frame covariance; ``theta`` accumulated (its mean is exact: the heading is
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,9 +37,10 @@ from odokit._validation import (
     as_cov,
     as_pose,
     as_wheel_log,
-    as_wheel_model,
 )
 from odokit.core._special import sinc
+from odokit.core.error_model import WheelNoise, wheel_model
+from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
 __all__ = ["ExactMoments", "exact_moments"]
@@ -50,11 +52,22 @@ _GH_W = _GH_W / np.sqrt(2 * np.pi)
 
 @dataclass(frozen=True)
 class ExactMoments:
-    """Exact mean (3,) and covariance (3, 3), with the discretization error estimate."""
+    """Exact mean pose (3,) and covariance (3, 3), with the discretization error estimate.
 
-    mean: FloatArray
+    ``pose`` is the expected pose ``E[x, y, theta]``, not the noise-free end pose.
+    """
+
+    pose: FloatArray
     cov: FloatArray
     error: float  # max |difference| to the result with half the partitions, relative
+
+    @property
+    def mean(self) -> FloatArray:
+        """Deprecated name of :attr:`pose` (one name per concept: ``pose`` and ``cov``)."""
+        warnings.warn(
+            "`.mean` is now `.pose`; `.mean` goes in odokit 0.3", DeprecationWarning, stacklevel=2
+        )
+        return self.pose
 
 
 def _compose(a: dict[str, complex], b: dict[str, complex]) -> dict[str, complex]:
@@ -165,12 +178,13 @@ def _path(
 def exact_moments(
     d_left: ArrayLike,
     d_right: ArrayLike,
-    wheel_base: float,
+    wheel_base: float | DiffDrive,
     k_left: float = 0.0,
     k_right: float = 0.0,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
+    noise: WheelNoise | None = None,
     levels: int | None = None,
 ) -> ExactMoments:
     """Exact mean and covariance of the end pose after the moves (module docstring).
@@ -191,7 +205,7 @@ def exact_moments(
     1.0999
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
+    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     if levels is None:

@@ -4,7 +4,7 @@ Each sample's wheel increments ``(d_left, d_right)`` are one arc of constant cur
 (both wheels turning at constant rates during the sample). With
 ``ds = (d_left + d_right) / 2`` and ``dtheta = (d_right - d_left) / wheel_base``, the arc
 moves the axle centre along the chord of length ``ds * sinc(dtheta / 2)`` in the direction
-``theta0 + dtheta / 2`` (``sinc(h) = sin(h) / h``). This form is exact, has no division by
+``heading0 + dtheta / 2`` (``sinc(h) = sin(h) / h``). This form is exact, has no division by
 the curvature, and is well-behaved on straight lines, turns on the spot, zero motion and
 backward motion alike. Poses follow the conventions of :mod:`odokit.core.robot`.
 """
@@ -18,7 +18,16 @@ from odokit._validation import FloatArray, as_finite, as_pose, as_positive_scala
 from odokit.core._special import dsinc, sinc
 from odokit.errors import OdokitInputError
 
-__all__ = ["arc_input_jacobians", "arc_jacobians", "arc_step", "integrate", "wheel_increments"]
+__all__ = [
+    "arc_input_jacobians",
+    "arc_jacobians",
+    "arc_step",
+    "arc_wheel_jacobians",
+    "integrate",
+    "integrate_unchecked",
+    "transport",
+    "wheel_increments",
+]
 
 
 def wheel_increments(
@@ -78,11 +87,11 @@ def arc_step(
 
 
 def arc_input_jacobians(
-    theta0: FloatArray, ds: FloatArray, dth: FloatArray
+    heading0: FloatArray, ds: FloatArray, dth: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """World-frame derivatives of arc end poses w.r.t. the arcs' length and turn.
 
-    For arcs starting at headings ``theta0`` with lengths ``ds`` and turns ``dth`` (any
+    For arcs starting at headings ``heading0`` with lengths ``ds`` and turns ``dth`` (any
     shape): ``d pose_end / d ds`` and ``d pose_end / d dth``, each of shape (..., 3).
     A wheel-distance error maps through ``d ds = (e_L + e_R) / 2``,
     ``d dth = (e_R - e_L) / B``.
@@ -90,7 +99,7 @@ def arc_input_jacobians(
     h = 0.5 * dth
     sh = sinc(h)
     chord = ds * sh
-    phi = theta0 + h
+    phi = heading0 + h
     c, s = np.cos(phi), np.sin(phi)
     dchord = 0.5 * ds * dsinc(h)
     zero = np.zeros_like(chord)
@@ -99,6 +108,34 @@ def arc_input_jacobians(
         (dchord * c - 0.5 * chord * s, dchord * s + 0.5 * chord * c, zero + 1.0), axis=-1
     )
     return j_ds, j_dth
+
+
+def arc_wheel_jacobians(
+    heading0: FloatArray, ds: FloatArray, dth: FloatArray, wheel_base: float
+) -> FloatArray:
+    """World-frame ``d pose_end / d (d_left, d_right)`` of arcs, shape (..., 3, 2).
+
+    The chain rule through ``ds = (d_left + d_right) / 2``, ``dth = (d_right - d_left) / B``
+    applied to :func:`arc_input_jacobians`.
+    """
+    j_ds, j_dth = arc_input_jacobians(heading0, ds, dth)
+    j_left = 0.5 * j_ds - j_dth / wheel_base
+    j_right = 0.5 * j_ds + j_dth / wheel_base
+    out: FloatArray = np.stack((j_left, j_right), axis=-1)
+    return out
+
+
+def transport(jac: FloatArray, dx: ArrayLike, dy: ArrayLike) -> FloatArray:
+    """``Phi J``: columns of pose perturbations ``jac`` (..., 3, m) carried across moves.
+
+    ``Phi = [[1, 0, -dy], [0, 1, dx], [0, 0, 1]]`` for a move by ``(dx, dy)`` (Kelly's
+    transition matrix; a heading error ``e`` displaces the end by ``e (-dy, dx)``).
+    """
+    out = np.array(jac, dtype=float)
+    h = out[..., 2, :]
+    out[..., 0, :] -= np.asarray(dy)[..., None] * h
+    out[..., 1, :] += np.asarray(dx)[..., None] * h
+    return out
 
 
 def arc_jacobians(
@@ -119,15 +156,9 @@ def arc_jacobians(
     dl, dr = _check_wheels(d_left, d_right)
     b = as_positive_scalar(wheel_base, "wheel_base")
     ds, dth = wheel_increments(dl, dr, b)
-    j_ds, j_dth = arc_input_jacobians(p[2], ds, dth)
     p1 = arc_step(p, dl, dr, b)
-    j_pose = np.eye(3)
-    j_pose[0, 2] = -(p1[1] - p[1])
-    j_pose[1, 2] = p1[0] - p[0]
-    j_wheels = np.empty((3, 2))
-    j_wheels[:, 0] = 0.5 * j_ds - j_dth / b
-    j_wheels[:, 1] = 0.5 * j_ds + j_dth / b
-    return j_pose, j_wheels
+    j_pose = transport(np.eye(3), p1[0] - p[0], p1[1] - p[1])  # eq. 21
+    return j_pose, arc_wheel_jacobians(p[2], ds, dth, b)
 
 
 def integrate(

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -37,10 +38,11 @@ from odokit._validation import (
     as_cov,
     as_pose,
     as_wheel_log,
-    as_wheel_model,
 )
 from odokit.core._special import sinc
 from odokit.core.engine import check_engine
+from odokit.core.error_model import WheelNoise, wheel_model
+from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
 __all__ = ["SimulationError", "SimulationResult", "simulate"]
@@ -61,7 +63,8 @@ class SimulationResult:
     ----------
     samples : ndarray, shape (runs, 3)
         End pose of every run, in run order.
-    mean : ndarray, shape (3,)
+    pose : ndarray, shape (3,)
+        Sample mean of the end poses.
     cov : ndarray, shape (3, 3)
         Sample covariance (``ddof=1``).
     runs, partitions, seed : int
@@ -70,12 +73,20 @@ class SimulationResult:
     """
 
     samples: FloatArray = field(repr=False)
-    mean: FloatArray
+    pose: FloatArray
     cov: FloatArray
     runs: int
     partitions: int
     seed: int
     engine: str
+
+    @property
+    def mean(self) -> FloatArray:
+        """Deprecated name of :attr:`pose` (one name per concept: ``pose`` and ``cov``)."""
+        warnings.warn(
+            "`.mean` is now `.pose`; `.mean` goes in odokit 0.3", DeprecationWarning, stacklevel=2
+        )
+        return self.pose
 
     def standard_errors(self) -> dict[str, FloatArray]:
         """Sampling standard errors of the moments (Gaussian approximations).
@@ -149,12 +160,13 @@ def _resolve_engine(engine: str) -> str:
 def simulate(
     d_left: ArrayLike,
     d_right: ArrayLike,
-    wheel_base: float,
+    wheel_base: float | DiffDrive,
     k_left: float = 0.0,
     k_right: float = 0.0,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
+    noise: WheelNoise | None = None,
     runs: int,
     partitions: int,
     seed: int,
@@ -205,13 +217,13 @@ def simulate(
     Examples
     --------
     >>> r = simulate([3.0], [1.0], 0.4, 0.003, 0.002, runs=2000, partitions=50, seed=1)
-    >>> r.samples.shape, r.mean.shape, r.cov.shape
+    >>> r.samples.shape, r.pose.shape, r.cov.shape
     ((2000, 3), (3,), (3, 3))
-    >>> bool(abs(r.mean[0] - (-0.38357)) < 4 * r.standard_errors()["mean"][0])
+    >>> bool(abs(r.pose[0] - (-0.38357)) < 4 * r.standard_errors()["mean"][0])
     True
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = as_wheel_model(wheel_base, k_left, k_right)
+    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     m = _as_count(runs, "runs")

@@ -35,7 +35,7 @@ from odokit._validation import FloatArray, as_cov, as_pose
 from odokit.core import _sym
 from odokit.core.chong_kleeman import motion_covariance_body
 from odokit.core.error_model import WheelNoise
-from odokit.core.kinematics import arc_input_jacobians, arc_step
+from odokit.core.kinematics import arc_step, arc_wheel_jacobians, transport
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
@@ -230,18 +230,11 @@ class OdometryEstimator:
         dx, dy = p1[0] - p0[0], p1[1] - p0[1]
         acc = _sym.transition(_sym.from_matrix(self._acc), np.array(dx), np.array(dy))
         new = _sym.to_matrix(tuple(a + c[0] for a, c in zip(acc, u, strict=True)))
-        var = np.array([self.noise.k_left**2 * abs(dl), self.noise.k_right**2 * abs(dr)])
+        var = np.array(self.noise.variances(dl, dr))
         if self.quantization:
-            j_ds, j_dth = arc_input_jacobians(p0[2:3], np.array([ds]), np.array([dth]))
-            j_ds, j_dth = j_ds[0], j_dth[0]
-            w = np.stack((0.5 * j_ds - j_dth / b, 0.5 * j_ds + j_dth / b), axis=-1)
-            if self._w_prev is None:
-                inc = w
-            else:
-                moved = self._w_prev.copy()
-                moved[0] -= dy * self._w_prev[2]
-                moved[1] += dx * self._w_prev[2]
-                inc = moved - w
+            w = arc_wheel_jacobians(p0[2], np.asarray(ds), np.asarray(dth), b)
+            # Quantization's summation by parts (odokit.core.kelly.sources), one sample
+            inc = w if self._w_prev is None else transport(self._w_prev, dx, dy) - w
             new = new + (inc * self._r) @ inc.T
             self._cur = (w * self._r) @ w.T
             self._w_prev = w

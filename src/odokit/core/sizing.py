@@ -25,11 +25,10 @@ from numpy.typing import ArrayLike
 
 from odokit._validation import FloatArray, as_positive_scalar
 from odokit.core.kelly import ErrorModel, ErrorSource, Trajectory, propagate
+from odokit.core.stats import CHI2_2DOF_95
 from odokit.errors import OdokitInputError
 
-__all__ = ["CHI2_2DOF_95", "SizingResult", "ellipse_95_semi_major", "required_scale"]
-
-CHI2_2DOF_95 = -2.0 * math.log(0.05)  # chi-square quantile, 2 dof, 95 %: 5.9915
+__all__ = ["SizingResult", "ellipse_95_semi_major", "required_scale"]
 
 
 @dataclass(frozen=True)

@@ -21,16 +21,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from odokit.calibration.runs import GROUND_TRUTH_SIGMA
 from odokit.core.ekf import Fix, run_with_fixes
 from odokit.core.error_model import WheelNoise
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import CHI2_3DOF_95, nees
 from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
 from odokit.studies.real_robot import run_study
 
-__all__ = ["CHI2_3DOF_95", "ConsistencyResult", "measure"]
+__all__ = ["ConsistencyResult", "measure"]
 
-CHI2_3DOF_95 = 7.814727903251178
-GT_SIGMA = np.array([1e-3, 1e-3, 2e-3])
+GT_SIGMA = np.array(GROUND_TRUTH_SIGMA)
 
 
 @dataclass(frozen=True)
@@ -81,11 +82,7 @@ def _fixes(
 
 
 def _nees(run: OptiOdomRun, poses: np.ndarray, covs: np.ndarray) -> np.ndarray:
-    e = run.gt - poses
-    e[:, 2] = np.remainder(e[:, 2] + np.pi, 2 * np.pi) - np.pi
-    c = covs + np.diag(GT_SIGMA**2)
-    out: np.ndarray = np.einsum("ni,nij,nj->n", e[1:], np.linalg.inv(c[1:]), e[1:])
-    return out
+    return nees(run.gt[1:] - poses[1:], covs[1:] + np.diag(GT_SIGMA**2))
 
 
 def _run_all(

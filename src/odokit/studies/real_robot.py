@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from odokit.calibration.noise import NoiseFit, fit_noise, group_from_runs
+from odokit.calibration.runs import GROUND_TRUTH_SIGMA
 from odokit.calibration.trajectory import TrajectoryCalibration, calibrate_trajectory
 from odokit.calibration.umbmark import UMBmarkResult, endpoint_errors, umbmark
 from odokit.core.robot import DiffDrive
@@ -33,7 +34,7 @@ class RealRobotStudy:
     heldout_runs: int
     calibration_runs: int
 
-    def summary(self) -> dict[str, object]:
+    def as_dict(self) -> dict[str, object]:
         t, u = self.heldout_rms["trajectory"], self.heldout_rms["umbmark"]
         return {
             "emax_before": self.umbmark.emax_before,
@@ -83,7 +84,7 @@ def run_study() -> RealRobotStudy:
                     traj.robot.wheel_base,
                 )
             )
-    noise = fit_noise(groups, gt_sigma=(1e-3, 1e-3, 2e-3))
+    noise = fit_noise(groups, gt_sigma=GROUND_TRUTH_SIGMA)
     rms = {
         name: _rms(held, robot)
         for name, robot in (

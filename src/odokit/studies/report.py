@@ -11,9 +11,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from odokit.calibration.runs import GROUND_TRUTH_SIGMA
 from odokit.calibration.umbmark import endpoint_errors
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
@@ -30,50 +32,31 @@ from odokit.plot import (
     pyplot,
 )
 from odokit.studies.paper_tables import load_tables, theory_value
-from odokit.studies.real_robot import run_study
+from odokit.studies.real_robot import RealRobotStudy, run_study
 
 __all__ = ["write_report"]
 
 
-def write_report(
-    out: str | Path = "odokit-report",
-    *,
-    force: bool = False,
-    note: Callable[[str], None] | None = None,
-) -> Path:
-    """Compute everything and write ``out/report.md`` with its PNG figures."""
-    d = Path(out)
-    if d.exists() and any(d.iterdir()) and not force:
-        raise OdokitInputError(f"{d} exists and is not empty; pass --force to overwrite it")
-    d.mkdir(parents=True, exist_ok=True)
-    say = note or (lambda s: None)
+def _save(fig: Any, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    pyplot().close(fig)
+
+
+def _dead_reckoning(d: Path, study: RealRobotStudy) -> list[str]:
+    """Section 1: dead reckoning with covariance on a held-out run."""
     plt = pyplot()
-    t0 = time.perf_counter()
-    lines = [
-        "# odokit demo report",
-        "",
-        "Everything below was computed by `odokit demo` from the bundled real runs "
-        "(OptiOdom, MIT licence, Sousa et al. 2022) and the papers' settings.",
-        "",
-    ]
-
-    say("calibrating on the real squares")
-    study = run_study()
-    robot, nominal, noise = study.trajectory.robot, study.nominal, study.noise
-
-    # 1. dead reckoning with covariance on a held-out run
+    robot, noise = study.trajectory.robot, study.noise
     run = read_set(bundled_set_dirs("circular")[0]).runs[0]
     dl, dr = run.wheel_distances(robot)
-    r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
+    r = dead_reckon(dl, dr, robot, noise=noise.model)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     plot_path_ellipses(axes[0], r.poses, r.covs, every=200, truth=run.gt)
     plot_covariance_elements(axes[1], run.t, r.covs)
-    fig.tight_layout()
-    fig.savefig(d / "dead_reckoning.png", dpi=90)
-    plt.close(fig)
+    _save(fig, d / "dead_reckoning.png")
     end = run.gt[-1] - r.pose
     std = np.sqrt(np.diag(r.cov))
-    lines += [
+    return [
         "## 1. Dead reckoning with covariance (a held-out circular run)",
         "",
         f"Run `{run.name}`: {run.t[-1]:.1f} s, {np.sum(np.abs(dl + dr)) / 2:.1f} m, "
@@ -86,11 +69,13 @@ def write_report(
         "",
     ]
 
-    # 2. UMBmark
-    say("UMBmark figures")
+
+def _umbmark(d: Path, study: RealRobotStudy) -> list[str]:
+    """Section 2: UMBmark on the squares."""
+    plt = pyplot()
     squares = [x for dd in bundled_set_dirs("square") for x in read_set(dd).runs]
     before = {
-        sense: endpoint_errors([x for x in squares if x.sense == sense], nominal)
+        sense: endpoint_errors([x for x in squares if x.sense == sense], study.nominal)
         for sense in ("cw", "ccw")
     }
     after = {
@@ -99,11 +84,9 @@ def write_report(
     }
     fig, ax = plt.subplots(figsize=(6, 5))
     plot_umbmark(ax, before, after)
-    fig.tight_layout()
-    fig.savefig(d / "umbmark.png", dpi=90)
-    plt.close(fig)
+    _save(fig, d / "umbmark.png")
     u = study.umbmark.robot
-    lines += [
+    return [
         "## 2. UMBmark on the 1.7 m squares (16 runs)",
         "",
         f"E_max,syst {study.umbmark.emax_before * 1e3:.1f} mm before, "
@@ -115,7 +98,11 @@ def write_report(
         "",
     ]
 
-    # 3. trajectory calibration and held-out validation
+
+def _trajectory(d: Path, study: RealRobotStudy) -> list[str]:
+    """Section 3: trajectory calibration and held-out validation."""
+    plt = pyplot()
+    robot, nominal = study.trajectory.robot, study.nominal
     tr = study.trajectory
     tr_std = np.sqrt(np.diag(tr.cov))
     rms = study.heldout_rms
@@ -130,10 +117,8 @@ def write_report(
         paths[name] = integrate(a, b, rb.wheel_base)
     fig, ax = plt.subplots(figsize=(6, 5))
     plot_trajectories(ax, held.gt, paths)
-    fig.tight_layout()
-    fig.savefig(d / "trajectories.png", dpi=90)
-    plt.close(fig)
-    lines += [
+    _save(fig, d / "trajectories.png")
+    return [
         "## 3. Trajectory calibration and validation on held-out runs",
         "",
         "Weighted least squares over 2 s windows of the square runs: wheel base "
@@ -155,27 +140,24 @@ def write_report(
         "",
     ]
 
-    # 4. noise fit
+
+def _noise(d: Path, study: RealRobotStudy) -> list[str]:
+    """Section 4: the noise fit."""
+    plt = pyplot()
+    robot, noise = study.trajectory.robot, study.noise
     one = read_set(bundled_set_dirs("square")[0])
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, sense in zip(axes, ("cw", "ccw"), strict=True):
         sel = [x for x in one.runs if x.sense == sense]
-        covs = [
-            dead_reckon(
-                *x.wheel_distances(robot), robot.wheel_base, noise.k_left, noise.k_right
-            ).cov
-            for x in sel
-        ]
+        covs = [dead_reckon(*x.wheel_distances(robot), robot, noise=noise.model).cov for x in sel]
         plot_endpoint_errors(
             ax,
             endpoint_errors(sel, robot),
-            np.mean(covs, axis=0) + np.diag([1e-3, 1e-3, 2e-3]) ** 2,
+            np.mean(covs, axis=0) + np.diag(GROUND_TRUTH_SIGMA) ** 2,
         )
         ax.set_title(f"set {one.set_id}, {sense}")
-    fig.tight_layout()
-    fig.savefig(d / "noise_fit.png", dpi=90)
-    plt.close(fig)
-    lines += [
+    _save(fig, d / "noise_fit.png")
+    return [
         "## 4. Noise constants (maximum likelihood, REML)",
         "",
         f"k_left = {noise.k_left:.2e} m^1/2 (95 % CI {noise.k_left_ci[0]:.2e} to "
@@ -188,8 +170,10 @@ def write_report(
         "",
     ]
 
-    # 5. the paper's tables, quickly
-    say("Chong & Kleeman tables")
+
+def _tables(d: Path, study: RealRobotStudy) -> list[str]:
+    """Section 5: the paper's tables and a quick Monte Carlo."""
+    plt = pyplot()
     cells = load_tables()
     ok = [c for c in cells if c.status == "ok"]
     worst = max(abs(theory_value(c) - c.printed) / c.last_digit for c in ok)
@@ -198,11 +182,9 @@ def write_report(
     fig, ax = plt.subplots(figsize=(6, 5))
     plot_simulated_endpoints(ax, sim.samples, th.pose, th.cov)
     ax.set_title("Table 1 (III): 2000 simulated runs")
-    fig.tight_layout()
-    fig.savefig(d / "montecarlo.png", dpi=90)
-    plt.close(fig)
+    _save(fig, d / "montecarlo.png")
     z = (np.sqrt(np.diag(sim.cov)) - np.sqrt(np.diag(th.cov))) / sim.standard_errors()["std"]
-    lines += [
+    return [
         "## 5. Chong & Kleeman's tables",
         "",
         f"All {len(ok)} cleanly printed 'Theory' cells of Tables 1-7 recomputed: worst "
@@ -214,6 +196,39 @@ def write_report(
         "![Monte Carlo](montecarlo.png)",
         "",
     ]
+
+
+def write_report(
+    out: str | Path = "odokit-report",
+    *,
+    force: bool = False,
+    note: Callable[[str], None] | None = None,
+) -> Path:
+    """Compute everything and write ``out/report.md`` with its PNG figures."""
+    d = Path(out)
+    if d.exists() and any(d.iterdir()) and not force:
+        raise OdokitInputError(f"{d} exists and is not empty; pass --force to overwrite it")
+    d.mkdir(parents=True, exist_ok=True)
+    say = note or (lambda s: None)
+    t0 = time.perf_counter()
+    lines = [
+        "# odokit demo report",
+        "",
+        "Everything below was computed by `odokit demo` from the bundled real runs "
+        "(OptiOdom, MIT licence, Sousa et al. 2022) and the papers' settings.",
+        "",
+    ]
+    say("calibrating on the real squares")
+    study = run_study()
+    for title, section in (
+        ("dead reckoning", _dead_reckoning),
+        ("UMBmark figures", _umbmark),
+        ("trajectory calibration", _trajectory),
+        ("noise fit", _noise),
+        ("Chong & Kleeman tables", _tables),
+    ):
+        say(title)
+        lines += section(d, study)
     lines += [f"_Computed in {time.perf_counter() - t0:.0f} s._", ""]
     path = d / "report.md"
     path.write_text("\n".join(lines))

@@ -20,11 +20,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from odokit.core.dead_reckoning import dead_reckon
+from odokit.core.dead_reckoning import DeadReckoning, dead_reckon
 from odokit.core.montecarlo import SimulationResult, simulate
 from odokit.studies.paper_tables import (
     QUANTITIES,
     WHEEL_BASE,
+    TableCell,
     load_simul,
     load_tables,
     settings,
@@ -62,6 +63,43 @@ def _se(res: SimulationResult, quantity: str, table: int) -> float:
     return float(se["corr"][a, b]) * (1.0 if table == 7 else 100.0)
 
 
+def _rows(
+    s: TableCell,
+    theory: DeadReckoning,
+    res: SimulationResult,
+    theory_cells: dict[tuple[int, str, str], TableCell],
+    simul_cells: dict[tuple[int, str, str], tuple[float, str]],
+) -> list[ReproRow]:
+    """One setting's rows: each quantity, first order against simulation and the paper."""
+    out: list[ReproRow] = []
+    tq = table_quantities(theory.pose, theory.cov, s.table)
+    sq = table_quantities(res.pose, res.cov, s.table)
+    for q in QUANTITIES:
+        se = _se(res, q, s.table)
+        th, sim = tq[q], sq[q]
+        if q == "mean_theta":  # both modulo 2 pi: take the nearest representative
+            sim = th + math.remainder(sim - th, 2 * math.pi)
+        pt = theory_cells.get((s.table, s.column, q))
+        if pt is None and q.startswith("mean"):  # means are printed once per table
+            pt = theory_cells.get((s.table, "I", q))
+        ps = simul_cells.get((s.table, s.column, q))
+        out.append(
+            ReproRow(
+                table=s.table,
+                column=s.column,
+                quantity=q,
+                paper_theory=None if pt is None else pt.printed,
+                theory=th,
+                paper_simul=None if ps is None else ps[0],
+                simul=sim,
+                se=se,
+                z_simul=(sim - th) / se if se > 0 else math.nan,
+                z_paper_simul=None if ps is None or se == 0 else (ps[0] - th) / se,
+            )
+        )
+    return out
+
+
 def reproduce_chong_kleeman(
     runs: int = 10_000,
     partitions: int = 10_000,
@@ -93,31 +131,7 @@ def reproduce_chong_kleeman(
             workers=workers,
             engine=engine,
         )
-        tq = table_quantities(theory.pose, theory.cov, s.table)
-        sq = table_quantities(res.mean, res.cov, s.table)
-        for q in QUANTITIES:
-            se = _se(res, q, s.table)
-            th, sim = tq[q], sq[q]
-            if q == "mean_theta":  # both modulo 2 pi: take the nearest representative
-                sim = th + math.remainder(sim - th, 2 * math.pi)
-            pt = theory_cells.get((s.table, s.column, q))
-            if pt is None and q.startswith("mean"):  # means are printed once per table
-                pt = theory_cells.get((s.table, "I", q))
-            ps = simul_cells.get((s.table, s.column, q))
-            rows.append(
-                ReproRow(
-                    table=s.table,
-                    column=s.column,
-                    quantity=q,
-                    paper_theory=None if pt is None else pt.printed,
-                    theory=th,
-                    paper_simul=None if ps is None else ps[0],
-                    simul=sim,
-                    se=se,
-                    z_simul=(sim - th) / se if se > 0 else math.nan,
-                    z_paper_simul=None if ps is None or se == 0 else (ps[0] - th) / se,
-                )
-            )
+        rows += _rows(s, theory, res, theory_cells, simul_cells)
 
     def worst(kind: str) -> float:
         zs = [abs(r.z_simul) for r in rows if r.table <= 6 and r.quantity.startswith(kind)]

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from odokit._validation import FloatArray, as_finite, as_nonnegative_scalar
 from odokit.core import _sym
 from odokit.core.error_model import Densities, DensitySource, ErrorModel, ErrorSource
-from odokit.core.kinematics import arc_input_jacobians
+from odokit.core.kinematics import arc_wheel_jacobians, transport
 from odokit.core.trajectory import Trajectory
 from odokit.errors import OdokitInputError
 
@@ -179,9 +179,7 @@ class Quantization:
         """Arc Jacobians w.r.t. the wheel distances, world frame, shape (N, 3, 2)."""
         if traj.wheel_base is None:
             raise OdokitInputError("Quantization needs a trajectory built from wheels")
-        j_ds, j_dth = arc_input_jacobians(traj.poses[:-1, 2], traj.ds, traj.dtheta)
-        b = traj.wheel_base
-        return np.stack((0.5 * j_ds - j_dth / b, 0.5 * j_ds + j_dth / b), axis=-1)
+        return arc_wheel_jacobians(traj.poses[:-1, 2], traj.ds, traj.dtheta, traj.wheel_base)
 
     def _sandwich(self, m: FloatArray) -> FloatArray:
         r = np.array([self.res_left**2, self.res_right**2]) / 12.0
@@ -194,9 +192,7 @@ class Quantization:
             return np.zeros((6, 0))
         # D_i = Phi(i+1, i) W_i - W_{i+1}: W of sample i carried across sample i+1
         d = traj.poses[2:, :2] - traj.poses[1:-1, :2]
-        moved = w[:-1].copy()
-        moved[:, 0, :] -= d[:, 1, None] * w[:-1, 2, :]
-        moved[:, 1, :] += d[:, 0, None] * w[:-1, 2, :]
+        moved = transport(w[:-1], d[:, 0], d[:, 1])
         inc = np.empty((traj.n, 3, 2))
         inc[0] = w[0]
         inc[1:] = moved - w[1:]

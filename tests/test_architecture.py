@@ -1,0 +1,218 @@
+"""The package's layers, read from its imports, so that they stay as designed.
+
+Layers, each importing only from those below it (and from its own layer where noted):
+``errors``, ``_validation``, ``_deprecated`` (the ground) <- ``core`` (numpy/scipy math)
+<- ``calibration``, ``io``, ``plot`` <- ``studies`` <- ``cli``. A name starting with ``_`` is
+private to its module; a module starting with ``_`` is private to its package. The old
+import paths of 0.1 are forwarding files (``odokit._deprecated``); nothing imports them.
+"""
+
+from __future__ import annotations
+
+import ast
+import warnings
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+PKG = SRC / "odokit"
+
+GROUND = {"odokit.errors", "odokit._validation", "odokit._deprecated"}
+# layer -> the layers it may import from (besides the ground and itself)
+ALLOWED = {
+    "core": {"core"},
+    "calibration": {"core", "calibration"},
+    "io": {"core", "io"},
+    "plot": {"core"},
+    "studies": {"core", "calibration", "io", "plot", "studies"},
+    "cli": {"core", "calibration", "io", "plot", "studies", "cli"},
+}
+# third-party packages the math core may use: numba for its optional kernels, tqdm for
+# simulate(progress=True), imported inside that function only
+CORE_THIRD_PARTY = {"numpy", "scipy", "numba", "tqdm"}
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(SRC).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _is_forwarder(path: Path) -> bool:
+    return ("__getattr__ = forward(" in path.read_text() and path.name != "__init__.py") or (
+        path.parent.name == "covariance"
+    )
+
+
+MODULES = {
+    _module_name(p): p
+    for p in sorted(PKG.rglob("*.py"))
+    if not _is_forwarder(p) and "__pycache__" not in p.parts
+}
+FORWARDERS = {_module_name(p) for p in PKG.rglob("*.py") if _is_forwarder(p)}
+
+
+def _layer(module: str) -> str:
+    parts = module.split(".")
+    if module in GROUND:
+        return "ground"
+    if len(parts) == 1 or parts[1] in ("__main__",):
+        return "top"
+    return parts[1].removesuffix(".py")
+
+
+def _imports(path: Path) -> list[tuple[str, str | None, int]]:
+    """(module, imported name or None, line) for every import in the file."""
+    tree = ast.parse(path.read_text())
+    out: list[tuple[str, str | None, int]] = []
+    package = _module_name(path) if path.name == "__init__.py" else _module_name(path.parent)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(a.name, None, node.lineno) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            out += [(base, a.name, node.lineno) for a in node.names]
+    return out
+
+
+def _internal_edges() -> list[tuple[str, str, str | None, int]]:
+    edges = []
+    for mod, path in MODULES.items():
+        for target, name, line in _imports(path):
+            if target == "odokit" or target.startswith("odokit."):
+                full = f"{target}.{name}" if name and f"{target}.{name}" in MODULES else target
+                edges.append((mod, full, name, line))
+    return edges
+
+
+def test_the_layers_import_only_downward() -> None:
+    bad = []
+    for mod, target, name, line in _internal_edges():
+        src, dst = _layer(mod), _layer(target)
+        if src in ("top", "ground") or dst == "ground":
+            if src == "ground" and dst not in ("ground",):
+                bad.append(f"{mod}:{line} imports {target}")
+            continue
+        if dst == "top" and name == "__version__":
+            continue  # the version string, read lazily by the CLI
+        if dst not in ALLOWED[src]:
+            bad.append(f"{mod}:{line} ({src}) imports {target} ({dst})")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_core_uses_only_numpy_scipy_and_the_standard_library() -> None:
+    import sys
+
+    bad = []
+    for mod, path in MODULES.items():
+        if _layer(mod) != "core":
+            continue
+        for target, _, line in _imports(path):
+            top = target.split(".")[0]
+            if top in ("odokit", "__future__") or top in sys.stdlib_module_names:
+                continue
+            if top not in CORE_THIRD_PARTY:
+                bad.append(f"{mod}:{line} imports {target}")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_import_cycle() -> None:
+    graph: dict[str, set[str]] = {m: set() for m in MODULES}
+    for mod, target, _, _ in _internal_edges():
+        # a package's __init__ re-exporting its own modules is not a cycle of layers
+        if target in MODULES and not (mod != target and target.startswith(mod + ".")):
+            graph[mod].add(target)
+    seen: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m: str) -> None:
+        seen[m] = 1
+        stack.append(m)
+        for n in graph[m]:
+            if seen.get(n) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*stack[stack.index(n) :], n]))
+            if n not in seen:
+                visit(n)
+        stack.pop()
+        seen[m] = 2
+
+    for m in graph:
+        if m not in seen:
+            visit(m)
+
+
+def _private_to(module: str) -> str | None:
+    """The package a private module is private to, or None if the module is public."""
+    parts = module.split(".")
+    for i, p in enumerate(parts):
+        if p.startswith("_") and not p.startswith("__"):
+            return ".".join(parts[:i])
+    return None
+
+
+def test_no_private_name_is_imported_from_another_module() -> None:
+    bad = []
+    for mod, target, name, line in _internal_edges():
+        is_module = name is not None and target.endswith("." + name)
+        if name and name.startswith("_") and not name.startswith("__") and not is_module:
+            bad.append(f"{mod}:{line} imports private name {name} from {target}")
+        owner = _private_to(target)
+        if owner is not None and not (mod == owner or mod.startswith(owner + ".")):
+            bad.append(f"{mod}:{line} imports {target}, private to {owner}")
+    assert not bad, "\n".join(bad)
+
+
+def test_nothing_imports_an_old_path() -> None:
+    bad = [
+        f"{mod}:{line} imports {target}"
+        for mod, target, _, line in _internal_edges()
+        if target in FORWARDERS
+    ]
+    assert not bad, "\n".join(bad)
+
+
+def test_modules_stay_small() -> None:
+    long = {m: len(p.read_text().splitlines()) for m, p in MODULES.items()}
+    assert {m: n for m, n in long.items() if n > 420} == {}
+
+
+# the compiled kernel inlines its helpers on purpose (its comment says why)
+LONG_FUNCTIONS_ALLOWED = {("odokit.core._kernels", "_history")}
+
+
+def test_functions_stay_short() -> None:
+    """No function body over 60 lines, docstring excluded."""
+    bad = []
+    for mod, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                body = node.body
+                if isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                    body = body[1:] or body
+                n = (node.end_lineno or 0) - body[0].lineno + 1
+                if n > 60 and (mod, node.name) not in LONG_FUNCTIONS_ALLOWED:
+                    bad.append(f"{mod}.{node.name}: {n} lines")
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("old", sorted(FORWARDERS))
+def test_old_paths_forward_with_a_warning(old: str) -> None:
+    import importlib
+
+    module = importlib.import_module(old)
+    names = module.__getattr__.__closure__[0].cell_contents  # type: ignore[attr-defined]
+    assert names, old
+    for name, target in names.items():
+        with pytest.warns(DeprecationWarning, match=r"moved to `odokit\."):
+            obj = getattr(module, name)
+        new_module, _, new_name = target.partition(":")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert obj is getattr(importlib.import_module(new_module), new_name or name)
+    with pytest.raises(AttributeError):
+        module.no_such_name  # noqa: B018
