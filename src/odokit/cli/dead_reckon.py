@@ -1,0 +1,85 @@
+"""``odokit dead-reckon``: a whole encoder log to a trajectory with covariance."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from odokit.cli._options import Parents, Subparsers, add_command, count, show_progress
+
+NAME = "dead-reckon"
+
+
+def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
+    p = add_command(
+        subparsers,
+        NAME,
+        help="a whole encoder log to a trajectory with covariance (CSV, NPZ or TUM)",
+        description="Dead-reckon a CSV encoder log (header line; columns t, ticks_left, "
+        "ticks_right as increments, or distances with --distances, or cumulative counts "
+        "with --cumulative) in bounded memory, chunk by chunk. Output by extension: .csv "
+        "(t,x,y,theta and six covariance entries), .npz, .tum (for evo).",
+        epilog="example:\n  odokit dead-reckon log.csv --robot robot.toml -o trajectory.csv",
+        parents=[parents.robot_file, parents.output, parents.pose0, parents.progress],
+    )
+    p.add_argument("log", help="CSV encoder log")
+    p.add_argument("--time-column", default="t")
+    p.add_argument("--left-column", default=None)
+    p.add_argument("--right-column", default=None)
+    p.add_argument("--distances", action="store_true", help="columns are metres")
+    p.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
+    p.add_argument("--chunk-rows", type=count, default=100_000)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from odokit.core.dead_reckoning import dead_reckon
+    from odokit.io.logs import LogColumns, TrajectoryWriter, iter_log_chunks
+    from odokit.io.robot_file import read_robot
+
+    rf = read_robot(args.robot)
+    robot, noise = rf.robot, rf.noise
+    kind = "d" if args.distances else "ticks"
+    cols = LogColumns(
+        args.time_column,
+        args.left_column or f"{kind}_left",
+        args.right_column or f"{kind}_right",
+        args.distances,
+        args.cumulative,
+    )
+    writer = TrajectoryWriter(args.output, force=args.force)
+    bar = _progress_bar(args)
+    pose = np.array(args.pose0, dtype=float)
+    cov = np.zeros((3, 3))
+    n = 0
+    try:
+        for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
+            dl, dr = (left, right) if args.distances else robot.wheel_distances(left, right)
+            r = dead_reckon(
+                dl, dr, robot.wheel_base, noise.k_left, noise.k_right, pose0=pose, cov0=cov
+            )
+            writer.write(t, r.poses[1:], r.covs[1:])
+            pose, cov = r.pose, r.cov
+            n += t.shape[0]
+            if bar is not None:
+                bar.update(int(t.shape[0] * 24))
+    finally:
+        writer.close()
+        if bar is not None:
+            bar.close()
+    print(f"wrote {n} poses to {args.output}")
+    return 0
+
+
+def _progress_bar(args: argparse.Namespace) -> Any:
+    """A progress bar over the log's bytes (about 24 per row), or None."""
+    if not show_progress(args):
+        return None
+    import os
+
+    from tqdm import tqdm
+
+    size = os.path.getsize(args.log)
+    return tqdm(total=size, unit="B", unit_scale=True, desc="dead-reckon", leave=False)

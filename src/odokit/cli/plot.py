@@ -1,0 +1,135 @@
+"""``odokit plot``: figures of ellipses along a path, covariance, UMBmark, Monte Carlo."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from odokit.cli._options import (
+    CliError,
+    Parents,
+    Subparsers,
+    add_command,
+    apply_robot_file,
+    count,
+    move,
+    refuse_overwrite,
+    seed,
+)
+
+NAME = "plot"
+
+KINDS = ("path", "covariance", "umbmark", "trajectories", "montecarlo")
+
+
+def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
+    p = add_command(
+        subparsers,
+        NAME,
+        help="figures: ellipses along a path, covariance over time, UMBmark, Monte Carlo",
+        description="Draw one figure to a PNG (needs the extra: pip install 'odokit[plot]'). "
+        "path / covariance: a CSV encoder log with --robot (ellipses along the path, the "
+        "covariance elements over time); umbmark / trajectories: OptiOdom sets (end points "
+        "and centres of gravity before and after UMBmark; nominal and calibrated paths "
+        "against the ground truth); montecarlo: the predict flags with --runs, "
+        "--partitions, --seed (simulated end points against the predicted ellipse).",
+        epilog="examples:\n  odokit plot path log.csv --robot robot.toml -o path.png\n"
+        "  odokit plot umbmark --optiodom DIR DIR -o umbmark.png",
+        parents=[parents.robot, parents.noise, parents.output],
+    )
+    p.add_argument("kind", choices=KINDS)
+    p.add_argument("log", nargs="?", default=None, help="CSV encoder log (path, covariance)")
+    p.add_argument("--optiodom", nargs="+", metavar="DIR", default=None)
+    p.add_argument("--move", type=move, action="append", metavar="L,R", default=None)
+    p.add_argument("--runs", type=count, default=2000)
+    p.add_argument("--partitions", type=count, default=200)
+    p.add_argument("--seed", type=seed, default=1)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from odokit import plot as P
+
+    apply_robot_file(args)
+    out = refuse_overwrite(args.output, args.force)
+    plt = P.pyplot()
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    if args.kind in ("path", "covariance"):
+        _plot_log(ax, args)
+    elif args.kind in ("umbmark", "trajectories"):
+        _plot_optiodom(ax, args)
+    else:
+        _plot_montecarlo(ax, args)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    print(f"wrote {out}")
+    return 0
+
+
+def _plot_log(ax: Any, args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from odokit import plot as P
+    from odokit.core.dead_reckoning import dead_reckon
+    from odokit.io.logs import iter_log_chunks
+    from odokit.io.robot_file import read_robot
+
+    if args.log is None or args.robot is None:
+        raise CliError(f"plot {args.kind} needs a LOG and --robot FILE")
+    rf = read_robot(args.robot)
+    chunks = list(iter_log_chunks(args.log))
+    t = np.concatenate([c[0] for c in chunks])
+    dl, dr = rf.robot.wheel_distances(
+        np.concatenate([c[1] for c in chunks]), np.concatenate([c[2] for c in chunks])
+    )
+    r = dead_reckon(dl, dr, rf.robot.wheel_base, rf.noise.k_left, rf.noise.k_right)
+    if args.kind == "path":
+        P.plot_path_ellipses(ax, r.poses, r.covs, every=max(1, t.size // 12))
+    else:
+        P.plot_covariance_elements(ax, np.concatenate((t[:1], t)), r.covs)
+
+
+def _plot_optiodom(ax: Any, args: argparse.Namespace) -> None:
+    from odokit import plot as P
+    from odokit.calibration.trajectory import calibrate_trajectory
+    from odokit.calibration.umbmark import endpoint_errors, umbmark
+    from odokit.core.kinematics import integrate
+    from odokit.io.optiodom import read_set
+
+    if not args.optiodom:
+        raise CliError(f"plot {args.kind} needs --optiodom DIR [DIR ...]")
+    sets = [read_set(d) for d in args.optiodom]
+    robot = sets[0].robot()
+    runs = [x for st in sets for x in st.runs]
+    if args.kind == "umbmark":
+        res = umbmark(runs, robot, side=sets[0].side)
+        by = {sn: [x for x in runs if x.sense == sn] for sn in ("cw", "ccw")}
+        P.plot_umbmark(
+            ax,
+            {k: endpoint_errors(v, robot) for k, v in by.items()},
+            {k: endpoint_errors(v, res.robot) for k, v in by.items()},
+        )
+        return
+    cal = calibrate_trajectory(runs, robot).robot
+    paths = {}
+    for name, rb in (("nominal", robot), ("calibrated", cal)):
+        a, b = runs[0].wheel_distances(rb)
+        paths[name] = integrate(a, b, rb.wheel_base)
+    P.plot_trajectories(ax, runs[0].gt, paths)
+
+
+def _plot_montecarlo(ax: Any, args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from odokit import plot as P
+    from odokit.core.dead_reckoning import dead_reckon
+    from odokit.core.montecarlo import simulate
+
+    if not args.move or args.wheel_base is None:
+        raise CliError("plot montecarlo needs --wheel-base and --move L,R")
+    m = np.array(args.move)
+    wheels = (m[:, 0], m[:, 1], args.wheel_base, args.k_left, args.k_right)
+    th = dead_reckon(*wheels)
+    sim = simulate(*wheels, runs=args.runs, partitions=args.partitions, seed=args.seed)
+    P.plot_simulated_endpoints(ax, sim.samples, th.pose, th.cov)

@@ -1,0 +1,105 @@
+"""``odokit predict``: pose and covariance after a sequence of wheel moves."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+from odokit.cli._options import (
+    CliError,
+    Parents,
+    Subparsers,
+    add_command,
+    cov0_matrix,
+    kelly_model,
+    kelly_options,
+    kelly_trajectory,
+    print_prediction,
+    require_wheel_base,
+)
+
+if TYPE_CHECKING:
+    from odokit.core.dead_reckoning import DeadReckoning
+
+NAME = "predict"
+
+EPILOG = """\
+example (Chong & Kleeman Table 1, column II):
+  odokit predict --wheel-base 0.4 --k-left 0.003 --k-right 0.002 --move 3,1
+  odokit predict --wheel-base 0.4 --move 1,1 --move -0.2,0.2 --cov0-diag 1e-4,1e-4,1e-3 --json
+"""
+
+
+def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
+    p = add_command(
+        subparsers,
+        NAME,
+        help="pose and covariance after a sequence of wheel moves",
+        description="Pose and first-order covariance after a sequence of constant-curvature "
+        "moves (Chong & Kleeman 1997 eqs. 21-28, or the classical model of eqs. 1-3).",
+        epilog=EPILOG,
+        parents=[parents.robot, parents.noise, parents.motion, kelly_options(), parents.json],
+    )
+    p.add_argument(
+        "--model",
+        choices=["first-order", "classical", "kelly", "exact"],
+        default="first-order",
+        help="first-order: Chong & Kleeman's wheel-noise model (default); classical: "
+        "rotation then translation with uncorrelated errors; kelly: Kelly's general "
+        "solution with the sources below; exact: the wheel-noise model's exact mean and "
+        "covariance (no linearization)",
+    )
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from odokit.core.classical import classical_predict
+    from odokit.core.dead_reckoning import dead_reckon
+
+    require_wheel_base(args, NAME)
+    kelly_flags = (
+        [f for f in ("encoder_alpha", "gyro_density", "compass_density") if getattr(args, f)]
+        + (["heading"] if args.heading else [])
+        + (["speed"] if args.speed is not None else [])
+    )
+    if args.model != "kelly" and kelly_flags:
+        names = ", ".join("--" + f.replace("_", "-") for f in kelly_flags)
+        raise CliError(f"{names}: needs --model kelly")
+    if args.model == "kelly":
+        r = _kelly_predict(args)
+        print_prediction(args, r.pose, r.cov)
+        return 0
+    moves = np.array(args.move)
+    wheel_args = (moves[:, 0], moves[:, 1], args.wheel_base, args.k_left, args.k_right)
+    if args.model == "exact":
+        from odokit.core.exact import exact_moments
+
+        ex = exact_moments(*wheel_args, pose0=args.pose0, cov0=cov0_matrix(args))
+        print_prediction(args, ex.pose, ex.cov)
+        return 0
+    fn = dead_reckon if args.model == "first-order" else classical_predict
+    r = fn(*wheel_args, pose0=args.pose0, cov0=cov0_matrix(args))
+    print_prediction(args, r.pose, r.cov)
+    return 0
+
+
+def _kelly_predict(args: argparse.Namespace) -> DeadReckoning:
+    from odokit.core.kelly.propagation import propagate, propagate_direct
+
+    traj = kelly_trajectory(args)
+    if (args.heading or "integrated") == "direct":
+        if args.gyro_density:
+            raise CliError("--gyro-density applies to --heading integrated, not direct")
+        return propagate_direct(
+            traj,
+            args.encoder_alpha,
+            args.compass_density,
+            cov0_matrix(args),
+            k_left=args.k_left,
+            k_right=args.k_right,
+        )
+    if args.compass_density:
+        raise CliError("--compass-density applies to --heading direct")
+    return propagate(traj, kelly_model(args), cov0_matrix(args))

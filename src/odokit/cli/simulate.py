@@ -1,0 +1,73 @@
+"""``odokit simulate``: Monte Carlo of the wheel-noise model along a sequence of moves."""
+
+from __future__ import annotations
+
+import argparse
+
+from odokit.cli._options import (
+    Parents,
+    Subparsers,
+    add_command,
+    count,
+    cov0_matrix,
+    require_wheel_base,
+    seed,
+    show_progress,
+    summary,
+)
+
+NAME = "simulate"
+
+
+def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
+    p = add_command(
+        subparsers,
+        NAME,
+        help="Monte Carlo of the wheel-noise model along a sequence of moves",
+        description="Monte Carlo of Chong & Kleeman's wheel-noise model: each move split into "
+        "partitions, each partition's wheel distances perturbed (variance k^2 |d|) and "
+        "integrated as an exact arc. Identical for a given seed whatever --workers.",
+        epilog="example (Chong & Kleeman Table 1, column II, at the paper's size):\n"
+        "  odokit simulate --wheel-base 0.4 --k-left 0.003 --k-right 0.002 --move 3,1 \\\n"
+        "                  --runs 10000 --partitions 10000 --seed 1 --json",
+        parents=[parents.robot, parents.noise, parents.motion, parents.json, parents.progress],
+    )
+    p.add_argument("--runs", type=count, required=True, metavar="M", help="simulated runs")
+    p.add_argument("--partitions", type=count, required=True, metavar="N", help="parts per move")
+    p.add_argument("--seed", type=seed, required=True, metavar="S", help="integer seed >= 0")
+    p.add_argument("--workers", type=count, default=None, metavar="W", help="processes")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from odokit.core.montecarlo import simulate
+
+    require_wheel_base(args, NAME)
+    moves = np.array(args.move)
+    r = simulate(
+        moves[:, 0],
+        moves[:, 1],
+        args.wheel_base,
+        args.k_left,
+        args.k_right,
+        pose0=args.pose0,
+        cov0=cov0_matrix(args),
+        runs=args.runs,
+        partitions=args.partitions,
+        seed=args.seed,
+        workers=args.workers,
+        progress=show_progress(args),
+    )
+    if args.json:
+        keys = {"runs": r.runs, "partitions": r.partitions, "seed": r.seed}
+        print(json.dumps({"mean": r.pose.tolist(), "cov": r.cov.tolist(), **keys}))
+        return 0
+    model = (
+        f"Monte Carlo ({r.runs} runs x {r.partitions} partitions, seed {r.seed}, engine {r.engine})"
+    )
+    print(summary(r.pose, r.cov, model))
+    return 0
