@@ -41,9 +41,12 @@ def _module_name(path: Path) -> str:
 
 
 def _is_forwarder(path: Path) -> bool:
-    return ("__getattr__ = forward(" in path.read_text() and path.name != "__init__.py") or (
-        path.parent.name == "covariance"
-    )
+    """An old path of 0.1: a file holding nothing but its forwarding ``__getattr__``."""
+    text = path.read_text()
+    lines = [
+        ln for ln in text.splitlines() if ln.startswith(("def ", "class ", "from ", "import "))
+    ]
+    return "__getattr__ = forward(" in text and lines == ["from odokit._deprecated import forward"]
 
 
 MODULES = {

@@ -36,8 +36,9 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from odokit.core.dead_reckoning import dead_reckon
-    from odokit.io.logs import LogColumns, TrajectoryWriter, iter_log_chunks
+    from odokit.io.logs import LogColumns, iter_log_chunks
     from odokit.io.robot_file import read_robot
+    from odokit.io.trajectories import TrajectoryWriter
 
     rf = read_robot(args.robot)
     robot, noise = rf.robot, rf.noise

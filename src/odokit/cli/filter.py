@@ -45,8 +45,8 @@ def run(args: argparse.Namespace) -> int:
     from odokit.core.ekf import PoseEKF
     from odokit.core.stats import CHI2_3DOF_95, nees
     from odokit.io.fixes import read_fixes
-    from odokit.io.logs import TrajectoryWriter
     from odokit.io.robot_file import read_robot
+    from odokit.io.trajectories import TrajectoryWriter
 
     rf = read_robot(args.robot)
     fixes = sorted(read_fixes(args.fixes), key=lambda f: f.t)
