@@ -462,11 +462,13 @@ def test_every_command_is_registered_and_writes_with_dash_o() -> None:
         "demo",
         "dead-reckon",
         "ros-odometry",
+        "export",
+        "example-data",
     ]
     for name in names:
         text = _help(name)
         assert not re.search(r"--out\b(?!put)", text), name  # the old spelling is hidden
-        if name in ("reproduce", "plot", "filter", "demo", "dead-reckon", "ros-odometry"):
+        if name in ("reproduce", "plot", "filter", "demo", "dead-reckon", "ros-odometry", "export"):
             assert "-o OUT, --output OUT" in text or "-o DIR, --output DIR" in text, name
 
 
@@ -518,7 +520,7 @@ def test_filter_bad_fixes_one_line(capsys: pytest.CaptureFixture[str], tmp_path:
     args = ["filter", str(log), "--robot", str(robot), "--fixes", str(fixes)]
     code, out, err = run(capsys, *args, "-o", str(tmp_path / "f.csv"))
     assert code == 2 and out == "" and err.count("\n") == 1
-    assert f"{fixes}: row 3: column x is not a number" in err
+    assert f"{fixes}: row 3, column x is not a number" in err
     fixes.write_text("t,x,y,var_x,var_y\n0.1,0,0,1e-4,1e-4\n")
     code, out, err = run(capsys, *args, "-o", str(tmp_path / "f.csv"), "--json")
     assert code == 0 and json.loads(out) == {"samples": 3, "fixes_applied": 1}

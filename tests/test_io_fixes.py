@@ -41,14 +41,16 @@ def test_header_only_is_no_fixes(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "match"),
     [
-        ("", "header lacks column(s) t, x, y, var_x, var_y"),
+        ("", "empty file (expected a header line)"),
+        ("\n", "empty file (expected a header line)"),
+        ("a,b\n", "header lacks column(s) t, x, y, var_x, var_y"),
         ("t,x,theta,var_x,var_y\n0,1,0,1,1\n", "header lacks column(s) y"),
-        ("t,x,y,var_x,var_y\n0,1,2,1,1\n1,a,2,1,1\n", "row 3: column x is not a number: 'a'"),
-        ("t,x,y,var_x,var_y\n0,1,,1,1\n", "row 2: column y is empty"),
-        ("t,x,y,var_x,var_y\n0,1,2,1\n", "row 2: column var_y is empty"),
+        ("t,x,y,var_x,var_y\n0,1,2,1,1\n1,a,2,1,1\n", "row 3, column x is not a number: 'a'"),
+        ("t,x,y,var_x,var_y\n0,1,,1,1\n", "row 2, column y is empty"),
+        ("t,x,y,var_x,var_y\n0,1,2,1\n", "row 2 has 4 fields, fewer than the header's 5"),
         ("t,x,y,var_x,var_y\n0,1,2,0,1\n", "row 2: variances must be > 0"),
         ("t,x,y,var_x,var_y\n0,1,2,nan,1\n", "row 2: variances must be > 0"),
-        ("t,x,y,var_x,var_y\n0,inf,2,1,1\n", "row 2:"),
+        ("t,x,y,var_x,var_y\n0,inf,2,1,1\n", "row 2, column x is inf (not finite)"),
     ],
 )
 def test_bad_files_name_the_file_and_row(tmp_path: Path, text: str, match: str) -> None:
@@ -64,5 +66,5 @@ def test_unreadable_file(tmp_path: Path) -> None:
         read_fixes(tmp_path / "none.csv")
     p = tmp_path / "bin.csv"
     p.write_bytes(b"\xff\xfe\x00t,x\n")
-    with pytest.raises(FixesFormatError, match="not a CSV text file"):
+    with pytest.raises(FixesFormatError, match="row 1 is not UTF-8 text"):
         read_fixes(p)

@@ -22,17 +22,38 @@ __all__ = [
     "as_positive_scalar",
     "as_wheel_log",
     "as_wheel_model",
+    "finite_result",
+    "is_psd",
+    "named",
+    "overflow_guard",
 ]
 
 _PSD_RTOL = 1e-12
 
 
+_NOT_REAL = (str, bytes, bool, np.bool_, complex, np.complexfloating)
+
+
 def as_finite(value: ArrayLike, name: str, ndim: int | None = None) -> FloatArray:
-    """Return ``value`` as a float64 array, rejecting non-numeric or non-finite entries."""
+    """Return ``value`` as a float64 array, rejecting non-numeric or non-finite entries.
+
+    Real numbers only: booleans (``True`` is not a wheel base), strings (``"1.0"``) and
+    complex numbers (whose imaginary part a cast would drop) are refused, here once for
+    every argument of the API.
+    """
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        raw = np.asarray(value)
+        kind = raw.dtype.kind
+        if kind in "bUSc" or (kind == "O" and any(isinstance(v, _NOT_REAL) for v in raw.flat)):
+            raise TypeError(kind)
+        if kind not in "iufO":
+            raise TypeError(kind)
+        arr = np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise OdokitInputError(f"Expected `{name}` to be numeric, got {value!r}") from exc
+        raise OdokitInputError(
+            f"Expected `{name}` to be numeric (real numbers, not bool, str or complex), "
+            f"got {value!r}"
+        ) from exc
     if ndim is not None and arr.ndim != ndim:
         raise OdokitInputError(
             f"Expected `{name}` to have {ndim} dimension(s), got shape {arr.shape}"
@@ -101,9 +122,14 @@ def as_pose(value: ArrayLike, name: str = "pose0") -> FloatArray:
 def as_cov(value: ArrayLike | None, name: str = "cov0") -> FloatArray:
     """Return a symmetric positive semi-definite 3 x 3 covariance (zeros for ``None``).
 
-    Symmetry is checked to a relative tolerance of 1e-12 of the largest entry and the
-    matrix is then symmetrised exactly; positive semi-definiteness is checked on the
-    eigenvalues of the correlation-scaled matrix, so it does not depend on units.
+    Both checks are to rounding, relative to the matrix's size: symmetry to ``1e-12`` of
+    the largest entry (the matrix is then symmetrised exactly), positive
+    semi-definiteness by :func:`is_psd` (smallest eigenvalue at least ``-1e-12`` times the
+    2-norm). Rounding in the products that produce a covariance (``Phi P Phi^T``, the
+    Joseph form of a correction) perturbs its eigenvalues by a few ulp of its norm per
+    operation, whatever its units, so a covariance that odokit computed itself (a rank-one
+    prior corrected with a fix, say) always passes; a negative variance larger than that
+    does not.
     """
     if value is None:
         return np.zeros((3, 3))
@@ -117,25 +143,53 @@ def as_cov(value: ArrayLike | None, name: str = "cov0") -> FloatArray:
     if asym > _PSD_RTOL * scale:
         raise OdokitInputError(f"Expected `{name}` to be symmetric, got max |C - C^T| = {asym:.3g}")
     sym = 0.5 * (arr + arr.T)
-    diag = np.diag(sym)
-    if np.any(diag < 0.0):
-        raise OdokitInputError(
-            f"Expected `{name}` to be positive semi-definite, got a negative variance "
-            f"{float(diag.min()):.6g} on the diagonal"
-        )
-    d = np.sqrt(np.where(diag > 0.0, diag, 1.0))
-    corr = sym / np.outer(d, d)
-    # A zero variance forces its whole row and column to be zero.
-    zero = diag == 0.0
-    if np.any(np.abs(sym[zero, :]) > 0.0):
-        raise OdokitInputError(
-            f"Expected `{name}` to be positive semi-definite, got a zero variance with a "
-            "non-zero covariance in the same row"
-        )
-    lam = float(np.linalg.eigvalsh(corr).min())
-    if lam < -1e-10:
+    if not is_psd(sym, _PSD_RTOL):
+        lam = np.linalg.eigvalsh(sym)
         raise OdokitInputError(
             f"Expected `{name}` to be positive semi-definite, got an eigenvalue "
-            f"{lam:.3g} of its correlation matrix"
+            f"{lam[0]:.3g} (the largest is {lam[-1]:.3g}; tolerance {_PSD_RTOL:g} of it)"
         )
     return sym
+
+
+def named(*names: str) -> str:
+    """Argument names for a message: ```a`, `b` and `c```."""
+    q = [f"`{n}`" for n in names]
+    return q[0] if len(q) == 1 else ", ".join(q[:-1]) + " and " + q[-1]
+
+
+def overflow_guard() -> np.errstate:
+    """Silence float64 overflow inside a computation whose result :func:`finite_result`
+    then checks (one clear error instead of RuntimeWarnings and a NaN)."""
+    return np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore")
+
+
+def finite_result(value: ArrayLike, what: str, names: str, hint: str = "") -> FloatArray:
+    """Return ``value`` as a float64 array if every entry is finite; else raise.
+
+    ``what`` names the result ("covariance", "pose"), ``names`` the inputs it was computed
+    from and ``hint`` (appended) how the result grows with them. Finite inputs whose
+    result overflows float64 (``--move 1e300,1e300``, ``--wheel-base 1e-300``) are refused
+    here, not printed as NaN.
+    """
+    arr = np.asarray(value, dtype=np.float64)
+    if np.all(np.isfinite(arr)):
+        return arr
+    bad = np.flatnonzero(~np.isfinite(arr.ravel()))
+    raise OdokitInputError(
+        f"Expected {names} to give a finite {what}, got one that overflows float64 "
+        f"({arr.ravel()[bad[0]]} at flat index {int(bad[0])}): every result must stay below "
+        f"{np.finfo(np.float64).max:.3g} in magnitude{hint}"
+    )
+
+
+def is_psd(cov: FloatArray, rtol: float = 64 * float(np.finfo(np.float64).eps)) -> bool:
+    """Whether a symmetric (..., n, n) matrix is positive semi-definite within rounding:
+    its smallest eigenvalue at least ``-rtol`` times its largest absolute eigenvalue (the
+    2-norm). Rounding in computing an n x n covariance perturbs eigenvalues by a few ulp of
+    the norm; 64 eps (1.4e-14) allows for the products and sums that produced it."""
+    c = np.asarray(cov, dtype=np.float64)
+    lam = np.linalg.eigvalsh(0.5 * (c + np.swapaxes(c, -1, -2)))
+    norm = np.max(np.abs(lam), axis=-1)
+    # below the smallest normal float rounding is absolute (subnormals): allow that much
+    return bool(np.all(lam[..., 0] >= -rtol * norm - np.finfo(np.float64).tiny))

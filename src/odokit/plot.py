@@ -24,6 +24,7 @@ __all__ = [
     "plot_simulated_endpoints",
     "plot_trajectories",
     "plot_umbmark",
+    "save_figure",
 ]
 
 
@@ -36,6 +37,14 @@ def pyplot() -> Any:
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise OdokitInputError("plotting needs matplotlib: pip install 'odokit[plot]'") from exc
     return plt
+
+
+def save_figure(fig: Any, file: Any, *, format: str = "png", dpi: float = 100) -> None:
+    """Lay out ``fig`` and save it to ``file`` (a path or a binary file object, e.g. of
+    :func:`odokit.io.outputs.atomic_file`) in ``format`` (``png``, ``pdf``, ``svg``, ...).
+    The figure is not closed: the caller owns it."""
+    fig.tight_layout()
+    fig.savefig(file, format=format, dpi=dpi)
 
 
 def ellipse_points(mean: ArrayLike, cov: ArrayLike, n: int = 200) -> np.ndarray:
@@ -105,23 +114,67 @@ def plot_path_ellipses(
     ax.legend(loc="best", fontsize="small")
 
 
-def plot_covariance_elements(ax: Any, t: ArrayLike, covs: ArrayLike) -> None:
-    """The six covariance elements over time (Kelly Fig. 3)."""
+def _three_axes(ax: Any) -> list[Any]:
+    """Three stacked axes: ``ax`` if it is a sequence of three, else ``ax``'s place split."""
+    if isinstance(ax, (list, tuple, np.ndarray)):
+        axes = list(np.ravel(np.asarray(ax, dtype=object)))
+        if len(axes) != 3:
+            raise OdokitInputError(f"Expected one axes or three, got {len(axes)}")
+        return axes
+    fig, spec = ax.figure, ax.get_subplotspec()
+    if spec is None:
+        raise OdokitInputError("Expected `ax` to be a subplot (or give three axes)")
+    ax.remove()
+    sub = spec.subgridspec(3, 1, hspace=0.08)
+    first = fig.add_subplot(sub[0])
+    return [first, fig.add_subplot(sub[1], sharex=first), fig.add_subplot(sub[2], sharex=first)]
+
+
+def plot_covariance_elements(ax: Any, t: ArrayLike, covs: ArrayLike) -> list[Any]:
+    """Standard deviations of x, y (mm) and theta (deg) over time, one panel each.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes, or a sequence of three
+        Three axes (x, y, theta) to draw on; a single subplot is split into three stacked
+        panels in its place (it is removed from its figure).
+    t : array_like, shape (N,)
+        Times, s.
+    covs : array_like, shape (N, 3, 3)
+        Pose covariances (world frame).
+
+    Returns
+    -------
+    list of Axes
+        The three panels drawn on. The square roots of the diagonal are shown; the
+        correlations, which a plot of raw elements hides in mixed units, are in each
+        panel's legend at the last sample.
+    """
     tt = np.asarray(t, dtype=float)
     c = np.asarray(covs, dtype=float)
-    names = [
-        ("xx", 0, 0),
-        ("xy", 0, 1),
-        ("x theta", 0, 2),
-        ("yy", 1, 1),
-        ("y theta", 1, 2),
-        ("theta theta", 2, 2),
+    if c.ndim != 3 or c.shape[1:] != (3, 3) or tt.shape != c.shape[:1]:
+        raise OdokitInputError(
+            f"Expected `t` shape (N,) and `covs` shape (N, 3, 3), got {tt.shape} and {c.shape}"
+        )
+    std = np.sqrt(np.clip(np.diagonal(c, axis1=1, axis2=2), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = c[-1] / np.outer(std[-1], std[-1])
+    panels = [
+        ("sigma x (mm)", std[:, 0] * 1e3, f"corr x-y {corr[0, 1]:+.2f}, x-theta {corr[0, 2]:+.2f}"),
+        ("sigma y (mm)", std[:, 1] * 1e3, f"corr y-theta {corr[1, 2]:+.2f}"),
+        ("sigma theta (deg)", np.degrees(std[:, 2]), None),
     ]
-    for name, i, j in names:
-        ax.plot(tt, c[:, i, j], label=f"sigma {name}")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("covariance (m^2, m rad, rad^2)")
-    ax.legend(loc="best", fontsize="small")
+    axes = _three_axes(ax)
+    for a, (label, y, note) in zip(axes, panels, strict=True):
+        a.plot(tt, y, lw=1.0, label=note)
+        a.set_ylabel(label)
+        a.grid(True, lw=0.3)
+        if note is not None:
+            a.legend(loc="upper left", fontsize="small", title="at the end", title_fontsize="small")
+    for a in axes[:-1]:
+        a.tick_params(labelbottom=False)
+    axes[-1].set_xlabel("t (s)")
+    return axes
 
 
 def plot_umbmark(ax: Any, before: Mapping[str, ArrayLike], after: Mapping[str, ArrayLike]) -> None:

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize, minimize_scalar
 
-from odokit._validation import FloatArray
+from odokit._validation import FloatArray, as_finite, as_positive_scalar, as_wheel_log
+from odokit.calibration.runs import as_gt_sigma
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.error_model import WheelNoise
 from odokit.core.stats import CHI2_1DOF_95
@@ -67,15 +68,21 @@ def group_from_runs(
     errors: FloatArray, wheels: Sequence[tuple[FloatArray, FloatArray]], wheel_base: float
 ) -> NoiseGroup:
     """A group from end-point errors (n, 3) and each run's wheel distances."""
-    e = np.asarray(errors, dtype=float)
+    if not isinstance(wheels, Sequence) or not all(
+        isinstance(w, Sequence) and len(w) == 2 for w in wheels
+    ):
+        raise OdokitInputError(
+            "Expected `wheels` to be a sequence of (d_left, d_right) pairs, one per run"
+        )
+    e = as_finite(errors, "errors")
     if e.shape != (len(wheels), 3):
-        raise OdokitInputError(f"Expected errors of shape ({len(wheels)}, 3), got {e.shape}")
-    a = np.array(
-        [dead_reckon(dl, dr, wheel_base, 1.0, 0.0, engine="numpy").cov for dl, dr in wheels]
-    )
-    b = np.array(
-        [dead_reckon(dl, dr, wheel_base, 0.0, 1.0, engine="numpy").cov for dl, dr in wheels]
-    )
+        raise OdokitInputError(
+            f"Expected `errors` of shape ({len(wheels)}, 3), one row per run, got {e.shape}"
+        )
+    b_ = as_positive_scalar(wheel_base, "wheel_base")
+    logs = [as_wheel_log(dl, dr) for dl, dr in wheels]
+    a = np.array([dead_reckon(dl, dr, b_, 1.0, 0.0, engine="numpy").cov for dl, dr in logs])
+    b = np.array([dead_reckon(dl, dr, b_, 0.0, 1.0, engine="numpy").cov for dl, dr in logs])
     return NoiseGroup(e, a, b)
 
 
@@ -98,33 +105,10 @@ def _deviance(v: FloatArray, groups: Sequence[NoiseGroup], floor: FloatArray) ->
     return total
 
 
-def fit_noise(
-    groups: Sequence[NoiseGroup], gt_sigma: tuple[float, float, float] = (0.0, 0.0, 0.0)
-) -> NoiseFit:
-    """ML (REML) estimates of ``k_left``, ``k_right`` with 95 % profile intervals."""
-    groups = [g for g in groups if g.errors.shape[0] > 0]
-    n = sum(g.errors.shape[0] for g in groups)
-    if n < 3 or all(g.errors.shape[0] < 2 for g in groups):
-        raise OdokitInputError(
-            f"a noise fit needs repeated runs (at least 2 per group and 3 in all), got {n}"
-        )
-    floor = np.diag(np.asarray(gt_sigma, dtype=float) ** 2) + 1e-18 * np.eye(3)
-    # scale: variances that explain the spread of the errors with the unit covariances
-    spread = np.mean([np.var(g.errors, axis=0).sum() for g in groups if len(g.errors) > 1])
-    unit = np.mean([np.trace(g.a[0] + g.b[0]) for g in groups])
-    v0 = max(spread / unit, 1e-16)
-
-    def dev_log(z: FloatArray) -> float:
-        return _deviance(v0 * np.exp(z), groups, floor)
-
-    best = minimize(
-        dev_log,
-        np.zeros(2),
-        method="Nelder-Mead",
-        options={"xatol": 1e-10, "fatol": 1e-10, "maxiter": 4000},
-    )
-    v_hat = v0 * np.exp(best.x)
-    d_min = float(best.fun)
+def _intervals(
+    groups: Sequence[NoiseGroup], floor: FloatArray, v0: float, v_hat: FloatArray, d_min: float
+) -> list[tuple[float, float]]:
+    """95 % profile-likelihood intervals of ``k_left``, ``k_right`` (module docstring)."""
 
     def profile(i: int, vi: float) -> float:
         other = 1 - i
@@ -153,8 +137,57 @@ def fit_noise(
         if g(k_hat * 1e-6) > 0:
             lo = brentq(g, k_hat * 1e-6, k_hat, xtol=k_hat * 1e-9)
         hi_b = k_hat * 2
-        while g(hi_b) < 0:
+        for _ in range(60):  # the deviance rises without bound as k grows (the runs' spread)
+            if g(hi_b) >= 0:
+                break
             hi_b *= 2
+        else:
+            raise OdokitInputError(
+                "the noise fit's likelihood does not bound the constants from above; the "
+                "runs' end-point errors do not determine them"
+            )
         hi = brentq(g, k_hat, hi_b, xtol=k_hat * 1e-9)
         cis.append((lo, hi))
+    return cis
+
+
+def fit_noise(
+    groups: Sequence[NoiseGroup], gt_sigma: tuple[float, float, float] = (0.0, 0.0, 0.0)
+) -> NoiseFit:
+    """ML (REML) estimates of ``k_left``, ``k_right`` with 95 % profile intervals."""
+    if not isinstance(groups, Sequence) or not all(isinstance(g, NoiseGroup) for g in groups):
+        raise OdokitInputError(
+            "Expected `groups` to be a sequence of NoiseGroup (see `group_from_runs`)"
+        )
+    sigma = as_gt_sigma(gt_sigma)
+    groups = [g for g in groups if g.errors.shape[0] > 0]
+    n = sum(g.errors.shape[0] for g in groups)
+    if n < 3 or all(g.errors.shape[0] < 2 for g in groups):
+        raise OdokitInputError(
+            f"a noise fit needs repeated runs (at least 2 per group and 3 in all), got {n}"
+        )
+    floor = np.diag(sigma**2) + 1e-18 * np.eye(3)
+    # scale: variances that explain the spread of the errors with the unit covariances
+    spread = np.mean([np.var(g.errors, axis=0).sum() for g in groups if len(g.errors) > 1])
+    unit = float(np.mean([np.trace(g.a[0] + g.b[0]) for g in groups]))
+    if not unit > 0:
+        raise OdokitInputError(
+            "Expected the runs of `groups` to move (their unit covariances are zero): a noise "
+            "fit needs wheel distances"
+        )
+    v0 = max(spread / unit, 1e-16)
+
+    def dev_log(z: FloatArray) -> float:
+        return _deviance(v0 * np.exp(z), groups, floor)
+
+    best = minimize(
+        dev_log,
+        np.zeros(2),
+        method="Nelder-Mead",
+        options={"xatol": 1e-10, "fatol": 1e-10, "maxiter": 4000},
+    )
+    v_hat = v0 * np.exp(best.x)
+    d_min = float(best.fun)
+
+    cis = _intervals(groups, floor, v0, v_hat, d_min)
     return NoiseFit(math.sqrt(v_hat[0]), math.sqrt(v_hat[1]), cis[0], cis[1], n, d_min)

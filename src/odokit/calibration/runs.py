@@ -9,12 +9,23 @@ each sample (the cycle ending at ``t[1:]``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
-from odokit._validation import FloatArray
-from odokit.core.robot import DiffDrive
+import numpy as np
 
-__all__ = ["GROUND_TRUTH_SIGMA", "RunWithTruth", "wheel_distances"]
+from odokit._validation import FloatArray, as_finite
+from odokit.core.robot import DiffDrive
+from odokit.errors import OdokitInputError
+
+__all__ = [
+    "GROUND_TRUTH_SIGMA",
+    "RunWithTruth",
+    "as_gt_sigma",
+    "check_robot",
+    "check_runs",
+    "wheel_distances",
+]
 
 # Standard deviations of a motion-capture ground truth's own pose error, x, y (m) and theta
 # (rad): the default wherever a ground truth is compared with odometry.
@@ -40,3 +51,53 @@ class RunWithTruth(Protocol):
 def wheel_distances(run: RunWithTruth, robot: DiffDrive) -> tuple[FloatArray, FloatArray]:
     """The run's per-sample wheel distances under ``robot``'s geometry, m."""
     return robot.wheel_distances(run.ticks_left, run.ticks_right)
+
+
+def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:
+    """``runs`` as a list, each run checked against the protocol (module docstring):
+    the four attributes present, finite, of shapes (N + 1,), (N + 1, 3), (N,), (N,) with
+    N >= 1. Raises :class:`OdokitInputError` naming the run and the attribute."""
+    if isinstance(runs, str | bytes) or not isinstance(runs, Sequence):
+        raise OdokitInputError(
+            f"Expected `{name}` to be a sequence of runs with ground truth, got "
+            f"{type(runs).__name__}"
+        )
+    for i, r in enumerate(runs):
+        where = f"{name}[{i}]"
+        missing = [a for a in ("t", "gt", "ticks_left", "ticks_right") if not hasattr(r, a)]
+        if missing:
+            raise OdokitInputError(
+                f"Expected `{where}` to be a run with t, gt, ticks_left and ticks_right, got "
+                f"{type(r).__name__} without {', '.join(missing)}"
+            )
+        gt = as_finite(r.gt, f"{where}.gt")
+        n = gt.shape[0] - 1 if gt.ndim == 2 else -1
+        if gt.ndim != 2 or gt.shape[1] != 3 or n < 1:
+            raise OdokitInputError(
+                f"Expected `{where}.gt` to have shape (N + 1, 3) with N >= 1, got {gt.shape}"
+            )
+        for attr, shape in (("t", (n + 1,)), ("ticks_left", (n,)), ("ticks_right", (n,))):
+            arr = as_finite(getattr(r, attr), f"{where}.{attr}")
+            if arr.shape != shape:
+                raise OdokitInputError(
+                    f"Expected `{where}.{attr}` to have shape {shape} (gt has {n + 1} rows), "
+                    f"got {arr.shape}"
+                )
+    return list(runs)
+
+
+def check_robot(robot: object, name: str = "robot") -> DiffDrive:
+    """``robot`` if it is a :class:`DiffDrive`, else :class:`OdokitInputError`."""
+    if not isinstance(robot, DiffDrive):
+        raise OdokitInputError(f"Expected `{name}` to be a DiffDrive, got {type(robot).__name__}")
+    return robot
+
+
+def as_gt_sigma(value: object, name: str = "gt_sigma") -> FloatArray:
+    """Ground-truth standard deviations ``(sx, sy, stheta)``: three finite numbers >= 0."""
+    arr = as_finite(value, name)  # type: ignore[arg-type]
+    if arr.shape != (3,) or np.any(arr < 0):
+        raise OdokitInputError(
+            f"Expected `{name}` to be three standard deviations (x, y, theta) >= 0, got {value!r}"
+        )
+    return arr

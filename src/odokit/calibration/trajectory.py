@@ -23,8 +23,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray
-from odokit.calibration.runs import GROUND_TRUTH_SIGMA, RunWithTruth, wheel_distances
+from odokit._validation import FloatArray, as_nonnegative_scalar, as_positive_scalar
+from odokit.calibration.runs import (
+    GROUND_TRUTH_SIGMA,
+    RunWithTruth,
+    as_gt_sigma,
+    check_robot,
+    check_runs,
+    wheel_distances,
+)
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
@@ -96,6 +103,8 @@ def window_residuals(
     runs: Sequence[RunWithTruth], robot: DiffDrive, windows: list[_Window]
 ) -> FloatArray:
     """Ground truth minus odometry at each window's end, started from the ground truth."""
+    runs = check_runs(runs)
+    check_robot(robot)
     odo = []
     for r in runs:
         dl, dr = wheel_distances(r, robot)
@@ -143,8 +152,22 @@ def _whiteners(
         d = res.pose[:2] - res.poses[0, :2]
         t = np.array([[1, 0, -d[1]], [0, 1, d[0]], [0, 0, 1.0]])
         cov = res.cov + gt + t @ gt @ t.T
-        out[i] = np.linalg.inv(np.linalg.cholesky(cov))
+        try:
+            out[i] = np.linalg.inv(np.linalg.cholesky(cov))
+        except np.linalg.LinAlgError:
+            raise OdokitInputError(
+                f"Expected `k` and `gt_sigma` to give every window a positive definite "
+                f"residual covariance, got a singular one (k = {k}, gt_sigma = "
+                f"{gt_sigma.tolist()}): give some noise"
+            ) from None
     return out
+
+
+def _check_whole(value: object, name: str, allow_none: bool = False) -> None:
+    if value is None and allow_none:
+        return
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise OdokitInputError(f"Expected `{name}` to be a whole number >= 1, got {value!r}")
 
 
 def calibrate_trajectory(
@@ -171,12 +194,20 @@ def calibrate_trajectory(
     max_rel_std : so does a direction whose standard deviation exceeds this fraction of
         the nominal parameters (2 %): the data barely constrain it
     """
+    runs = check_runs(runs)
+    check_robot(robot)
     if not runs:
         raise OdokitInputError("trajectory calibration needs runs with ground truth, got none")
-    if window is not None and window < 1:
-        raise OdokitInputError(f"Expected `window` >= 1 samples, got {window}")
+    _check_whole(window, "window", allow_none=True)
+    _check_whole(iterations, "iterations")
+    if not isinstance(k, tuple | list) or len(k) != 2:
+        raise OdokitInputError(f"Expected `k` to be (k_left, k_right), got {k!r}")
+    kk = (as_nonnegative_scalar(k[0], "k[0]"), as_nonnegative_scalar(k[1], "k[1]"))
+    sigma = as_gt_sigma(gt_sigma)
+    rcond = as_positive_scalar(rcond, "rcond")
+    max_rel_std = as_positive_scalar(max_rel_std, "max_rel_std")
     wins = _windows(runs, window)
-    white = _whiteners(runs, robot, wins, k, np.asarray(gt_sigma))
+    white = _whiteners(runs, robot, wins, kk, sigma)
     nominal = np.array([robot.left_diameter, robot.right_diameter, robot.wheel_base])
 
     def make(x: FloatArray) -> DiffDrive:

@@ -37,15 +37,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray
-from odokit.calibration.runs import RunWithTruth, wheel_distances
+from odokit._validation import FloatArray, as_finite, as_positive_scalar
+from odokit.calibration.runs import RunWithTruth, check_robot, check_runs, wheel_distances
 from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic import sensitivities
 from odokit.errors import OdokitInputError
 
-__all__ = ["UMBmarkResult", "endpoint_errors", "square_moves", "umbmark", "umbmark_from_errors"]
+__all__ = [
+    "UMBmarkResult",
+    "check_square",
+    "endpoint_errors",
+    "square_moves",
+    "umbmark",
+    "umbmark_from_errors",
+]
+
+# What makes a run a UMBmark square (Borenstein & Feng 1996: four legs joined by four
+# 90 deg turns on the spot, all in one sense). Measured on the ground truth: the total turn
+# within SQUARE_TURN_TOL of +-2 pi, and at least SQUARE_LEG_SHARE of the distance driven
+# with a heading within SQUARE_HEADING_TOL of one of the four leg headings (start + k pi/2
+# in the run's sense), each leg carrying at least a tenth of it. The bundled squares: turn
+# 6.15-6.23 rad, 98-99 % on the legs; the bundled circles: 11-16 % (a uniform turn gives
+# 4 * 2 * 0.25 / (2 pi) = 32 % at most).
+SQUARE_TURN_TOL = 0.5  # rad
+SQUARE_HEADING_TOL = 0.25  # rad
+SQUARE_LEG_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -87,8 +105,37 @@ def square_moves(side: float, wheel_base: float, sense: str, n: int = 20) -> Flo
     return np.array(([*leg, (-q, q)]) * 4)
 
 
+def check_square(run: RunWithTruth, name: str = "run") -> None:
+    """Refuse a run whose ground truth is not a UMBmark square (the constants above)."""
+    g = np.asarray(run.gt, dtype=float)
+    turn = float(g[-1, 2] - g[0, 2])
+    sense = 1.0 if turn > 0 else -1.0
+    ds = np.hypot(*np.diff(g[:, :2], axis=0).T)
+    heading = 0.5 * (g[1:, 2] + g[:-1, 2]) - g[0, 2]
+    total = float(ds.sum())
+    share = [
+        float(ds[np.abs(heading - sense * k * math.pi / 2) < SQUARE_HEADING_TOL].sum())
+        / max(total, 1e-300)
+        for k in range(4)
+    ]
+    if (
+        abs(abs(turn) - 2 * math.pi) > SQUARE_TURN_TOL
+        or sum(share) < SQUARE_LEG_SHARE
+        or (min(share) < 0.1)
+    ):
+        legs = ", ".join(f"{x:.0%}" for x in share)
+        raise OdokitInputError(
+            f"Expected `{name}` to be a UMBmark square (a total turn of +-2 pi within "
+            f"{SQUARE_TURN_TOL} rad and four legs at 90 deg carrying at least "
+            f"{SQUARE_LEG_SHARE:.0%} of the distance), got a total turn of {turn:.3f} rad and "
+            f"{sum(share):.0%} of {total:.3g} m on the legs ({legs})"
+        )
+
+
 def endpoint_errors(runs: Sequence[RunWithTruth], robot: DiffDrive) -> FloatArray:
     """``(true end) - (odometry end)`` of each run, shape (n, 3)."""
+    runs = check_runs(runs)
+    check_robot(robot)
     out = np.empty((len(runs), 3))
     for i, run in enumerate(runs):
         dl, dr = wheel_distances(run, robot)
@@ -113,15 +160,21 @@ def umbmark_from_errors(
     errors_cw: FloatArray, errors_ccw: FloatArray, robot: DiffDrive, side: float
 ) -> UMBmarkResult:
     """UMBmark from end-point errors ``(true - odometry)`` of each sense, shape (n, 2+)."""
-    ecw = np.asarray(errors_cw, dtype=float)
-    eccw = np.asarray(errors_ccw, dtype=float)
+    check_robot(robot)
+    ecw = as_finite(errors_cw, "errors_cw")
+    eccw = as_finite(errors_ccw, "errors_ccw")
+    for name, e in (("errors_cw", ecw), ("errors_ccw", eccw)):
+        if e.ndim != 2 or e.shape[1] < 2:
+            raise OdokitInputError(
+                f"Expected `{name}` to have shape (n, 2) or (n, 3) as [x, y(, theta)], got "
+                f"{e.shape}"
+            )
     if ecw.shape[0] == 0 or eccw.shape[0] == 0:
         raise OdokitInputError(
             "UMBmark needs runs in both senses: got "
             f"{ecw.shape[0]} clockwise and {eccw.shape[0]} counter-clockwise"
         )
-    if not (math.isfinite(side) and side > 0):
-        raise OdokitInputError(f"Expected the square side to be > 0, got {side}")
+    side = as_positive_scalar(side, "side")
     cg_cw = ecw[:, :2].mean(axis=0)  # eqs. 5-6
     cg_ccw = eccw[:, :2].mean(axis=0)
     a = _coefficients(side, robot.wheel_base)
@@ -130,6 +183,11 @@ def umbmark_from_errors(
     sb = b * math.sin(beta / 2)
     if sb >= side:
         raise OdokitInputError(f"UMBmark: beta = {beta:.3g} rad is too large for side {side}")
+    if not abs(alpha) < math.pi / 2:
+        raise OdokitInputError(
+            f"UMBmark: alpha = {alpha:.3g} rad (the turn error) must be smaller than 90 deg; "
+            "are `errors_cw` and `errors_ccw` end-point errors of squares of this `side`?"
+        )
     e_d = (side + sb) / (side - sb)  # eq. 9
     e_b = (math.pi / 2) / (math.pi / 2 - alpha)  # eq. 10 (Borenstein & Feng's form)
     c_l = 2.0 / (e_d + 1.0)  # eq. 11
@@ -152,8 +210,14 @@ def umbmark(
 
     ``side`` defaults to a quarter of the mean odometry path length of the runs.
     """
+    runs = check_runs(runs)
+    check_robot(robot)
     if not runs:
         raise OdokitInputError("UMBmark needs square runs, got none")
+    if side is not None:
+        side = as_positive_scalar(side, "side")
+    for i, r in enumerate(runs):
+        check_square(r, f"runs[{i}]")
     cw = [r for r in runs if r.gt[-1, 2] <= 0]  # clockwise: the total turn is negative
     ccw = [r for r in runs if r.gt[-1, 2] > 0]
     if side is None:

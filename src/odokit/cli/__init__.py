@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -21,6 +22,8 @@ from odokit.cli import (
     calibrate,
     dead_reckon,
     demo,
+    example_data,
+    export,
     plot,
     predict,
     reproduce,
@@ -32,7 +35,6 @@ from odokit.cli import (
 )
 from odokit.cli import filter as filter_command
 from odokit.cli._options import CliError, Parser, build_parents
-from odokit.core.montecarlo import SimulationError
 from odokit.errors import OdokitInputError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
@@ -50,6 +52,8 @@ COMMANDS = (
     demo,
     dead_reckon,
     ros_odometry,
+    export,
+    example_data,
 )
 
 
@@ -89,8 +93,37 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so that it unwinds like Ctrl-C: every
+    ``atomic_file``/``atomic_dir`` removes its temporary and no partial output is left."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``odokit`` console script; returns the exit status."""
+    """Entry point of the ``odokit`` console script; returns the exit status.
+
+    0 on success; 2 for bad input or a refused output (one line ``odokit: error: ...`` on
+    stderr); 1 when a simulation or the system fails (one line); 130 on Ctrl-C and 143 on
+    SIGTERM (one line), after the outputs in progress are removed."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave signals alone
+        previous = None
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _error(msg: object) -> None:
+    print(f"odokit: error: {' '.join(str(msg).split())}", file=sys.stderr)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:
@@ -98,14 +131,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         status: int = args.func(args)
         return status
     except (CliError, OdokitInputError) as exc:
-        msg = " ".join(str(exc).split())
-        print(f"odokit: error: {msg}", file=sys.stderr)
+        _error(exc)
         return 2
-    except SimulationError as exc:
-        print(f"odokit: error: {' '.join(str(exc).split())}", file=sys.stderr)
+    except RuntimeError as exc:  # SimulationError, imported here: it needs numpy
+        from odokit.core.montecarlo import SimulationError
+
+        if not isinstance(exc, SimulationError):
+            raise
+        _error(exc)
         return 1
+    except Terminated:
+        print("odokit: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("odokit: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # pragma: no cover - e.g. `odokit demo | head`
         return 0
+    except OSError as exc:  # the system failed (disk full, ...): one line, no traceback
+        name = f"{exc.filename}: " if exc.filename else ""
+        _error(f"{name}{exc.strerror or exc}")
+        return 1

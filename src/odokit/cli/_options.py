@@ -8,14 +8,15 @@ imports the argument types below. Nothing heavy is imported here, so ``--help`` 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
-from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn, TypeAlias
+from typing import TYPE_CHECKING, NamedTuple, NoReturn, TypeAlias
 
-if TYPE_CHECKING:
+from odokit.cli._inputs import add_no_noise, fill_noise
+
+if TYPE_CHECKING:  # json, pathlib, dataclasses: kept off --help's path
+    from pathlib import Path
+
     import numpy as np
 
     from odokit.core.error_model import ErrorModel
@@ -137,13 +138,12 @@ def _add_force(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
 
 
-@dataclass(frozen=True)
-class Parents:
+class Parents(NamedTuple):
     """The parent parsers that commands share (pass them to ``parents=[...]``)."""
 
     robot: argparse.ArgumentParser  # --robot FILE (optional), --wheel-base B
-    noise: argparse.ArgumentParser  # --k-left K, --k-right K
-    robot_file: argparse.ArgumentParser  # --robot FILE (required)
+    noise: argparse.ArgumentParser  # --k-left K, --k-right K, --no-noise
+    robot_file: argparse.ArgumentParser  # --robot FILE (required), --no-noise
     motion: argparse.ArgumentParser  # --move (required), --pose0, --cov0-diag | --cov0
     path: argparse.ArgumentParser  # --move (required), --pose0
     pose0: argparse.ArgumentParser  # --pose0
@@ -166,6 +166,8 @@ def build_parents() -> Parents:
     noise.add_argument("--k-left", type=finite, metavar="K", help="left wheel noise k_L, m^1/2")
     noise.add_argument("--k-right", type=finite, metavar="K", help="right wheel noise k_R, m^1/2")
     robot_file.add_argument("--robot", required=True, metavar="FILE", help="robot TOML")
+    add_no_noise(noise)
+    add_no_noise(robot_file)
     motion, path, pose0 = _parent(), _parent(), _parent()
     for p in (motion, path):
         _add_move(p, required=True)
@@ -269,27 +271,19 @@ def add_command(
 
 
 # ----------------------------------------------------------------- helpers of the commands
-def apply_robot_file(args: argparse.Namespace) -> None:
-    """Fill the robot flags not given (``--wheel-base``, ``--k-left``, ..., calibrate's
-    nominal parameters) from ``--robot FILE``; noise constants not given anywhere are 0."""
+def apply_robot_file(args: argparse.Namespace, *, needs_noise: bool = True) -> None:
+    """Fill the robot flags not given (``--wheel-base``, calibrate's nominal parameters)
+    from ``--robot FILE``, and the noise flags by :func:`odokit.cli._inputs.fill_noise`
+    (a file without ``[noise]`` refused unless ``--no-noise`` or not ``needs_noise``)."""
+    rf = None
     if args.robot is not None:
         from odokit.io.robot_file import read_robot
 
         rf = read_robot(args.robot)
-        defaults = {
-            "wheel_base": rf.robot.wheel_base,
-            "k_left": rf.noise.k_left,
-            "k_right": rf.noise.k_right,
-            "left_diameter": rf.robot.left_diameter,
-            "right_diameter": rf.robot.right_diameter,
-            "ticks_per_rev": rf.robot.ticks_per_rev,
-        }
-        for k, v in defaults.items():
+        for k in ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev"):
             if hasattr(args, k) and getattr(args, k) is None:
-                setattr(args, k, v)
-    for k in ("k_left", "k_right"):
-        if hasattr(args, k) and getattr(args, k) is None:
-            setattr(args, k, 0.0)
+                setattr(args, k, getattr(rf.robot, k))
+    fill_noise(args, rf, needs_noise)
 
 
 def require_wheel_base(args: argparse.Namespace, command: str) -> None:
@@ -299,8 +293,23 @@ def require_wheel_base(args: argparse.Namespace, command: str) -> None:
         raise CliError(f"odokit {command}: give --wheel-base B or --robot FILE")
 
 
-def refuse_overwrite(path: str | Path, force: bool) -> Path:
-    """``path`` as a Path; a usage error if it exists and ``force`` is not set."""
+def refuse_overwrite(
+    path: str | Path,
+    force: bool,
+    *,
+    kind: str | None = None,
+    inputs: tuple[str | Path | None, ...] = (),
+) -> Path:
+    """``path`` as a Path, checked before the work by :func:`odokit.io.outputs.check_output`
+    when ``kind`` is given (folder exists, not one of ``inputs``, ``force`` replaces only an
+    earlier output of that kind); without ``kind``, only: refused if it exists and
+    ``force`` is not set."""
+    if kind is not None:
+        from odokit.io.outputs import check_output
+
+        return check_output(path, kind=kind, force=force, inputs=inputs)
+    from pathlib import Path
+
     p = Path(path)
     if p.exists() and not force:
         raise CliError(f"{p} exists; pass --force to overwrite it")
@@ -353,6 +362,8 @@ def summary(pose: np.ndarray, cov: np.ndarray, model: str) -> str:
 
 def print_prediction(args: argparse.Namespace, pose: np.ndarray, cov: np.ndarray) -> None:
     """One JSON object with ``--json``, else :func:`summary`."""
+    import json
+
     if args.json:
         print(json.dumps({"pose": pose.tolist(), "cov": cov.tolist(), "model": args.model}))
     else:

@@ -14,7 +14,6 @@ from odokit.cli._options import (
     count,
     finite,
     num,
-    refuse_overwrite,
 )
 
 if TYPE_CHECKING:
@@ -24,12 +23,14 @@ if TYPE_CHECKING:
 NAME = "calibrate"
 
 EPILOG = """\
-examples:
-  odokit calibrate umbmark --optiodom data/square/231220200029 --side 1.7 --json
-  odokit calibrate trajectory --csv run1.csv run2.csv --wheel-base 0.2 \\
-      --left-diameter 0.084 --right-diameter 0.084 --ticks-per-rev 2796.8
-plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right (ticks as increments, \
-ground truth relative to the start)"""
+examples, on the real robot shipped with odokit (--bundled square: its OptiOdom squares):
+  odokit calibrate umbmark --bundled square --json
+  odokit calibrate trajectory --bundled square --write-robot robot.toml
+  odokit calibrate noise --bundled square --robot robot.toml --write-robot robot-noise.toml
+your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [FILE ...]
+  (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right, ticks as increments,
+  ground truth relative to the start; the geometry from --robot FILE or --wheel-base,
+  --left-diameter, --right-diameter and --ticks-per-rev)"""
 
 GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
 
@@ -50,7 +51,18 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     p.add_argument("method", choices=["umbmark", "trajectory", "noise"])
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--optiodom", nargs="+", metavar="DIR", help="OptiOdom set folders")
-    src.add_argument("--csv", nargs="+", metavar="FILE", help="plain CSV runs (see below)")
+    src.add_argument(
+        "--csv",
+        nargs="+",
+        metavar="FILE",
+        help="plain CSV runs (see below); for noise, repeats of one path (a group per sense)",
+    )
+    src.add_argument(
+        "--bundled",
+        choices=["square", "circular", "ivanjko"],
+        default=None,
+        help="the OptiOdom sets of that kind shipped with odokit (a real robot's runs)",
+    )
     p.add_argument("--left-diameter", type=finite, default=None, metavar="D")
     p.add_argument("--right-diameter", type=finite, default=None, metavar="D")
     p.add_argument("--ticks-per-rev", type=finite, default=None, metavar="T")
@@ -80,9 +92,18 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
 def run(args: argparse.Namespace) -> int:
     import json
 
+    from odokit.io.outputs import check_output
+
+    if args.bundled:
+        from odokit.io.optiodom import bundled_set_dirs
+
+        args.optiodom = [str(d) for d in bundled_set_dirs(args.bundled)]
     apply_robot_file(args)
-    if args.write_robot:
-        refuse_overwrite(args.write_robot, args.force)
+    if args.write_robot:  # before the work: a refused output fails at once
+        inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+        check_output(
+            args.write_robot, kind="robot", force=args.force, inputs=inputs, name="--write-robot"
+        )
     groups, robot, side = _load(args)
     res = _fit(args, groups, robot, side)
     if args.write_robot:
@@ -96,8 +117,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _load(args: argparse.Namespace) -> tuple[list[list[Run]], DiffDrive, float | None]:
-    """The runs (one group per OptiOdom folder, or per CSV file), the nominal robot and
-    the UMBmark side (flag, else metadata)."""
+    """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
+    path, as the noise fit needs them), the nominal robot and the UMBmark side (flag, else
+    metadata)."""
     from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import read_run_csv, read_set
 
@@ -111,7 +133,7 @@ def _load(args: argparse.Namespace) -> tuple[list[list[Run]], DiffDrive, float |
             side = side if side is not None else st.side
             groups.append(list(st.runs))
     else:
-        groups = [[read_run_csv(f)] for f in args.csv]
+        groups = [[read_run_csv(f) for f in args.csv]]
     given = {k: getattr(args, k) for k in GEOMETRY}
     if meta_robot is None:
         missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
@@ -126,6 +148,7 @@ def _fit(
     args: argparse.Namespace, groups: list[list[Run]], robot: DiffDrive, side: float | None
 ) -> dict[str, object]:
     from odokit.calibration.noise import fit_noise, group_from_runs
+    from odokit.calibration.runs import GROUND_TRUTH_SIGMA
     from odokit.calibration.trajectory import calibrate_trajectory
     from odokit.calibration.umbmark import endpoint_errors, umbmark
 
@@ -146,7 +169,7 @@ def _fit(
                         robot.wheel_base,
                     )
                 )
-    return fit_noise(ng, gt_sigma=(1e-3, 1e-3, 2e-3)).as_dict()
+    return fit_noise(ng, gt_sigma=GROUND_TRUTH_SIGMA).as_dict()
 
 
 def _write_robot(args: argparse.Namespace, robot: DiffDrive, res: dict[str, object]) -> None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from odokit.cli._options import Parents, Subparsers, add_command, count, show_progress
+from odokit.cli._inputs import add_counter_bits, robot_and_noise
+from odokit.cli._options import CliError, Parents, Subparsers, add_command, count, show_progress
 
 NAME = "dead-reckon"
 
@@ -19,7 +20,10 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "ticks_right as increments, or distances with --distances, or cumulative counts "
         "with --cumulative) in bounded memory, chunk by chunk. Output by extension: .csv "
         "(t,x,y,theta and six covariance entries), .npz, .tum (for evo).",
-        epilog="example:\n  odokit dead-reckon log.csv --robot robot.toml -o trajectory.csv",
+        epilog="example (on a real run shipped with odokit, written by example-data):\n"
+        "  odokit example-data example\n"
+        "  odokit dead-reckon example/log.csv --robot example/robot.toml -o trajectory.csv\n"
+        "a log of 16-bit counters: --cumulative --counter-bits 16",
         parents=[parents.robot_file, parents.output, parents.pose0, parents.progress],
     )
     p.add_argument("log", help="CSV encoder log")
@@ -28,20 +32,24 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     p.add_argument("--right-column", default=None)
     p.add_argument("--distances", action="store_true", help="columns are metres")
     p.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
+    add_counter_bits(p)
     p.add_argument("--chunk-rows", type=count, default=100_000)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
+
     import numpy as np
 
     from odokit.core.dead_reckoning import dead_reckon
+    from odokit.core.engine import expect_samples
     from odokit.io.logs import LogColumns, iter_log_chunks
-    from odokit.io.robot_file import read_robot
     from odokit.io.trajectories import TrajectoryWriter
 
-    rf = read_robot(args.robot)
-    robot, noise = rf.robot, rf.noise
+    if args.counter_bits is not None and (args.distances or not args.cumulative):
+        raise CliError("--counter-bits applies to --cumulative tick counts (not --distances)")
+    robot, noise = robot_and_noise(args, NAME)
     kind = "d" if args.distances else "ticks"
     cols = LogColumns(
         args.time_column,
@@ -49,25 +57,28 @@ def run(args: argparse.Namespace) -> int:
         args.right_column or f"{kind}_right",
         args.distances,
         args.cumulative,
+        args.counter_bits,
     )
-    writer = TrajectoryWriter(args.output, force=args.force)
+    writer = TrajectoryWriter(args.output, force=args.force, inputs=(args.log, args.robot))
     bar = _progress_bar(args)
     pose = np.array(args.pose0, dtype=float)
     cov = np.zeros((3, 3))
     n = 0
+    # about 24 bytes a row: a long log takes the compiled engine for every chunk
+    expect_samples(os.path.getsize(args.log) // 24 if os.path.isfile(args.log) else 0)
     try:
-        for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
-            dl, dr = (left, right) if args.distances else robot.wheel_distances(left, right)
-            r = dead_reckon(
-                dl, dr, robot.wheel_base, noise.k_left, noise.k_right, pose0=pose, cov0=cov
-            )
-            writer.write(t, r.poses[1:], r.covs[1:])
-            pose, cov = r.pose, r.cov
-            n += t.shape[0]
-            if bar is not None:
-                bar.update(int(t.shape[0] * 24))
+        with writer:  # the output appears only if every chunk was written
+            for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
+                dl, dr = (left, right) if args.distances else robot.wheel_distances(left, right)
+                r = dead_reckon(
+                    dl, dr, robot.wheel_base, noise.k_left, noise.k_right, pose0=pose, cov0=cov
+                )
+                writer.write(t, r.poses[1:], r.covs[1:])
+                pose, cov = r.pose, r.cov
+                n += t.shape[0]
+                if bar is not None:
+                    bar.update(int(t.shape[0] * 24))
     finally:
-        writer.close()
         if bar is not None:
             bar.close()
     print(f"wrote {n} poses to {args.output}")
@@ -82,5 +93,10 @@ def _progress_bar(args: argparse.Namespace) -> Any:
 
     from tqdm import tqdm
 
-    size = os.path.getsize(args.log)
+    from odokit.io.optiodom import DataFormatError
+
+    try:
+        size = os.path.getsize(args.log)
+    except OSError as exc:
+        raise DataFormatError(f"{args.log}: cannot read: {exc.strerror}") from exc
     return tqdm(total=size, unit="B", unit_scale=True, desc="dead-reckon", leave=False)

@@ -49,20 +49,23 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
 
 def run(args: argparse.Namespace) -> int:
     from odokit import plot as P
+    from odokit.io.outputs import atomic_file
 
-    apply_robot_file(args)
-    out = refuse_overwrite(args.output, args.force)
+    out = refuse_overwrite(args.output, args.force, kind="figure", inputs=(args.log, args.robot))
+    apply_robot_file(args, needs_noise=args.kind not in ("umbmark", "trajectories"))
     plt = P.pyplot()
     fig, ax = plt.subplots(figsize=(7, 5.5))
-    if args.kind in ("path", "covariance"):
-        _plot_log(ax, args)
-    elif args.kind in ("umbmark", "trajectories"):
-        _plot_optiodom(ax, args)
-    else:
-        _plot_montecarlo(ax, args)
-    fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    try:
+        if args.kind in ("path", "covariance"):
+            _plot_log(ax, args)
+        elif args.kind in ("umbmark", "trajectories"):
+            _plot_optiodom(ax, args)
+        else:
+            _plot_montecarlo(ax, args)
+        with atomic_file(out, "wb") as fh:
+            P.save_figure(fig, fh, format=out.suffix.lower()[1:], dpi=100)
+    finally:
+        plt.close(fig)
     print(f"wrote {out}")
     return 0
 
@@ -83,7 +86,7 @@ def _plot_log(ax: Any, args: argparse.Namespace) -> None:
     dl, dr = rf.robot.wheel_distances(
         np.concatenate([c[1] for c in chunks]), np.concatenate([c[2] for c in chunks])
     )
-    r = dead_reckon(dl, dr, rf.robot.wheel_base, rf.noise.k_left, rf.noise.k_right)
+    r = dead_reckon(dl, dr, rf.robot.wheel_base, args.k_left, args.k_right)
     if args.kind == "path":
         P.plot_path_ellipses(ax, r.poses, r.covs, every=max(1, t.size // 12))
     else:

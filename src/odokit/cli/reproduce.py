@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 
 from odokit.cli._options import (
-    CliError,
     Parents,
     Subparsers,
     add_command,
@@ -47,19 +46,14 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
 
 def run(args: argparse.Namespace) -> int:
     import sys
-    from pathlib import Path
 
     from tqdm import tqdm
 
-    from odokit.studies.reproduce import reproduce_chong_kleeman, to_csv, to_markdown
+    from odokit.studies.reproduce import reproduce_chong_kleeman, write_reproduction
 
     runs = args.runs or (1000 if args.quick else 10_000)
     partitions = args.partitions or (1000 if args.quick else 10_000)
-    out = Path(args.output)
-    md_path = refuse_overwrite(out / "chong_kleeman_1997.md", args.force)
-    csv_path = refuse_overwrite(out / "chong_kleeman_1997.csv", args.force)
-    if out.exists() and not out.is_dir():
-        raise CliError(f"--output {out} exists and is not a folder")
+    refuse_overwrite(args.output, args.force, kind="reproduce")  # before the work
     # one step per setting (7 tables x 3 columns), shown on a terminal only
     bar = tqdm(
         total=21, unit="setting", desc="reproduce", disable=not sys.stderr.isatty(), leave=False
@@ -75,8 +69,6 @@ def run(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
-    out.mkdir(parents=True, exist_ok=True)
-    md_path.write_text(to_markdown(rows, summary))
-    csv_path.write_text(to_csv(rows))
+    md_path, csv_path = write_reproduction(args.output, rows, summary, force=args.force)
     print(f"wrote {md_path} and {csv_path} ({summary['seconds']} s)")
     return 0

@@ -32,11 +32,27 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "                  --runs 10000 --partitions 10000 --seed 1 --json",
         parents=[parents.robot, parents.noise, parents.motion, parents.json, parents.progress],
     )
-    p.add_argument("--runs", type=count, required=True, metavar="M", help="simulated runs")
+    p.add_argument(
+        "--runs",
+        type=_runs,
+        required=True,
+        metavar="M",
+        help="simulated runs, >= 2 (a covariance needs two)",
+    )
     p.add_argument("--partitions", type=count, required=True, metavar="N", help="parts per move")
     p.add_argument("--seed", type=seed, required=True, metavar="S", help="integer seed >= 0")
     p.add_argument("--workers", type=count, default=None, metavar="W", help="processes")
     return p
+
+
+def _runs(text: str) -> int:
+    """A number of runs >= 2: one run has no sample covariance (it would print 0)."""
+    v = count(text)
+    if v < 2:
+        raise argparse.ArgumentTypeError(
+            f"expected at least 2 runs (a covariance needs two), got {text!r}"
+        )
+    return v
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,24 +60,29 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from odokit._validation import finite_result, overflow_guard  # numpy: not at import
     from odokit.core.montecarlo import simulate
 
     require_wheel_base(args, NAME)
     moves = np.array(args.move)
-    r = simulate(
-        moves[:, 0],
-        moves[:, 1],
-        args.wheel_base,
-        args.k_left,
-        args.k_right,
-        pose0=args.pose0,
-        cov0=cov0_matrix(args),
-        runs=args.runs,
-        partitions=args.partitions,
-        seed=args.seed,
-        workers=args.workers,
-        progress=show_progress(args),
-    )
+    with overflow_guard():  # checked below
+        r = simulate(
+            moves[:, 0],
+            moves[:, 1],
+            args.wheel_base,
+            args.k_left,
+            args.k_right,
+            pose0=args.pose0,
+            cov0=cov0_matrix(args),
+            runs=args.runs,
+            partitions=args.partitions,
+            seed=args.seed,
+            workers=args.workers,
+            progress=show_progress(args),
+        )
+    # sums of 1e300-sized end points overflow: one clear error, never NaN in the output
+    finite_result(r.pose, "mean", "`--move`, `--wheel-base` and `--pose0`")
+    finite_result(r.cov, "covariance", "`--move`, `--wheel-base`, `--k-left` and `--k-right`")
     if args.json:
         keys = {"runs": r.runs, "partitions": r.partitions, "seed": r.seed}
         print(json.dumps({"mean": r.pose.tolist(), "cov": r.cov.tolist(), **keys}))

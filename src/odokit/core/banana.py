@@ -38,6 +38,7 @@ __all__ = ["Banana", "fit_banana"]
 
 _GX, _GW = np.polynomial.hermite_e.hermegauss(60)
 _GW = _GW / np.sqrt(2 * np.pi)
+_MIN_HEADING_VAR = 1e-100  # the fit squares variances: 1e-200 is still a normal float
 
 
 def _v(w: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -120,7 +121,7 @@ class Banana:
         cov[:2, :2] = r @ (m2 - np.outer(m1, m1)) @ r.T
         cov[:2, 2] = cov[2, :2] = r @ mw
         cov[2, 2] = s_[2, 2]
-        return mean, cov
+        return mean, 0.5 * (cov + cov.T)
 
 
 def fit_banana(
@@ -146,8 +147,12 @@ def fit_banana(
     b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     p0, c0 = as_pose(pose0, "pose0"), as_cov(cov0, "cov0")
     fo = dead_reckon(dl, dr, b, kl, kr, pose0=p0, cov0=c0, engine="numpy")
-    if fo.cov[2, 2] <= 0:
-        raise OdokitInputError("the banana needs a heading variance > 0 (some noise)")
+    if not fo.cov[2, 2] >= _MIN_HEADING_VAR:
+        raise OdokitInputError(
+            f"Expected `k_left`, `k_right`, `d_left` and `d_right` to give a heading variance "
+            f"> 0 for the banana (at least {_MIN_HEADING_VAR:g} rad^2: its products of "
+            f"variances underflow below), got {fo.cov[2, 2]:.3g}"
+        )
     rb = np.eye(3)
     rb[:2, :2] = _rot(fo.pose[2]).T
     s0 = rb @ fo.cov @ rb.T
@@ -155,9 +160,12 @@ def fit_banana(
     if method == "first-order":
         return Banana(fo.pose, s0, seed)
     target = exact_moments(dl, dr, b, kl, kr, pose0=p0, cov0=c0).cov
-    sc = np.sqrt(np.diag(target))
+    d = np.diag(target)
+    sc = np.sqrt(np.maximum(d, 1e-24 * d.max()))  # a zero variance must not divide
     iu = np.tril_indices(3)
-    l0 = np.linalg.cholesky(s0 + 1e-18 * np.eye(3))
+    # the start: a Cholesky factor of s0, which may be singular (one noiseless wheel that
+    # does not move); lifted by 1e-12 of its size, far below what the fit resolves
+    l0 = np.linalg.cholesky(s0 + 1e-12 * np.trace(s0) * np.eye(3))
 
     def resid(x: FloatArray) -> FloatArray:
         lo = np.zeros((3, 3))

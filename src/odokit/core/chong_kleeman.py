@@ -39,13 +39,24 @@ from odokit._validation import (
     as_nonnegative_scalar,
     as_pose,
     as_positive_scalar,
+    finite_result,
+    named,
+    overflow_guard,
 )
 from odokit.core import _sym
 from odokit.core._moments import arc_moments
 from odokit.core.kinematics import arc_step
 from odokit.errors import OdokitInputError
 
+# the inputs a wheel-noise covariance is computed from, for overflow messages
+WHEEL_NAMES = ("d_left", "d_right", "wheel_base", "k_left", "k_right")
+WHEEL_INPUTS = named(*WHEEL_NAMES)
+COV_GROWTH = " (variances grow as k^2 |d|^3 / wheel_base^2)"
+
 __all__ = [
+    "COV_GROWTH",
+    "WHEEL_INPUTS",
+    "WHEEL_NAMES",
     "PoseCov",
     "arc_covariance",
     "eq25_printed",
@@ -175,10 +186,12 @@ def arc_covariance(
     b = as_positive_scalar(wheel_base, "wheel_base")
     kl = as_nonnegative_scalar(k_left, "k_left")
     kr = as_nonnegative_scalar(k_right, "k_right")
-    ds = 0.5 * (dl + dr)
-    dth = (dr - dl) / b
-    body = motion_covariance_body(ds, dth, dl, dr, kl, kr, b)
-    return _sym.to_matrix(_sym.rotate(body, np.cos(h0), np.sin(h0)))
+    with overflow_guard():
+        ds = 0.5 * (dl + dr)
+        dth = (dr - dl) / b
+        body = motion_covariance_body(ds, dth, dl, dr, kl, kr, b)
+        out = _sym.to_matrix(_sym.rotate(body, np.cos(h0), np.sin(h0)))
+    return finite_result(out, "covariance", WHEEL_INPUTS, COV_GROWTH)
 
 
 class PoseCov(NamedTuple):
@@ -218,8 +231,10 @@ def propagate_arc(
     p = as_cov(cov, "cov")
     p1 = arc_step(p0, d_left, d_right, wheel_base)
     u = arc_covariance(d_left, d_right, wheel_base, k_left, k_right, heading0=p0[2])
-    moved = _sym.transition(_sym.from_matrix(p), p1[0] - p0[0], p1[1] - p0[1])
-    return PoseCov(p1, _sym.to_matrix(moved) + u)  # eqs. 21, 23
+    with overflow_guard():
+        moved = _sym.transition(_sym.from_matrix(p), p1[0] - p0[0], p1[1] - p0[1])
+        out = _sym.to_matrix(moved) + u  # eqs. 21, 23
+    return PoseCov(p1, finite_result(out, "covariance", named(*WHEEL_NAMES, "cov"), COV_GROWTH))
 
 
 def straight_line_covariance(

@@ -7,8 +7,15 @@ position only (``H = [I 0]``), each with its own covariance; the heading innovat
 wrapped to ``(-pi, pi]``; the Joseph form keeps the covariance symmetric positive
 semi-definite.
 
-A fix whose covariance is not positive definite, of the wrong shape, or older than the
-filter's state raises :class:`OdokitInputError` and leaves the filter unchanged.
+A fix whose time is not a finite real number, whose covariance is not positive definite
+or of the wrong shape, or which is older than the filter's state raises
+:class:`OdokitInputError` and leaves the filter unchanged. Fixes need not fall on the
+times of the encoder readings: :meth:`PoseEKF.correct` holds a fix newer than the state
+until the reading that reaches its time arrives; that reading's arc is then split at the
+fix time in proportion to the time (exact for wheels turning at constant rates during the
+sample, the model of every sample), predicted to the fix, corrected, and predicted on.
+A fix within ``1e-12`` relative of the state's time counts as at it (timestamps computed
+as ``0.05 * i`` differ from ``5.0`` in the last bits).
 
 :func:`run_with_fixes` runs a whole log with fixes at given samples, vectorized between
 fixes, with either odokit's covariance or a constant diagonal process noise per second
@@ -25,7 +32,15 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_cov, as_finite, as_pose
+from odokit._validation import (
+    FloatArray,
+    as_cov,
+    as_finite,
+    as_pose,
+    finite_result,
+    named,
+    overflow_guard,
+)
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.engine import accumulate_covariance
 from odokit.core.error_model import WheelNoise
@@ -46,6 +61,14 @@ class Fix:
     cov: FloatArray
 
     def __post_init__(self) -> None:
+        t = self.t
+        if (
+            isinstance(t, bool | np.bool_)
+            or not isinstance(t, int | float | np.integer | np.floating)
+            or not math.isfinite(float(t))
+        ):
+            raise OdokitInputError(f"Expected the fix time `t` to be a finite number, got {t!r}")
+        object.__setattr__(self, "t", float(t))
         z = as_finite(self.z, "fix z")
         c = as_finite(self.cov, "fix cov")
         if z.shape not in ((2,), (3,)) or c.shape != (z.size, z.size):
@@ -71,7 +94,19 @@ def _correct(x: FloatArray, p: FloatArray, fix: Fix) -> tuple[FloatArray, FloatA
     k = p @ h.T @ np.linalg.inv(s)
     a = np.eye(3) - k @ h
     p_new = a @ p @ a.T + k @ fix.cov @ k.T  # Joseph form
-    return x + k @ y, 0.5 * (p_new + p_new.T)
+    return x + k @ y, _clip_rounding(0.5 * (p_new + p_new.T))
+
+
+def _clip_rounding(p: FloatArray) -> FloatArray:
+    """The Joseph form is PSD in exact arithmetic; rounding leaves eigenvalues of a few ulp
+    of the *prior's* norm below zero, which can be far more than ulps of the (much smaller)
+    corrected covariance, e.g. a rank-one prior corrected by a precise fix. Those are set to
+    zero (the nearest PSD matrix), so the filter never refuses a covariance it made."""
+    lam, vec = np.linalg.eigh(p)
+    if lam[0] >= 0.0:
+        return p
+    out: FloatArray = (vec * np.clip(lam, 0.0, None)) @ vec.T
+    return 0.5 * (out + out.T)
 
 
 class PoseEKF:
@@ -98,6 +133,12 @@ class PoseEKF:
             robot, noise, counter_bits=counter_bits, pose0=pose0, cov0=cov0
         )
         self._t: float | None = None
+        self._pending: list[Fix] = []
+
+    @property
+    def pending(self) -> tuple[Fix, ...]:
+        """Fixes newer than the state, waiting for the reading that reaches their time."""
+        return tuple(self._pending)
 
     @property
     def pose(self) -> FloatArray:
@@ -108,16 +149,68 @@ class PoseEKF:
         return self.odo.cov
 
     def update(self, t: float, left_count: int, right_count: int) -> None:
-        self.odo.update(t, left_count, right_count)
+        """One encoder reading (:meth:`OdometryEstimator.update`); the fixes held for times
+        up to ``t`` are applied on the way, each at its own time (module docstring)."""
+        x0, p0, t0 = self.odo.pose, self.odo.cov, self._t
+        self.odo.update(t, left_count, right_count)  # checks; raises with nothing changed
         self._t = float(t)
+        due = [f for f in self._pending if f.t <= self._t or same_time(f.t, self._t)]
+        if not due:
+            return
+        self._pending = self._pending[len(due) :]
+        inside = [f for f in due if not same_time(f.t, self._t)]
+        if inside and t0 is not None:
+            self._split(x0, p0, t0, inside)
+        for f in due[len(inside) :]:
+            self._apply(f)
+
+    def _split(self, x0: FloatArray, p0: FloatArray, t0: float, fixes: list[Fix]) -> None:
+        """Redo the last reading's arc in pieces ending at each fix time (proportional)."""
+        dt = self._t - t0  # type: ignore[operator]
+        b = self.odo.robot.wheel_base
+        v, w = self.odo.twist  # over the whole reading: its wheel distances back
+        ds, dth = v * dt, w * dt
+        dl, dr = ds - 0.5 * b * dth, ds + 0.5 * b * dth
+        self.odo.reset(x0, p0)  # the counters' reference stays at the new reading
+        done = 0.0
+        for f in fixes:
+            frac = min(max((f.t - t0) / dt, done), 1.0)
+            if frac > done:
+                self.odo.update_distances(
+                    (frac - done) * dt, (frac - done) * dl, (frac - done) * dr
+                )
+            self._apply(f)
+            done = frac
+        if done < 1.0:
+            rest = 1.0 - done
+            self.odo.update_distances(rest * dt, rest * dl, rest * dr)
 
     def correct(self, fix: Fix) -> None:
-        if self._t is not None and fix.t < self._t:
+        """Apply a fix now if it is at the state's time (or before the first reading),
+        hold it if it is newer (applied by :meth:`update` at its time), refuse it if it is
+        older."""
+        if not isinstance(fix, Fix):
+            raise OdokitInputError(f"Expected `fix` to be a Fix, got {type(fix).__name__}")
+        if self._t is None or same_time(fix.t, self._t):
+            self._apply(fix)
+        elif fix.t < self._t:
             raise OdokitInputError(
                 f"fix at t = {fix.t} is older than the filter's state (t = {self._t})"
             )
-        x, p = _correct(self.odo.pose, self.odo.cov, fix)
-        self.odo.reset(x, p)
+        else:
+            k = sum(1 for f in self._pending if f.t <= fix.t)  # stable: equal times in order
+            self._pending.insert(k, fix)
+
+    def _apply(self, fix: Fix) -> None:
+        with overflow_guard():
+            x, p = _correct(self.odo.pose, self.odo.cov, fix)
+        names = named("fix z", "fix cov")
+        self.odo.reset(finite_result(x, "pose", names), finite_result(p, "covariance", names))
+
+
+def same_time(a: float, b: float) -> bool:
+    """Whether two times are equal to ``1e-12`` relative (a fix at a reading's time)."""
+    return abs(a - b) <= 1e-12 * max(abs(a), abs(b))
 
 
 class FilterRun(NamedTuple):

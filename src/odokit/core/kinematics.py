@@ -14,7 +14,14 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_finite, as_pose, as_positive_scalar
+from odokit._validation import (
+    FloatArray,
+    as_finite,
+    as_pose,
+    as_positive_scalar,
+    finite_result,
+    overflow_guard,
+)
 from odokit.core._special import dsinc, sinc
 from odokit.errors import OdokitInputError
 
@@ -80,10 +87,12 @@ def arc_step(
     if dl.shape != ():
         raise OdokitInputError(f"Expected `d_left` to be a scalar, got shape {dl.shape}")
     b = as_positive_scalar(wheel_base, "wheel_base")
-    ds, dth = wheel_increments(dl, dr, b)
-    chord = ds * sinc(0.5 * dth)
-    phi = p[2] + 0.5 * dth
-    return np.array([p[0] + chord * np.cos(phi), p[1] + chord * np.sin(phi), p[2] + dth])
+    with overflow_guard():
+        ds, dth = wheel_increments(dl, dr, b)
+        chord = ds * sinc(0.5 * dth)
+        phi = p[2] + 0.5 * dth
+        out = np.array([p[0] + chord * np.cos(phi), p[1] + chord * np.sin(phi), p[2] + dth])
+    return finite_result(out, "pose", "`pose`, `d_left`, `d_right` and `wheel_base`")
 
 
 def arc_input_jacobians(
@@ -185,7 +194,9 @@ def integrate(
     if dl.ndim != 1:
         raise OdokitInputError(f"Expected `d_left` to have shape (N,), got {dl.shape}")
     b = as_positive_scalar(wheel_base, "wheel_base")
-    return integrate_unchecked(dl, dr, b, as_pose(pose0))
+    with overflow_guard():
+        out = integrate_unchecked(dl, dr, b, as_pose(pose0))
+    return finite_result(out, "pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")
 
 
 def integrate_unchecked(dl: FloatArray, dr: FloatArray, b: float, pose0: FloatArray) -> FloatArray:

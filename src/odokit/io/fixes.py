@@ -14,14 +14,14 @@ position-only fix)::
 
 from __future__ import annotations
 
-import csv
+import math
 from pathlib import Path
 
 import numpy as np
 
 from odokit.core.ekf import Fix
 from odokit.errors import OdokitInputError
-from odokit.io.optiodom import DataFormatError
+from odokit.io._csv import CsvFile, DataFormatError, number
 
 __all__ = ["FIX_COLUMNS", "FixesFormatError", "read_fixes"]
 
@@ -38,47 +38,47 @@ def read_fixes(path: str | Path) -> list[Fix]:
     """The fixes of a CSV file (module docstring), in the file's order.
 
     Raises :class:`FixesFormatError` (an :class:`~odokit.errors.OdokitInputError`) naming
-    the file and row for an unreadable file, a header lacking a column, a value that is
-    not a number, or variances that are not positive.
+    the file and row for an unreadable file (missing, not UTF-8, corrupt gzip), a header
+    lacking a column, a row with more or fewer fields than the header, a value that is
+    not a finite number, a heading without its variance (or the reverse), or variances
+    that are not positive. The file is read as :mod:`odokit.io.logs` reads logs (a
+    byte-order mark ignored, gzip read as it is).
     """
-    p = Path(path)
     try:
-        with p.open(newline="") as fh:
-            reader = csv.DictReader(fh)
-            header = [h.strip() for h in reader.fieldnames or []]
-            rows = list(reader)
-    except OSError as exc:
-        raise FixesFormatError(f"{p}: cannot read: {exc.strerror}") from exc
-    except (UnicodeDecodeError, csv.Error) as exc:
-        raise FixesFormatError(f"{p}: not a CSV text file ({exc})") from exc
-    missing = [c for c in _REQUIRED if c not in header]
-    if missing:
-        raise FixesFormatError(
-            f"{p}: header lacks column(s) {', '.join(missing)} "
-            f"(expected {','.join(FIX_COLUMNS)}, has {','.join(header) or 'nothing'})"
-        )
-    return [_fix(p, i + 2, {k.strip(): v for k, v in r.items() if k}) for i, r in enumerate(rows)]
+        with CsvFile(path) as f:
+            f.column_index(_REQUIRED, what=f"expected {','.join(FIX_COLUMNS)}")
+            names = f.header
+            return [
+                _fix(f.path, row, dict(zip(names, line.split(","), strict=True)))
+                for chunk in f.chunks()
+                for row, line in zip(chunk.rows, chunk.lines, strict=True)
+            ]
+    except FixesFormatError:
+        raise
+    except DataFormatError as exc:
+        raise FixesFormatError(str(exc)) from None
 
 
-def _fix(path: Path, row: int, r: dict[str, str | None]) -> Fix:
+def _fix(path: Path, row: int, r: dict[str, str]) -> Fix:
     def value(col: str) -> float:
-        text = (r.get(col) or "").strip()
-        if not text:
-            raise FixesFormatError(f"{path}: row {row}: column {col} is empty")
-        try:
-            return float(text)
-        except ValueError:
-            raise FixesFormatError(
-                f"{path}: row {row}: column {col} is not a number: {text!r}"
-            ) from None
+        v = number(path, row, col, r.get(col, ""))
+        if not math.isfinite(v):
+            raise FixesFormatError(f"{path}: row {row}, column {col} is {v} (not finite)")
+        return v
 
-    full = bool((r.get("theta") or "").strip()) and bool((r.get("var_theta") or "").strip())
-    cols = ("x", "y", "theta") if full else ("x", "y")
+    given = [bool(r.get(c, "").strip()) for c in ("theta", "var_theta")]
+    if given[0] != given[1]:
+        raise FixesFormatError(
+            f"{path}: row {row}: give theta and var_theta together (a pose fix) or leave "
+            "both empty (a position fix)"
+        )
+    cols = ("x", "y", "theta") if given[0] else ("x", "y")
+    t = value("t")  # the errors of number(): DataFormatError, made FixesFormatError above
     z = [value(c) for c in cols]
-    var = [value(f"var_{c}") for c in cols]
+    var = [number(path, row, f"var_{c}", r.get(f"var_{c}", "")) for c in cols]
     if not all(v > 0 for v in var):
         raise FixesFormatError(f"{path}: row {row}: variances must be > 0, got {var}")
     try:
-        return Fix(value("t"), np.array(z), np.diag(var))
+        return Fix(t, np.array(z), np.diag(var))
     except OdokitInputError as exc:
         raise FixesFormatError(f"{path}: row {row}: {' '.join(str(exc).split())}") from None

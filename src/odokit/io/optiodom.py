@@ -16,7 +16,6 @@ one row per sample, ticks as increments, ground truth relative to the start.
 from __future__ import annotations
 
 import csv
-import gzip
 import io
 import math
 import re
@@ -28,7 +27,7 @@ import numpy as np
 
 from odokit._validation import FloatArray
 from odokit.core.robot import DiffDrive
-from odokit.errors import OdokitInputError
+from odokit.io._csv import BOM, CsvFile, DataFormatError, decode, read_bytes
 
 __all__ = [
     "DataFormatError",
@@ -38,10 +37,6 @@ __all__ = [
     "read_run_csv",
     "read_set",
 ]
-
-
-class DataFormatError(OdokitInputError):
-    """A data file that cannot be read as documented; the message names the file."""
 
 
 @dataclass(frozen=True)
@@ -94,19 +89,8 @@ class OptiOdomSet:
 
 
 def _open_text(path: Path) -> str:
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise DataFormatError(f"{path}: cannot read: {exc.strerror}") from exc
-    if path.suffix == ".gz":
-        try:
-            raw = gzip.decompress(raw)
-        except OSError as exc:
-            raise DataFormatError(f"{path}: not a valid gzip file") from exc
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(f"{path}: not UTF-8 text") from exc
+    """The text of a file, gzip or not (:mod:`odokit.io._csv`), without a byte-order mark."""
+    return decode(path, read_bytes(path)).lstrip(BOM)
 
 
 def _find(directory: Path, stem: str) -> Path | None:
@@ -146,34 +130,46 @@ def _number(meta: dict[str, list[str]], key: str, path: Path, index: int = 0) ->
     return v
 
 
-def _table(path: Path, ncol: int) -> FloatArray:
+def _table(path: Path, ncol: int) -> tuple[FloatArray, list[int]]:
+    """The rows of numbers of a file without a header, and their row numbers."""
     text = _open_text(path)
-    rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    rows = [
+        (i, r) for i, r in enumerate(csv.reader(io.StringIO(text))) if any(c.strip() for c in r)
+    ]
     if not rows:
         raise DataFormatError(f"{path}: empty file (expected rows of {ncol} numbers)")
     out = np.empty((len(rows), ncol))
-    for i, r in enumerate(rows):
-        cells = [c for c in r if c.strip() != ""]
-        if len(cells) < ncol:
-            raise DataFormatError(f"{path}: row {i + 1} has {len(cells)} values, expected {ncol}")
+    for n, (i, r) in enumerate(rows):
+        cells = list(r)
+        while cells and not cells[-1].strip():  # trailing empty cells, as spreadsheets add
+            cells.pop()
+        if len(cells) != ncol or not all(c.strip() for c in cells):
+            raise DataFormatError(
+                f"{path}: row {i + 1} has {len(cells)} fields "
+                f"({sum(1 for c in cells if not c.strip())} empty), expected {ncol} numbers"
+            )
         try:
-            out[i] = [float(c) for c in cells[:ncol]]
+            out[n] = [float(c) for c in cells]
         except ValueError:
             raise DataFormatError(f"{path}: row {i + 1} is not numeric: {r!r}") from None
     bad = np.argwhere(~np.isfinite(out))
     if bad.size:
-        i, j = bad[0]
-        raise DataFormatError(f"{path}: row {i + 1}, column {j + 1} is {out[i, j]} (not finite)")
-    return out
+        n, j = bad[0]
+        row = rows[n][0] + 1
+        raise DataFormatError(f"{path}: row {row}, column {j + 1} is {out[n, j]} (not finite)")
+    return out, [i + 1 for i, _ in rows]
 
 
-def _run(path: Path, data: FloatArray, name: str, ticks_lr: tuple[int, int]) -> OptiOdomRun:
+def _run(
+    path: Path, table: tuple[FloatArray, list[int]], name: str, ticks_lr: tuple[int, int]
+) -> OptiOdomRun:
+    data, rows = table
     if data.shape[0] < 2:
         raise DataFormatError(f"{path}: needs at least 2 rows, got {data.shape[0]}")
     t = data[:, 0]
     if np.any(np.diff(t) <= 0):
         k = int(np.flatnonzero(np.diff(t) <= 0)[0])
-        raise DataFormatError(f"{path}: time does not increase at row {k + 2}")
+        raise DataFormatError(f"{path}: time does not increase at row {rows[k + 1]}")
     return OptiOdomRun(
         name, t, data[:, 1:4].copy(), data[1:, ticks_lr[0]].copy(), data[1:, ticks_lr[1]].copy()
     )
@@ -212,35 +208,15 @@ def read_set(directory: str | Path) -> OptiOdomSet:
 
 def read_run_csv(path: str | Path) -> OptiOdomRun:
     """Read one run from a plain CSV with a header (module docstring)."""
-    p = Path(path)
-    text = _open_text(p)
-    lines = text.splitlines()
-    if not lines:
-        raise DataFormatError(f"{p}: empty file")
-    header = [h.strip() for h in next(csv.reader([lines[0]]))]
     need = ["t", "x", "y", "theta", "ticks_left", "ticks_right"]
-    missing = [c for c in need if c not in header]
-    if missing:
-        raise DataFormatError(
-            f"{p}: header lacks column(s) {', '.join(missing)} (expected {', '.join(need)})"
-        )
-    body = "\n".join(lines[1:])
-    tmp = Path(str(p))  # for messages
-    rows = [r for r in csv.reader(io.StringIO(body)) if any(c.strip() for c in r)]
-    if not rows:
-        raise DataFormatError(f"{tmp}: no data rows")
-    idx = [header.index(c) for c in need]
-    data = np.empty((len(rows), len(need)))
-    for i, r in enumerate(rows):
-        try:
-            data[i] = [float(r[j]) for j in idx]
-        except (ValueError, IndexError):
-            raise DataFormatError(f"{tmp}: row {i + 2} is not numeric or too short") from None
-    bad = np.argwhere(~np.isfinite(data))
-    if bad.size:
-        i, j = bad[0]
-        raise DataFormatError(f"{tmp}: row {i + 2}, column {need[j]} is not finite")
-    return _run(p, data, p.stem, (4, 5))
+    with CsvFile(path) as f:
+        f.column_index(need, what=f"expected {', '.join(need)}")
+        chunks = list(f.chunks())
+        parts = [f.numbers(chunk, need) for chunk in chunks]
+    if not parts:
+        raise DataFormatError(f"{f.path}: no data rows")
+    rows = [r for chunk in chunks for r in chunk.rows]
+    return _run(f.path, (np.concatenate(parts), rows), f.path.stem, (4, 5))
 
 
 def bundled_set_dirs(kind: str | None = None) -> list[Path]:

@@ -10,6 +10,12 @@
     k_left = 0.001            # m^1/2 (Chong & Kleeman eq. 4)
     k_right = 0.001
 
+The ``[noise]`` table is the error model; a file without it (what ``calibrate umbmark``
+and ``calibrate trajectory`` write) describes the geometry only, and the commands that
+compute a covariance refuse it unless told ``--no-noise``. A key that is not one of
+:data:`GEOMETRY_KEYS`, :data:`OPTIONAL_GEOMETRY_KEYS` or (in ``[noise]``)
+:data:`NOISE_KEYS`, or a value that is not a number, is an error naming the file and key.
+
 Read with :func:`read_robot`, written by ``odokit calibrate ... --write-robot FILE``
 (:func:`write_robot`, which never replaces a file unless told to).
 """
@@ -17,50 +23,99 @@ Read with :func:`read_robot`, written by ``odokit calibrate ... --write-robot FI
 from __future__ import annotations
 
 import math
+import os
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 from odokit.core.error_model import WheelNoise
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
+from odokit.io.outputs import atomic_file, check_output
 
 __all__ = ["RobotFile", "read_robot", "write_robot"]
 
 
+# the keys a robot file may hold, each once: geometry (required unless marked optional)
+GEOMETRY_KEYS = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
+OPTIONAL_GEOMETRY_KEYS = ("ticks_per_rev_right",)
+# the [noise] table: the error model's terms (required: both wheels' k of eq. 4)
+NOISE_KEYS = ("k_left", "k_right")
+REQUIRED_NOISE_KEYS = ("k_left", "k_right")
+HOW_TO_GET_NOISE = (
+    "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
+    "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
+)
+
+
 @dataclass(frozen=True)
 class RobotFile:
+    """A robot file's content: the geometry and, when the file has a ``[noise]`` table,
+    the error model (``noise`` None otherwise: no covariance can be computed from it)."""
+
     robot: DiffDrive
-    noise: WheelNoise
+    noise: WheelNoise | None
 
 
 def read_robot(path: str | Path) -> RobotFile:
+    """The robot description of a TOML file (module docstring).
+
+    Raises :class:`~odokit.errors.OdokitInputError` naming the file for a file that
+    cannot be read or is not UTF-8 TOML, a missing or unknown key (with the known keys),
+    or a value that is not a number (``true`` is not 1).
+    """
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text())
+        raw = p.read_bytes()
     except OSError as exc:
         raise OdokitInputError(f"{p}: cannot read the robot file: {exc.strerror}") from exc
+    try:
+        data = tomllib.loads(raw.decode("utf-8-sig"))
+    except UnicodeDecodeError:
+        raise OdokitInputError(f"{p}: the robot file is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise OdokitInputError(f"{p}: not valid TOML: {exc}") from exc
-    need = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
-    missing = [k for k in need if k not in data]
-    if missing:
-        raise OdokitInputError(f"{p}: robot file lacks {', '.join(missing)}")
-    vals = {}
-    for k in need:
-        v = data[k]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise OdokitInputError(f"{p}: `{k}` must be a number, got {v!r}")
-        vals[k] = float(v)
-    noise = data.get("noise", {})
-    if not isinstance(noise, dict):
-        raise OdokitInputError(f"{p}: [noise] must be a table")
+    known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise")
+    _check_keys(p, data, known, GEOMETRY_KEYS, "robot file")
+    geometry = {k: _number(p, data, k, k) for k in known[:-1] if k in data}
     try:
-        robot = DiffDrive(**vals)
-        wn = WheelNoise(float(noise.get("k_left", 0.0)), float(noise.get("k_right", 0.0)))
-    except (OdokitInputError, TypeError, ValueError) as exc:
+        robot = DiffDrive(**geometry)
+    except OdokitInputError as exc:
         raise OdokitInputError(f"{p}: {exc}") from exc
-    return RobotFile(robot, wn)
+    if "noise" not in data:
+        return RobotFile(robot, None)
+    table = data["noise"]
+    if not isinstance(table, dict):
+        raise OdokitInputError(f"{p}: `noise` must be a table ([noise]), got {table!r}")
+    _check_keys(p, table, NOISE_KEYS, REQUIRED_NOISE_KEYS, "[noise]")
+    terms = {k: _number(p, table, k, f"noise.{k}") for k in NOISE_KEYS if k in table}
+    try:
+        return RobotFile(robot, WheelNoise(**terms))
+    except OdokitInputError as exc:
+        raise OdokitInputError(f"{p}: [noise]: {exc}") from exc
+
+
+def _check_keys(
+    p: Path, table: dict[str, object], known: tuple[str, ...], need: tuple[str, ...], what: str
+) -> None:
+    unknown = [k for k in table if k not in known]
+    if unknown:
+        raise OdokitInputError(
+            f"{p}: unknown key(s) {', '.join(map(repr, unknown))} in the {what} "
+            f"(known: {', '.join(known)})"
+        )
+    missing = [k for k in need if k not in table]
+    if missing:
+        hint = f"; {HOW_TO_GET_NOISE}" if what == "[noise]" else ""
+        raise OdokitInputError(f"{p}: {what} lacks {', '.join(missing)}{hint}")
+
+
+def _number(p: Path, table: dict[str, object], key: str, name: str) -> float:
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise OdokitInputError(f"{p}: `{name}` must be a finite number, got {v!r}")
+    return float(v)
 
 
 def write_robot(
@@ -70,10 +125,11 @@ def write_robot(
     *,
     force: bool = False,
     comment: str = "",
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
 ) -> Path:
-    p = Path(path)
-    if p.exists() and not force:
-        raise OdokitInputError(f"{p} exists; pass --force to overwrite it")
+    """Write a robot description; atomically, and with ``force`` replacing only an earlier
+    robot file (:func:`odokit.io.outputs.check_output`, kind ``robot``)."""
+    p = check_output(path, kind="robot", force=force, inputs=inputs, name="robot file")
     lines = [
         "# odokit robot description" + (f": {comment}" if comment else ""),
         f"wheel_base = {robot.wheel_base!r}  # m",
@@ -88,5 +144,6 @@ def write_robot(
             f"k_left = {noise.k_left!r}  # m^1/2",
             f"k_right = {noise.k_right!r}  # m^1/2",
         ]
-    p.write_text("\n".join(lines) + "\n")
+    with atomic_file(p) as fh:
+        fh.write("\n".join(lines) + "\n")
     return p

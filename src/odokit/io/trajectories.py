@@ -4,70 +4,145 @@
   rad; theta accumulated);
 * ``.npz``: arrays ``t`` (N,), ``poses`` (N, 3), ``covs`` (N, 3, 3);
 * ``.tum``: the TUM trajectory format that evo reads, ``timestamp tx ty tz qx qy qz qw``.
+
+Numbers are written with ``%.17g`` (every double read back exactly). The file is written
+beside its target and renamed into place by :meth:`TrajectoryWriter.close` only (see
+:mod:`odokit.io.outputs`): a run that fails or is interrupted leaves no partial file, and
+an earlier file is left as it was.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+from collections.abc import Iterable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO
+from types import TracebackType
+from typing import IO, Any
 
 import numpy as np
 
 from odokit._validation import FloatArray
-from odokit.errors import OdokitInputError
+from odokit.io._format import format_g17
+from odokit.io.outputs import CSV_HEADER, atomic_file, check_output
 
-__all__ = ["TrajectoryWriter"]
+__all__ = ["TrajectoryWriter", "format_rows"]
+
+_IU = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
+
+
+def format_rows(table: FloatArray, sep: str) -> str:
+    """The rows of a 2-D table as text, ``%.17g`` separated by ``sep``, one line each: the
+    same text as ``np.savetxt(fh, table, fmt="%.17g", delimiter=sep)``, about twice as
+    fast (vectorized, :mod:`odokit.io._format`).
+
+    Examples
+    --------
+    >>> format_rows(np.array([[0.1, -0.0], [1e300, 2.0]]), ",")
+    '0.10000000000000001,-0\\n1.0000000000000001e+300,2\\n'
+    """
+    return format_g17(table, sep)
+
+
+def _write_rows(fh: IO[Any], table: FloatArray, sep: str, block: int = 8192) -> None:
+    """:func:`format_rows` about ``block`` numbers at a time: the text in memory stays small."""
+    rows = max(1, block // max(1, table.shape[1]))
+    for i in range(0, table.shape[0], rows):
+        fh.write(format_rows(table[i : i + rows], sep))
 
 
 @dataclass
 class TrajectoryWriter:
-    """Writes ``(t, poses, covs)`` chunks to ``.csv``, ``.npz`` or ``.tum``."""
+    """Writes ``(t, poses, covs)`` chunks to ``.csv``, ``.npz`` or ``.tum``, atomically.
+
+    The output is checked when the writer is made (:func:`odokit.io.outputs.check_output`:
+    format, folder, not one of ``inputs``, ``force`` replaces only an earlier trajectory).
+    Use it as a context manager: the file appears on a clean exit and not at all on an
+    exception; or call :meth:`close` to commit and :meth:`abort` to discard.
+    """
 
     path: Path
     force: bool = False
-    _fh: TextIO | None = field(default=None, init=False, repr=False)
+    inputs: Iterable[str | os.PathLike[str] | None] = ()
+    _fh: IO[Any] | None = field(default=None, init=False, repr=False)
+    _ctx: AbstractContextManager[IO[Any]] | None = field(default=None, init=False, repr=False)
     _parts: list[tuple[FloatArray, FloatArray, FloatArray]] = field(
         default_factory=list, init=False, repr=False
     )
 
     def __post_init__(self) -> None:
-        self.path = Path(self.path)
+        self.path = check_output(
+            self.path, kind="trajectory", force=self.force, inputs=tuple(self.inputs)
+        )
         self.kind = self.path.suffix.lower()
-        if self.kind not in (".csv", ".npz", ".tum"):
-            raise OdokitInputError(
-                f"{self.path}: unknown output format {self.kind!r} (expected .csv, .npz, .tum)"
+
+    def __enter__(self) -> TrajectoryWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort(exc_type, exc, tb)
+
+    def _open(self) -> IO[Any]:
+        if self._fh is None:
+            binary = self.kind == ".npz"
+            self._ctx = (
+                atomic_file(self.path, "wb") if binary else atomic_file(self.path, newline="")
             )
-        if self.path.exists() and not self.force:
-            raise OdokitInputError(f"{self.path} exists; pass --force to overwrite it")
+            self._fh = self._ctx.__enter__()
+            if self.kind == ".csv":
+                self._fh.write(CSV_HEADER + "\n")
+        return self._fh
 
     def write(self, t: FloatArray, poses: FloatArray, covs: FloatArray) -> None:
+        """Append a chunk: ``t`` shape (N,), ``poses`` (N, 3), ``covs`` (N, 3, 3)."""
         if self.kind == ".npz":
             self._parts.append((t.copy(), poses.copy(), np.ascontiguousarray(covs)))
             return
-        if self._fh is None:
-            self._fh = self.path.open("w", newline="")
-            if self.kind == ".csv":
-                self._fh.write("t,x,y,theta,cov_xx,cov_xy,cov_xt,cov_yy,cov_yt,cov_tt\n")
+        fh = self._open()
         if self.kind == ".csv":
-            iu = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
-            table = np.column_stack((t, poses, covs[:, iu[0], iu[1]]))
-            np.savetxt(self._fh, table, delimiter=",", fmt="%.17g")
+            table = np.column_stack((t, poses, covs[:, _IU[0], _IU[1]]))
+            _write_rows(fh, table, ",")
         else:  # TUM: quaternion of a yaw rotation
             half = 0.5 * poses[:, 2]
             z = np.zeros_like(half)
             table = np.column_stack(
                 (t, poses[:, 0], poses[:, 1], z, z, z, np.sin(half), np.cos(half))
             )
-            np.savetxt(self._fh, table, delimiter=" ", fmt="%.17g")
+            _write_rows(fh, table, " ")
 
     def close(self) -> None:
+        """Finish the file and rename it into place."""
+        fh = self._open()
         if self.kind == ".npz":
-            t = np.concatenate([p[0] for p in self._parts]) if self._parts else np.zeros(0)
-            poses = np.concatenate([p[1] for p in self._parts]) if self._parts else np.zeros((0, 3))
-            covs = (
-                np.concatenate([p[2] for p in self._parts]) if self._parts else np.zeros((0, 3, 3))
-            )
-            np.savez(self.path, t=t, poses=poses, covs=covs)
-        elif self._fh is not None:
-            self._fh.close()
+            parts = self._parts
+            t = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
+            poses = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, 3))
+            covs = np.concatenate([p[2] for p in parts]) if parts else np.zeros((0, 3, 3))
+            np.savez(fh, t=t, poses=poses, covs=covs)
+        ctx, self._ctx, self._fh = self._ctx, None, None
+        if ctx is not None:
+            ctx.__exit__(None, None, None)
+
+    def abort(
+        self,
+        exc_type: type[BaseException] | None = None,
+        exc: BaseException | None = None,
+        tb: TracebackType | None = None,
+    ) -> None:
+        """Discard what was written: no file appears, an earlier one stays as it was."""
+        ctx, self._ctx, self._fh = self._ctx, None, None
+        self._parts = []
+        if ctx is not None:
+            err = exc if exc is not None else RuntimeError("aborted")
+            with contextlib.suppress(BaseException):
+                ctx.__exit__(type(err), err, tb)

@@ -20,8 +20,8 @@ from odokit.calibration.umbmark import endpoint_errors
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.montecarlo import simulate
-from odokit.errors import OdokitInputError
 from odokit.io.optiodom import bundled_set_dirs, read_set
+from odokit.io.outputs import atomic_dir, check_output
 from odokit.plot import (
     plot_covariance_elements,
     plot_endpoint_errors,
@@ -30,6 +30,7 @@ from odokit.plot import (
     plot_trajectories,
     plot_umbmark,
     pyplot,
+    save_figure,
 )
 from odokit.studies.paper_tables import load_tables, theory_value
 from odokit.studies.real_robot import RealRobotStudy, run_study
@@ -38,9 +39,10 @@ __all__ = ["write_report"]
 
 
 def _save(fig: Any, path: Path) -> None:
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    pyplot().close(fig)
+    try:
+        save_figure(fig, path, format="png", dpi=150)
+    finally:
+        pyplot().close(fig)
 
 
 def _dead_reckoning(d: Path, study: RealRobotStudy) -> list[str]:
@@ -204,11 +206,13 @@ def write_report(
     force: bool = False,
     note: Callable[[str], None] | None = None,
 ) -> Path:
-    """Compute everything and write ``out/report.md`` with its PNG figures."""
-    d = Path(out)
-    if d.exists() and any(d.iterdir()) and not force:
-        raise OdokitInputError(f"{d} exists and is not empty; pass --force to overwrite it")
-    d.mkdir(parents=True, exist_ok=True)
+    """Compute everything and write ``out/report.md`` with its PNG figures.
+
+    The folder is checked first (:func:`odokit.io.outputs.check_output`, kind ``report``:
+    ``force`` replaces only an earlier report, a folder holding nothing but what this
+    function writes), built beside its target and swapped in only when complete.
+    """
+    target = check_output(out, kind="report", force=force)
     say = note or (lambda s: None)
     t0 = time.perf_counter()
     lines = [
@@ -220,16 +224,16 @@ def write_report(
     ]
     say("calibrating on the real squares")
     study = run_study()
-    for title, section in (
-        ("dead reckoning", _dead_reckoning),
-        ("UMBmark figures", _umbmark),
-        ("trajectory calibration", _trajectory),
-        ("noise fit", _noise),
-        ("Chong & Kleeman tables", _tables),
-    ):
-        say(title)
-        lines += section(d, study)
-    lines += [f"_Computed in {time.perf_counter() - t0:.0f} s._", ""]
-    path = d / "report.md"
-    path.write_text("\n".join(lines))
-    return path
+    with atomic_dir(target) as d:
+        for title, section in (
+            ("dead reckoning", _dead_reckoning),
+            ("UMBmark figures", _umbmark),
+            ("trajectory calibration", _trajectory),
+            ("noise fit", _noise),
+            ("Chong & Kleeman tables", _tables),
+        ):
+            say(title)
+            lines += section(d, study)
+        lines += [f"_Computed in {time.perf_counter() - t0:.0f} s._", ""]
+        (d / "report.md").write_text("\n".join(lines))
+    return target / "report.md"

@@ -17,11 +17,14 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
 from odokit.core.dead_reckoning import DeadReckoning, dead_reckon
 from odokit.core.montecarlo import SimulationResult, simulate
+from odokit.errors import OdokitInputError
+from odokit.io.outputs import atomic_dir, check_output
 from odokit.studies.paper_tables import (
     QUANTITIES,
     WHEEL_BASE,
@@ -32,7 +35,10 @@ from odokit.studies.paper_tables import (
     table_quantities,
 )
 
-__all__ = ["ReproRow", "reproduce_chong_kleeman", "to_csv", "to_markdown"]
+__all__ = ["ReproRow", "reproduce_chong_kleeman", "to_csv", "to_markdown", "write_reproduction"]
+
+MARKDOWN_NAME = "chong_kleeman_1997.md"
+CSV_NAME = "chong_kleeman_1997.csv"
 
 
 @dataclass(frozen=True)
@@ -108,7 +114,13 @@ def reproduce_chong_kleeman(
     engine: str = "auto",
     progress: Callable[[str], None] | None = None,
 ) -> tuple[list[ReproRow], dict[str, object]]:
-    """All 21 settings; returns the rows and a summary (settings used, wall time, worst z)."""
+    """All 21 settings; returns the rows and a summary (settings used, wall time, worst z).
+
+    ``runs`` must be at least 2: the simulated covariance and its standard errors need two
+    samples (with one, every correlation would be 0 / 0).
+    """
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 2:
+        raise OdokitInputError(f"runs must be a whole number >= 2, got {runs!r}")
     theory_cells = {(c.table, c.column, c.quantity): c for c in load_tables()}
     simul_cells = load_simul()
     rows: list[ReproRow] = []
@@ -206,3 +218,20 @@ def to_markdown(rows: list[ReproRow], summary: dict[str, object]) -> str:
                 f"{_fmt(r.z_simul, True)} | {_fmt(r.z_paper_simul, True)} |"
             )
     return "\n".join(out) + "\n"
+
+
+def write_reproduction(
+    out: str | Path, rows: list[ReproRow], summary: dict[str, object], *, force: bool = False
+) -> tuple[Path, Path]:
+    """Write ``out/chong_kleeman_1997.md`` and ``.csv``; returns their paths.
+
+    ``out`` is a folder odokit owns (:func:`odokit.io.outputs.check_output`, kind
+    ``reproduce``: ``force`` replaces only an earlier reproduction, a folder holding these
+    two files and nothing else); it is built beside its target and swapped in complete.
+    Check it before the computation with the same call, so a refusal comes at once.
+    """
+    target = check_output(out, kind="reproduce", force=force)
+    with atomic_dir(target) as d:
+        (d / MARKDOWN_NAME).write_text(to_markdown(rows, summary))
+        (d / CSV_NAME).write_text(to_csv(rows))
+    return target / MARKDOWN_NAME, target / CSV_NAME

@@ -1,0 +1,112 @@
+"""What the commands read: the robot's error model (``--no-noise``) and log counters
+(``--counter-bits``).
+
+A robot file without a ``[noise]`` table (what ``calibrate umbmark`` and ``calibrate
+trajectory --write-robot`` write) holds no error model: a command that computes a
+covariance from it refuses it, saying how to get one, unless ``--no-noise`` says that a
+covariance without wheel noise is what is wanted. Errors here are
+:class:`~odokit.errors.OdokitInputError` (one line, exit status 2); this module imports
+nothing of :mod:`odokit.cli._options`, which builds its parent parsers with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+from odokit.errors import OdokitInputError
+
+if TYPE_CHECKING:
+    from odokit.core.error_model import WheelNoise
+    from odokit.core.robot import DiffDrive
+    from odokit.io.robot_file import RobotFile
+
+__all__ = ["add_counter_bits", "add_no_noise", "fill_noise", "robot_and_noise"]
+
+NOISE_FLAGS = ("k_left", "k_right")
+
+
+def add_no_noise(p: argparse.ArgumentParser) -> None:
+    """``--no-noise``: compute without wheel noise (the robot file's ``[noise]`` not needed)."""
+    p.add_argument(
+        "--no-noise",
+        action="store_true",
+        help="no wheel noise: the covariance only carries the initial one (needed to use a "
+        "robot file without [noise]; ignores its [noise])",
+    )
+
+
+def counter_bits(text: str) -> int:
+    """A counter width, 2..64 bits."""
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if not 2 <= v <= 64:
+        raise argparse.ArgumentTypeError(f"expected a counter width in bits, 2..64, got {text!r}")
+    return v
+
+
+def add_counter_bits(p: argparse.ArgumentParser) -> None:
+    """``--counter-bits N`` for logs of cumulative counts (with ``--cumulative``)."""
+    p.add_argument(
+        "--counter-bits",
+        type=counter_bits,
+        default=None,
+        metavar="N",
+        help="with --cumulative: the encoder counters are N-bit and wrap around (signed or "
+        "unsigned readings); without it a jump of more than 32768 ticks is an error "
+        "(give 64 for counts that never wrap)",
+    )
+
+
+def _refusal(robot: str, command: str, flags: bool) -> OdokitInputError:
+    alt = "give --k-left K --k-right K, or " if flags else ""
+    return OdokitInputError(
+        f"{robot}: the robot file has no [noise] table, so odokit {command} cannot compute "
+        "the covariance: fit the noise constants with `odokit calibrate noise --optiodom "
+        f"DIR ... --write-robot FILE` (or add [noise] with k_left, k_right in m^1/2); or "
+        f"{alt}pass --no-noise for a covariance without wheel noise"
+    )
+
+
+def robot_and_noise(args: argparse.Namespace, command: str) -> tuple[DiffDrive, WheelNoise]:
+    """The robot and wheel noise of ``--robot FILE``; a file without ``[noise]`` is refused
+    (module docstring) unless ``--no-noise`` (then, and with it, the noise is zero)."""
+    from odokit.core.error_model import WheelNoise
+    from odokit.io.robot_file import read_robot
+
+    rf = read_robot(args.robot)
+    if getattr(args, "no_noise", False):
+        return rf.robot, WheelNoise()
+    if rf.noise is None:
+        raise _refusal(args.robot, command, flags=False)
+    return rf.robot, rf.noise
+
+
+def fill_noise(args: argparse.Namespace, rf: RobotFile | None, needs_noise: bool = True) -> None:
+    """Fill ``--k-left``, ``--k-right`` not given from the robot file ``rf``, else 0.
+
+    With ``--no-noise`` both are 0 (and giving one of them is an error). A robot file
+    without ``[noise]`` is refused when a flag is missing, unless ``needs_noise`` is False
+    (the command will not use them). Commands without the noise flags are left alone.
+    """
+    if not all(hasattr(args, k) for k in NOISE_FLAGS):
+        return
+    given = [k for k in NOISE_FLAGS if getattr(args, k) is not None]
+    if getattr(args, "no_noise", False):
+        if given:
+            flags = " and ".join("--" + k.replace("_", "-") for k in given)
+            raise OdokitInputError(f"--no-noise and {flags} contradict each other: give one")
+        args.k_left = args.k_right = 0.0
+        return
+    if rf is not None and len(given) < len(NOISE_FLAGS):
+        if rf.noise is not None:
+            for k in NOISE_FLAGS:
+                if getattr(args, k) is None:
+                    setattr(args, k, getattr(rf.noise, k))
+        elif needs_noise:
+            raise _refusal(args.robot, getattr(args, "command", None) or "this command", True)
+    for k in NOISE_FLAGS:
+        if getattr(args, k) is None:
+            setattr(args, k, 0.0)

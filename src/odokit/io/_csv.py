@@ -1,0 +1,218 @@
+"""The checks every CSV reader of odokit makes, in one place.
+
+Files are read as bytes, gzip-compressed or not (told by the gzip magic number, so the
+name does not matter), decoded as UTF-8 with a byte-order mark ignored. Rows are
+numbered as in the file, the header being row 1; blank rows are skipped (and counted).
+Every error is a :class:`DataFormatError` that names the file and, for a row, its
+number: a file that cannot be opened, corrupt or truncated gzip data, bytes that are not
+UTF-8, a row with more or fewer fields than the header, a cell that is not a number or
+not finite.
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import zlib
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+
+from odokit._validation import FloatArray
+from odokit.errors import OdokitInputError
+
+__all__ = ["Chunk", "CsvFile", "DataFormatError", "decode"]
+
+GZIP_MAGIC = b"\x1f\x8b"
+BOM = "\ufeff"
+# what a damaged gzip stream raises while it is read
+GZIP_ERRORS = (EOFError, zlib.error, gzip.BadGzipFile)
+
+
+class DataFormatError(OdokitInputError):
+    """A data file that cannot be read as documented; the message names the file (and
+    the row, counting the header as row 1)."""
+
+
+def decode(path: Path, raw: bytes, first_row: int = 1) -> str:
+    """``raw`` (lines of ``path`` from row ``first_row``) as text; the row of a byte that
+    is not UTF-8 is named."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        row = first_row + raw.count(b"\n", 0, exc.start)
+        raise DataFormatError(
+            f"{path}: row {row} is not UTF-8 text (byte {raw[exc.start]:#04x}); "
+            "save the file as UTF-8"
+        ) from None
+
+
+def read_bytes(path: Path) -> bytes:
+    """The whole content of ``path``, decompressed if it is gzip."""
+    with open_binary(path) as fh:
+        try:
+            return fh.read()
+        except GZIP_ERRORS as exc:
+            raise DataFormatError(f"{path}: corrupt or truncated gzip data ({exc})") from None
+
+
+def open_binary(path: Path) -> BinaryIO:
+    """``path`` opened for reading bytes, through gzip if it starts with gzip's magic."""
+    try:
+        fh: BinaryIO = path.open("rb")
+        magic = fh.read(2)
+        fh.seek(0)
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if magic == GZIP_MAGIC:
+        fh.close()
+        return gzip.open(path, "rb")  # type: ignore[return-value]
+    if path.suffix.lower() == ".gz":
+        fh.close()
+        raise DataFormatError(f"{path}: not a gzip file (it does not start with gzip's magic)")
+    return fh
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Consecutive data rows: their text (rows joined by newlines) and their numbers in
+    the file."""
+
+    text: str
+    rows: Sequence[int]
+
+    @property
+    def lines(self) -> list[str]:
+        return self.text.split("\n")
+
+
+class CsvFile:
+    """A comma-separated file with a header line, read chunk by chunk (use ``with``)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._fh = open_binary(self.path)
+        try:
+            self.header = self._read_header()
+        except BaseException:
+            self._fh.close()
+            raise
+        self._row = 2  # the next row's number
+
+    def _read_header(self) -> list[str]:
+        first = self._readlines(None, 1)
+        text = decode(self.path, first[0] if first else b"").lstrip(BOM).strip()
+        if not text:
+            raise DataFormatError(f"{self.path}: empty file (expected a header line)")
+        header = [h.strip() for h in text.split(",")]
+        dup = sorted({h for h in header if h and header.count(h) > 1})
+        if dup:
+            raise DataFormatError(f"{self.path}: header names column(s) {', '.join(dup)} twice")
+        return header
+
+    def __enter__(self) -> CsvFile:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._fh.close()
+
+    def _readlines(self, hint: int | None, row: int) -> list[bytes]:
+        try:
+            return [self._fh.readline()] if hint is None else self._fh.readlines(hint)
+        except GZIP_ERRORS as exc:
+            raise DataFormatError(
+                f"{self.path}: corrupt or truncated gzip data after row {row - 1} ({exc})"
+            ) from None
+
+    def column_index(self, names: Sequence[str], what: str = "") -> list[int]:
+        """The positions of the columns ``names``; an error naming the missing ones."""
+        missing = [c for c in names if c not in self.header]
+        if missing:
+            raise DataFormatError(
+                f"{self.path}: header lacks column(s) {', '.join(missing)} "
+                f"({what + ', ' if what else ''}has {','.join(self.header) or 'nothing'})"
+            )
+        return [self.header.index(c) for c in names]
+
+    def chunks(self, size_hint: int = 1 << 22) -> Iterator[Chunk]:
+        """The data rows, about ``size_hint`` bytes at a time, each row with as many fields
+        as the header (blank rows skipped)."""
+        while True:
+            raw = b"".join(self._readlines(size_hint, self._row))
+            if not raw:
+                return
+            text = decode(self.path, raw, self._row).removesuffix("\n")
+            chunk = self._check_fields(raw, text)
+            if chunk.rows:
+                yield chunk
+
+    def _check_fields(self, raw: bytes, text: str) -> Chunk:
+        """The chunk of ``text``, read from ``raw``, after counting each row's fields."""
+        buf = np.frombuffer(raw, dtype=np.uint8)
+        ends = np.flatnonzero(buf == ord("\n"))
+        if not raw.endswith(b"\n"):
+            ends = np.append(ends, buf.size)
+        commas = np.flatnonzero(buf == ord(","))
+        first, n = self._row, len(self.header) - 1
+        self._row += ends.size
+        # n commas per row: row i's are commas[n i : n i + n], after row i - 1's newline
+        # and before row i's
+        if commas.size == n * ends.size and (
+            n == 0 or (np.all(commas[n - 1 :: n] < ends) and np.all(commas[n::n] > ends[:-1]))
+        ):
+            return Chunk(text, range(first, first + ends.size))
+        lines = text.split("\n")
+        keep = [i for i, ln in enumerate(lines) if ln.strip()]
+        for i in keep:
+            got = lines[i].count(",") + 1
+            if got != n + 1:
+                more = "more" if got > n + 1 else "fewer"
+                raise DataFormatError(
+                    f"{self.path}: row {first + i} has {got} fields, {more} than the header's "
+                    f"{n + 1} ({','.join(self.header)})"
+                )
+        return Chunk("\n".join(lines[i] for i in keep), [first + i for i in keep])
+
+    def numbers(self, chunk: Chunk, columns: Sequence[str]) -> FloatArray:
+        """The columns ``columns`` of a chunk as finite floats, shape (rows, columns)."""
+        idx = self.column_index(columns)
+        try:
+            data = np.loadtxt(
+                io.StringIO(chunk.text),
+                delimiter=",",
+                usecols=idx,
+                ndmin=2,
+                comments=None,
+                dtype=np.float64,
+            )
+        except ValueError:
+            data = self._numbers_slowly(chunk, idx)
+        bad = np.argwhere(~np.isfinite(data))
+        if bad.size:
+            i, j = bad[0]
+            raise DataFormatError(
+                f"{self.path}: row {chunk.rows[i]}, column {columns[j]} is {data[i, j]} "
+                "(expected a finite number)"
+            )
+        return data
+
+    def _numbers_slowly(self, chunk: Chunk, idx: list[int]) -> FloatArray:
+        out = np.empty((len(chunk.lines), len(idx)))
+        for i, ln in enumerate(chunk.lines):
+            cells = ln.split(",")
+            for j, k in enumerate(idx):
+                out[i, j] = number(self.path, chunk.rows[i], self.header[k], cells[k])
+        return out
+
+
+def number(path: Path, row: int, column: str, text: str) -> float:
+    """The cell ``text`` as a float; an error naming the file, row and column."""
+    s = text.strip()
+    try:
+        return float(s)
+    except ValueError:
+        what = "empty" if not s else f"not a number: {s[:40]!r}"
+        raise DataFormatError(f"{path}: row {row}, column {column} is {what}") from None
