@@ -1,7 +1,11 @@
-"""Compiled partition integrator of the Monte Carlo (optional: needs numba).
+"""Compiled Monte Carlo runs (optional: needs numba).
 
 The same arithmetic as :func:`odokit.core.montecarlo._integrate_block_numpy`, run by run and
-partition by partition, without the temporaries.
+partition by partition, with the normals drawn inside the compiled loop from each run's own
+``numpy.random.Generator`` (numba implements ``Generator.standard_normal`` with numpy's
+algorithm on the same bit generator, so the streams are numpy's, draw for draw, and the
+generator's state advances as if numpy had drawn them). No buffer of normals is written
+and read back, so a run costs its draws and its arcs and nothing else.
 """
 
 from __future__ import annotations
@@ -12,17 +16,18 @@ from numba import njit
 from odokit._validation import FloatArray
 from odokit.core._special import SINC_COEFFICIENTS
 
-__all__ = ["integrate_block"]
+__all__ = ["integrate_runs"]
 
 
 @njit(cache=True)
-def _block(state, z, dl, dr, sl, sr, b, sinc_c):  # type: ignore[no-untyped-def]
+def _run(g, state, dl, dr, sl, sr, partitions, b, sinc_c):  # type: ignore[no-untyped-def]
+    """One run through every move's partitions: (left, right) normals, then the arc."""
     nc = sinc_c.shape[0]
-    for i in range(z.shape[0]):
-        x, y, th = state[i, 0], state[i, 1], state[i, 2]
-        for j in range(z.shape[1]):
-            left = dl + sl * z[i, j, 0]
-            right = dr + sr * z[i, j, 1]
+    x, y, th = state[0], state[1], state[2]
+    for k in range(dl.shape[0]):
+        for _ in range(partitions):
+            left = dl[k] + sl[k] * g.standard_normal()
+            right = dr[k] + sr[k] * g.standard_normal()
             ds = 0.5 * (left + right)
             a = (right - left) / b
             h = 0.5 * a
@@ -38,13 +43,23 @@ def _block(state, z, dl, dr, sl, sr, b, sinc_c):  # type: ignore[no-untyped-def]
             x += chord * np.cos(phi)
             y += chord * np.sin(phi)
             th += a
-        state[i, 0] = x
-        state[i, 1] = y
-        state[i, 2] = th
+    state[0] = x
+    state[1] = y
+    state[2] = th
 
 
-def integrate_block(
-    state: FloatArray, z: FloatArray, dl: float, dr: float, sl: float, sr: float, b: float
+def integrate_runs(
+    gens: list[np.random.Generator],
+    state: FloatArray,
+    dl: FloatArray,
+    dr: FloatArray,
+    sl: FloatArray,
+    sr: FloatArray,
+    partitions: int,
+    b: float,
 ) -> None:
-    """Advance ``state`` (runs, 3) through the partitions of ``z`` (runs, nb, 2), in place."""
-    _block(state, z, dl, dr, sl, sr, b, SINC_COEFFICIENTS)
+    """Advance ``state`` (runs, 3) in place through all moves, run ``i`` drawing from
+    ``gens[i]``; per move ``k``: partition distances ``dl[k], dr[k]`` and standard
+    deviations ``sl[k], sr[k]``."""
+    for i, g in enumerate(gens):
+        _run(g, state[i], dl, dr, sl, sr, partitions, b, SINC_COEFFICIENTS)

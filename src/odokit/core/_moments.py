@@ -18,6 +18,7 @@ numerator table that gives the closed forms, so both branches have a single sour
 
 from __future__ import annotations
 
+import bisect
 import math
 from fractions import Fraction
 
@@ -129,15 +130,41 @@ SERIES = _build_series()
 _TABLE = np.array([coef for _, coef in SERIES.values()])  # (14, n_coef)
 
 
+def _term_thresholds() -> tuple[list[float], list[int]]:
+    """:func:`n_terms` as a step function: sorted angles and the terms needed above each.
+
+    Coefficient ``j`` of a moment (parity ``p``, first non-zero coefficient ``c_l``)
+    matters when ``|c_j| a**(2j + p) > _TAIL |c_l| a**(2l + p)``, i.e. when ``a`` exceeds
+    ``(_TAIL |c_l| / |c_j|) ** (1 / (2 (j - l)))``; it then needs ``j + 2`` terms (one
+    beyond it). Equal to the per-call rule it replaced (tests/test_fast_paths.py).
+    """
+    steps: list[tuple[float, int]] = []
+    for _, coef in SERIES.values():
+        nz = np.flatnonzero(coef)
+        lead = nz[0]
+        steps.append((0.0, int(lead) + 2))  # the leading term, wherever a > 0
+        for j in nz[1:]:
+            thr = (_TAIL * abs(coef[lead]) / abs(coef[j])) ** (1.0 / (2 * (j - lead)))
+            steps.append((float(thr), int(j) + 2))
+    steps.sort()
+    need, running = [], 2  # at a = 0: the constant terms, with one beyond them
+    for _, k in steps:
+        running = max(running, k)
+        need.append(running)
+    return [s for s, _ in steps], need
+
+
+_THRESHOLDS, _NEED = _term_thresholds()
+
+
 def n_terms(a_max: float) -> int:
-    """Number of series terms (in ``a**2``) needed for ``|a| <= a_max < 1``."""
-    need = 1
-    for parity, coef in SERIES.values():
-        scale = np.abs(coef) * a_max ** (2 * np.arange(coef.size) + parity)
-        lead = scale[np.flatnonzero(coef)[0]]
-        big = np.flatnonzero(scale > _TAIL * lead)
-        need = max(need, int(big[-1]) + 2 if big.size else 1)
-    return min(need, SERIES["cc"][1].size)
+    """Number of series terms (in ``a**2``) needed for ``|a| <= a_max < 1``.
+
+    The smallest count whose first omitted term is below ``_TAIL`` times each moment's
+    leading term at ``a_max``, read from a table built once (a bisection: about 1 us).
+    """
+    k = bisect.bisect_left(_THRESHOLDS, a_max)  # thresholds strictly below a_max
+    return min(_NEED[k - 1] if k else 2, SERIES["cc"][1].size)
 
 
 def _closed_terms(name: str) -> tuple[tuple[float, int, str, int], ...]:

@@ -25,8 +25,13 @@ from odokit._validation import (
     as_nonnegative_scalar,
     as_pose,
     as_wheel_log,
+    finite_result,
+    named,
+    overflow_guard,
 )
+from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
 from odokit.core.dead_reckoning import DeadReckoning
+from odokit.core.engine import accumulate_covariance
 from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.robot import DiffDrive
 
@@ -75,11 +80,9 @@ def classical_step(
     va = as_nonnegative_scalar(var_rotation, "var_rotation")
     d = float(as_finite(distance, "distance"))
     a = float(as_finite(rotation, "rotation"))
-    j_pose, j_input = classical_jacobians(p, d, a)
-    phi = p[2] + a
-    new = np.array([p[0] + d * np.cos(phi), p[1] + d * np.sin(phi), phi])  # eq. 1
-    out = j_pose @ p_cov @ j_pose.T + j_input @ np.diag([vd, va]) @ j_input.T  # eq. 2
-    return new, 0.5 * (out + out.T)
+    with overflow_guard():
+        new, out = _step(p, p_cov, d, a, vd, va)
+    return _checked(new, out)
 
 
 def classical_predict(
@@ -110,13 +113,67 @@ def classical_predict(
     b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     pose = as_pose(pose0, "pose0")
     cov = as_cov(cov0, "cov0")
-    poses = [pose]
-    covs = [cov]
-    for left, right in zip(dl, dr, strict=True):
-        q = kl * kl * abs(left) + kr * kr * abs(right)
-        pose, cov = classical_step(
-            pose, cov, 0.5 * (left + right), (right - left) / b, 0.25 * q, q / (b * b)
+    with overflow_guard():
+        poses, covs = _predict(dl, dr, b, kl, kr, pose, cov)
+    # overflow runs on to the last sample (running sums of poses and covariances)
+    _checked(poses[-1], covs[-1])
+    return DeadReckoning(poses, covs)
+
+
+def _predict(
+    dl: FloatArray, dr: FloatArray, b: float, kl: float, kr: float, p0: FloatArray, c0: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Eqs. 1-3 for a whole log at once, on checked inputs (vectorized, no Python loop).
+
+    The running sums of eq. 1 add in the order of a move-by-move loop (the same poses to
+    the last bit). In eq. 2, ``J_pose`` (eq. 3) is the transition ``T(d)`` of the move's
+    displacement ``d = D (cos phi, sin phi)``, so the covariance history is the engine's
+    (:func:`odokit.core.engine.accumulate_covariance`) with the input term
+    ``U = J_input diag(var_D, var_alpha) J_input^T`` of each move.
+    """
+    q = kl * kl * np.abs(dl) + kr * kr * np.abs(dr)
+    d, vd, va = 0.5 * (dl + dr), 0.25 * q, q / (b * b)
+    n = dl.shape[0]
+    run = np.empty((3, n + 1))
+    run[:, 0] = p0
+    run[2, 1:] = (dr - dl) / b
+    np.cumsum(run[2], out=run[2])  # phi = theta + alpha
+    c, s = np.cos(run[2, 1:]), np.sin(run[2, 1:])
+    np.multiply(d, c, out=run[0, 1:])  # eq. 1
+    np.multiply(d, s, out=run[1, 1:])
+    np.cumsum(run[0], out=run[0])
+    np.cumsum(run[1], out=run[1])
+    poses = np.ascontiguousarray(run.T)
+    vad = va * d
+    # U (six components): J_input = [[c, -D s], [s, D c], [0, 1]] (eq. 3)
+    u = np.array(
+        (
+            vd * c * c + vad * d * s * s,
+            (vd - vad * d) * c * s,
+            -vad * s,
+            vd * s * s + vad * d * c * c,
+            vad * c,
+            va,
         )
-        poses.append(pose)
-        covs.append(cov)
-    return DeadReckoning(np.array(poses), np.array(covs))
+    )
+    return poses, accumulate_covariance(poses, u, c0)
+
+
+def _checked(pose: FloatArray, cov: FloatArray) -> tuple[FloatArray, FloatArray]:
+    if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(cov))):
+        finite_result(pose, "pose", named("pose0", "d_left", "d_right", "wheel_base"))
+        finite_result(cov, "covariance", named(*WHEEL_NAMES, "cov0"), COV_GROWTH)
+    return pose, cov
+
+
+def _step(
+    p: FloatArray, p_cov: FloatArray, d: float, a: float, vd: float, va: float
+) -> tuple[FloatArray, FloatArray]:
+    """Eqs. 1-3 on checked inputs (a non-finite result is the caller's to refuse)."""
+    phi = p[2] + a
+    c, s = np.cos(phi), np.sin(phi)
+    j_pose = np.array([[1.0, 0.0, -d * s], [0.0, 1.0, d * c], [0.0, 0.0, 1.0]])  # eq. 3
+    j_input = np.array([[c, -d * s], [s, d * c], [0.0, 1.0]])
+    new = np.array([p[0] + d * c, p[1] + d * s, phi])  # eq. 1
+    out = j_pose @ p_cov @ j_pose.T + j_input @ np.diag([vd, va]) @ j_input.T  # eq. 2
+    return new, 0.5 * (out + out.T)

@@ -19,10 +19,13 @@ from odokit._validation import (
     as_cov,
     as_pose,
     as_wheel_log,
+    finite_result,
+    named,
+    overflow_guard,
 )
 from odokit.core import _sym
-from odokit.core.chong_kleeman import motion_covariance_body
-from odokit.core.engine import accumulate_covariance, use_kernel
+from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES, motion_covariance_body
+from odokit.core.engine import history_in_chunks, use_kernel
 from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.kinematics import integrate_unchecked
 from odokit.core.robot import DiffDrive
@@ -114,6 +117,25 @@ def dead_reckon(
     b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
+    with overflow_guard():
+        r = _reckon(dl, dr, b, kl, kr, p0, c0, engine)
+    # overflow propagates to the end (running sums of poses and of covariances), so the
+    # last sample tells whether any sample overflowed: O(1), not a pass over the history
+    finite_result(r.poses[-1], "pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")
+    finite_result(r.covs[-1], "covariance", named(*WHEEL_NAMES, "cov0"), COV_GROWTH)
+    return r
+
+
+def _reckon(
+    dl: FloatArray,
+    dr: FloatArray,
+    b: float,
+    kl: float,
+    kr: float,
+    p0: FloatArray,
+    c0: FloatArray,
+    engine: str,
+) -> DeadReckoning:
     n = dl.shape[0]
     if use_kernel(engine, n) and (kl or kr or np.any(c0)):
         from odokit.core._kernels import dead_reckon_compiled
@@ -121,13 +143,11 @@ def dead_reckon(
         return DeadReckoning(
             *dead_reckon_compiled(dl, dr, b, kl, kr, p0, np.array(_sym.from_matrix(c0)))
         )
-    poses = integrate_unchecked(dl, dr, b, p0)
     if kl == 0.0 and kr == 0.0 and not np.any(c0):
-        return DeadReckoning(poses, np.zeros((n + 1, 3, 3)))
-    ds = 0.5 * (dl + dr)
-    dth = (dr - dl) / b
-    body = motion_covariance_body(ds, dth, dl, dr, kl, kr, b)
-    h0 = poses[:-1, 2]
-    u = np.array(_sym.rotate(body, np.cos(h0), np.sin(h0)))
-    # (9, N+1) rows -> an (N+1, 3, 3) view: no transposing copy of the whole history
-    return DeadReckoning(poses, accumulate_covariance(poses, u, c0))
+        return DeadReckoning(integrate_unchecked(dl, dr, b, p0), np.zeros((n + 1, 3, 3)))
+
+    def body(ds: FloatArray, dth: FloatArray, le: FloatArray, ri: FloatArray) -> _sym.Sym:
+        return motion_covariance_body(ds, dth, le, ri, kl, kr, b)
+
+    # in cache-sized chunks carrying pose and covariance (odokit.core.engine)
+    return DeadReckoning(*history_in_chunks(dl, dr, b, p0, c0, body))

@@ -18,25 +18,42 @@ point as the reference, and the covariances at the block boundaries are themselv
 same problem on the coarser log of block end points, solved recursively. Every running
 sum is then over points within one block's extent of its reference, and the result agrees
 with a sample-by-sample recursion to rounding (checked in the tests on a 10 km log).
-No Python loop runs over samples. With numba installed (``odokit[fast]``), long logs go
-to a compiled sample-by-sample recursion instead (:mod:`odokit.core._kernels`), which computes
-the same thing about four times faster.
+A whole log is processed in chunks of ``_CHUNK`` samples that fit in the CPU's cache, each
+chunk starting from the pose and covariance the previous one ended with (the recursion
+restarted, which is exact): the cost grows linearly with the log's length and the memory
+beyond the outputs is a few chunk-sized temporaries. No Python loop runs over samples, only
+over chunks. With numba installed (``odokit[fast]``), long logs go to a compiled
+sample-by-sample recursion instead (:mod:`odokit.core._kernels`), which computes the same
+thing faster.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import sys
+from collections.abc import Callable
 
 import numpy as np
 
 from odokit._validation import FloatArray
 from odokit.core import _sym
+from odokit.core.kinematics import integrate_unchecked
 from odokit.errors import OdokitInputError
 
-__all__ = ["ENGINES", "accumulate_covariance", "use_kernel"]
+__all__ = [
+    "ENGINES",
+    "accumulate_covariance",
+    "expect_samples",
+    "history_in_chunks",
+    "use_kernel",
+]
 
 _BLOCK = 256
+_CHUNK = 8192  # samples per chunk: its ~30 temporaries of 64 kB stay in L2 cache
+
+# ``body_cov(ds, dth, d_left, d_right)``: the motion covariance of arcs in their start
+# frames, six components (e.g. Chong & Kleeman eq. 25 with the wheel noise bound in)
+BodyCovariance = Callable[[FloatArray, FloatArray, FloatArray, FloatArray], _sym.Sym]
 
 _FULL = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
 
@@ -48,17 +65,69 @@ def accumulate_covariance(poses: FloatArray, u: FloatArray, cov0: FloatArray) ->
     running sums, module docstring); inputs are trusted. Returns shape (N + 1, 3, 3).
     """
     n = u.shape[1]
-    packed = np.empty((6, n + 1))
-    packed[:, 0] = _sym.from_matrix(cov0)
+    covs = np.empty((n + 1, 3, 3))
+    covs[0] = cov0
+    flat = covs.reshape(n + 1, 9)
+    prev = np.array(_sym.from_matrix(cov0))
+    for k0 in range(0, n, _CHUNK):
+        k1 = min(k0 + _CHUNK, n)
+        prev = _chunk(poses[k0 : k1 + 1], u[:, k0:k1], prev, flat[k0 + 1 : k1 + 1])
+    return covs
+
+
+def history_in_chunks(
+    dl: FloatArray,
+    dr: FloatArray,
+    b: float,
+    pose0: FloatArray,
+    cov0: FloatArray,
+    body_cov: BodyCovariance,
+) -> tuple[FloatArray, FloatArray]:
+    """Poses (N + 1, 3) and covariances (N + 1, 3, 3) of a wheel log, chunk by chunk.
+
+    Each chunk of ``_CHUNK`` samples is integrated from the pose the previous one ended
+    with (the same running sums as one pass, so the poses agree to the last bit), its
+    motion covariances ``body_cov`` are rotated into the world frame and accumulated from
+    the previous chunk's last covariance. Inputs are trusted.
+    """
+    n = dl.shape[0]
+    poses = np.empty((n + 1, 3))
+    covs = np.empty((n + 1, 3, 3))
+    poses[0] = pose0
+    covs[0] = cov0
+    flat = covs.reshape(n + 1, 9)
+    prev = np.array(_sym.from_matrix(cov0))
+    for k0 in range(0, n, _CHUNK):
+        k1 = min(k0 + _CHUNK, n)
+        left, right = dl[k0:k1], dr[k0:k1]
+        part = integrate_unchecked(left, right, b, poses[k0])
+        poses[k0 + 1 : k1 + 1] = part[1:]
+        body = body_cov(0.5 * (left + right), (right - left) / b, left, right)
+        h0 = part[:-1, 2]
+        u = np.array(_sym.rotate(body, np.cos(h0), np.sin(h0)))
+        prev = _chunk(part, u, prev, flat[k0 + 1 : k1 + 1])
+    return poses, covs
+
+
+def _chunk(poses: FloatArray, u: FloatArray, prev: FloatArray, out: FloatArray) -> FloatArray:
+    """Covariances after each of a chunk's samples into ``out`` (m, 9) from ``prev`` (6,),
+    the covariance before it; returns the last one's six components."""
+    m = u.shape[1]
+    packed = np.empty((6, m + 1))
+    packed[:, 0] = prev
     _accumulate(np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]), u, packed)
-    out: FloatArray = packed[_FULL].T.reshape(n + 1, 3, 3)
-    return out
+    out[...] = packed[_FULL, 1:].T
+    last: FloatArray = packed[:, m].copy()
+    return last
 
 
 # engine="auto": the compiled kernel (numba installed) runs logs of at least
-# _KERNEL_ALWAYS samples, where it repays numba's one-off import and load (about 0.4 s)
-# even on first use, and logs of at least _KERNEL_WARM samples once numba is loaded.
-_KERNEL_ALWAYS = 1_000_000
+# _KERNEL_ALWAYS samples, and logs of at least _KERNEL_WARM samples once numba is loaded
+# (a caller feeding a long log in chunks announces it with expect_samples). Measured
+# (docs/performance.md): the kernel saves about 0.2 us a sample over the chunked numpy
+# engine; numba's import and cache load cost 0.3-0.8 s (more on a loaded machine), repaid
+# from about 4e6 samples. Its first compilation (~3 s, once per installation) is not.
+_KERNEL_ALWAYS = 4_000_000
 _KERNEL_WARM = 20_000
 ENGINES = ("auto", "numpy", "numba")
 
@@ -89,6 +158,17 @@ def use_kernel(engine: str, n: int) -> bool:
     if engine != "auto":
         return engine == "numba"
     return have and (n >= _KERNEL_ALWAYS or (n >= _KERNEL_WARM and "numba" in sys.modules))
+
+
+def expect_samples(n: int) -> None:
+    """Announce about ``n`` samples to come in calls of any size (a long log read in chunks).
+
+    ``engine="auto"`` decides per call; a caller that feeds a long log in chunks of
+    ``_KERNEL_WARM`` or more (the CLI: 10^5 rows) announces its total here, and at
+    ``_KERNEL_ALWAYS`` or more numba is loaded now so that every chunk runs compiled.
+    """
+    if n >= _KERNEL_ALWAYS and importlib.util.find_spec("numba") is not None:
+        import odokit.core._kernels  # noqa: F401  (numba's import and cache load, once)
 
 
 def _accumulate(x: FloatArray, y: FloatArray, u: FloatArray, out: FloatArray) -> None:

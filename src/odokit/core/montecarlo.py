@@ -330,21 +330,22 @@ def _run_chunk(t: _Task) -> FloatArray:
     ]
     z0 = np.array([g.standard_normal(3) for g in gens]).reshape(count, 3)
     state = t.pose0 + z0 @ t.cov0_sqrt.T
-    if t.engine == "numba":
-        from odokit.core._mc_kernels import integrate_block
-    else:
-        integrate_block = _integrate_block_numpy
+    dl, dr = t.moves[:, 0] / t.partitions, t.moves[:, 1] / t.partitions
+    sl, sr = t.k_left * np.sqrt(np.abs(dl)), t.k_right * np.sqrt(np.abs(dr))
+    if t.engine == "numba":  # normals drawn inside the compiled loop, same streams
+        from odokit.core._mc_kernels import integrate_runs
+
+        integrate_runs(gens, state, dl, dr, sl, sr, t.partitions, t.wheel_base)
+        return state
     buf = np.empty((count, min(t.partitions, _PART_BLOCK), 2))
-    for left, right in t.moves:
-        dl, dr = left / t.partitions, right / t.partitions
-        sig = np.array([t.k_left * math.sqrt(abs(dl)), t.k_right * math.sqrt(abs(dr))])
+    for k in range(dl.shape[0]):
         done = 0
         while done < t.partitions:
             nb = min(_PART_BLOCK, t.partitions - done)
             z = buf[:, :nb]
             for i, g in enumerate(gens):
                 g.standard_normal(out=z[i])
-            integrate_block(state, z, dl, dr, sig[0], sig[1], t.wheel_base)
+            _integrate_block_numpy(state, z, dl[k], dr[k], sl[k], sr[k], t.wheel_base)
             done += nb
     return state
 

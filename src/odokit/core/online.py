@@ -32,10 +32,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from odokit._validation import FloatArray, as_cov, as_pose
-from odokit.core import _sym
-from odokit.core.chong_kleeman import motion_covariance_body
+from odokit.core._scalar import Six, arc_step_float, wheel_step
 from odokit.core.error_model import WheelNoise
-from odokit.core.kinematics import arc_step, arc_wheel_jacobians, transport
+from odokit.core.kinematics import arc_wheel_jacobians, transport
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
@@ -110,12 +109,21 @@ class OdometryEstimator:
             raise OdokitInputError(f"Expected `counter_bits` in 2..64, got {counter_bits!r}")
         self.robot = robot
         self.noise = WheelNoise() if noise is None else noise
+        if max_step is not None and (
+            isinstance(max_step, bool) or not isinstance(max_step, int | np.integer) or max_step < 1
+        ):
+            raise OdokitInputError(
+                f"Expected `max_step` to be a whole number >= 1, got {max_step!r}"
+            )
         self.bits = counter_bits
         self.max_step = max_step
         self.quantization = quantization
         self._r = (
             np.array([robot.left_distance_per_tick**2, robot.right_distance_per_tick**2]) / 12.0
         )
+        # the update runs on Python floats (odokit.core._scalar): numpy's per-call overhead
+        # on one sample is most of the cost
+        self._tick = (robot.left_distance_per_tick, robot.right_distance_per_tick)
         self.reset(pose0, cov0)
         self._t: float | None = None
         self._counts: tuple[int, int] | None = None
@@ -123,37 +131,41 @@ class OdometryEstimator:
     # ------------------------------------------------------------------ state
     def reset(self, pose: ArrayLike = (0.0, 0.0, 0.0), cov: ArrayLike | None = None) -> None:
         """Restart from a given pose and covariance (the counters' reference is kept)."""
-        self._pose = as_pose(pose, "pose").copy()
-        self._acc = as_cov(cov, "cov").copy()  # propagated part
+        x, y, th = (float(v) for v in as_pose(pose, "pose"))
+        self._pose = (x, y, th)
+        c = as_cov(cov, "cov")
+        # propagated part, six components (odokit.core._sym), symmetrized
+        self._acc = _six(c)
         self._cur = np.zeros((3, 3))  # current reading's quantization (not propagated)
         self._w_prev: FloatArray | None = None
-        self._twist = np.zeros(2)
-        self._twist_cov = np.zeros((2, 2))
+        self._twist = (0.0, 0.0)
+        self._twist_cov = (0.0, 0.0, 0.0)  # vv, v omega, omega omega
 
     @property
     def pose(self) -> FloatArray:
-        return self._pose.copy()
+        return np.array(self._pose)
 
     @property
     def cov(self) -> FloatArray:
-        out: FloatArray = self._acc + self._cur
+        out: FloatArray = _matrix(self._acc) + self._cur
         return out
 
     @property
     def twist(self) -> FloatArray:
         """``[v, omega]`` over the last update interval, m/s and rad/s."""
-        return self._twist.copy()
+        return np.array(self._twist)
 
     @property
     def twist_cov(self) -> FloatArray:
         """Covariance of ``[v, omega]``, (m/s)^2, m rad/s^2, (rad/s)^2."""
-        return self._twist_cov.copy()
+        vv, vw, ww = self._twist_cov
+        return np.array([[vv, vw], [vw, ww]])
 
     def twist_cov_ros(self) -> FloatArray:
         """The 6 x 6 twist covariance of ``nav_msgs/Odometry`` (vx, vy, vz, wx, wy, wz);
         the unobserved vy, vz, wx, wy get 1e6."""
         c = np.diag([0.0, 1e6, 1e6, 1e6, 1e6, 0.0])
-        c[np.ix_([0, 5], [0, 5])] = self._twist_cov
+        c[np.ix_([0, 5], [0, 5])] = self.twist_cov
         return c
 
     # ----------------------------------------------------------------- update
@@ -178,8 +190,13 @@ class OdometryEstimator:
 
     def update(self, t: float, left_count: int, right_count: int) -> None:
         """One reading: timestamp (s) and the two raw counts."""
-        if not isinstance(t, int | float) or not math.isfinite(t):
+        if (
+            isinstance(t, bool | np.bool_)
+            or not isinstance(t, int | float | np.integer | np.floating)
+            or not math.isfinite(t)
+        ):
             raise OdokitInputError(f"Expected `t` to be a finite number, got {t!r}")
+        t = float(t)  # numpy scalars (np.float32, np.int64) included
         for name, c in (("left_count", left_count), ("right_count", right_count)):
             if isinstance(c, bool) or not isinstance(c, int | np.integer):
                 raise OdokitInputError(f"Expected `{name}` to be an integer count, got {c!r}")
@@ -201,46 +218,64 @@ class OdometryEstimator:
                 f"{self.max_step}; reading rejected"
             )
         dt = float(t) - self._t  # type: ignore[operator]
-        self._step(
-            dtl * self.robot.left_distance_per_tick, dtr * self.robot.right_distance_per_tick, dt
-        )
+        self._step(dtl * self._tick[0], dtr * self._tick[1], dt)
         self._t, self._counts = float(t), (left_count, right_count)
 
     def update_distances(self, dt: float, d_left: float, d_right: float) -> None:
         """One sample given as wheel distances (no counters), ``dt`` > 0."""
         if not (math.isfinite(dt) and dt > 0):
             raise OdokitInputError(f"Expected `dt` > 0, got {dt}")
+        for name, d in (("d_left", d_left), ("d_right", d_right)):
+            if isinstance(d, bool | np.bool_) or not math.isfinite(d):
+                raise OdokitInputError(f"Expected `{name}` to be a finite number, got {d!r}")
         self._step(float(d_left), float(d_right), float(dt))
 
     def _step(self, dl: float, dr: float, dt: float) -> None:
         b = self.robot.wheel_base
-        p0 = self._pose
-        p1 = arc_step(p0, dl, dr, b)
-        ds, dth = 0.5 * (dl + dr), (dr - dl) / b
-        body = motion_covariance_body(
-            np.array([ds]),
-            np.array([dth]),
-            np.array([dl]),
-            np.array([dr]),
-            self.noise.k_left,
-            self.noise.k_right,
-            b,
-        )
-        u = _sym.rotate(body, np.cos(p0[2:3]), np.sin(p0[2:3]))
-        dx, dy = p1[0] - p0[0], p1[1] - p0[1]
-        acc = _sym.transition(_sym.from_matrix(self._acc), np.array(dx), np.array(dy))
-        new = _sym.to_matrix(tuple(a + c[0] for a, c in zip(acc, u, strict=True)))
-        var = np.array(self.noise.variances(dl, dr))
+        kl, kr = self.noise.k_left, self.noise.k_right
+        x0, y0, th0 = self._pose
+        x1, y1, th1 = arc_step_float(x0, y0, th0, dl, dr, b)
+        dx, dy = x1 - x0, y1 - y0
+        acc = wheel_step(self._acc, th0, dx, dy, dl, dr, b, kl, kr)
+        var_l, var_r = kl * kl * abs(dl), kr * kr * abs(dr)  # Chong & Kleeman eq. 4
         if self.quantization:
-            w = arc_wheel_jacobians(p0[2], np.asarray(ds), np.asarray(dth), b)
-            # Quantization's summation by parts (odokit.core.kelly.sources), one sample
-            inc = w if self._w_prev is None else transport(self._w_prev, dx, dy) - w
-            new = new + (inc * self._r) @ inc.T
-            self._cur = (w * self._r) @ w.T
-            self._w_prev = w
-            var = var + 2.0 * self._r
-        self._acc = 0.5 * (new + new.T)
-        self._pose = p1
-        self._twist, self._twist_cov = twist(
-            np.array(dl), np.array(dr), np.array(dt), b, np.array(var[0]), np.array(var[1])
+            acc = self._quantize(acc, th0, dl, dr, dx, dy)
+            var_l += 2.0 * float(self._r[0])
+            var_r += 2.0 * float(self._r[1])
+        self._acc = acc
+        self._pose = (x1, y1, th1)
+        # twist() on floats: J diag(var_L, var_R) J^T / dt^2, J = [[1/2, 1/2], [-1/B, 1/B]]
+        dt2 = dt * dt
+        self._twist = (0.5 * (dl + dr) / dt, (dr - dl) / (b * dt))
+        self._twist_cov = (
+            0.25 * (var_l + var_r) / dt2,
+            0.5 * (var_r - var_l) / b / dt2,
+            (var_l + var_r) / (b * b) / dt2,
         )
+
+    def _quantize(self, acc: Six, th0: float, dl: float, dr: float, dx: float, dy: float) -> Six:
+        """Add one reading's rounding to the propagated covariance; keep the current one."""
+        b = self.robot.wheel_base
+        ds, dth = 0.5 * (dl + dr), (dr - dl) / b
+        w = arc_wheel_jacobians(np.asarray(th0), np.asarray(ds), np.asarray(dth), b)
+        # Quantization's summation by parts (odokit.core.kelly.sources), one sample
+        inc = w if self._w_prev is None else transport(self._w_prev, dx, dy) - w
+        new = _matrix(acc) + (inc * self._r) @ inc.T
+        self._cur = (w * self._r) @ w.T
+        self._w_prev = w
+        return _six(new)
+
+
+def _six(m: FloatArray) -> Six:
+    """The six components (odokit.core._sym's order) of a 3 x 3 matrix, symmetrized."""
+    s = 0.5 * (m + m.T)
+    xx, xy, xt, yy, yt, tt = (float(s[i, j]) for i, j in _UPPER)
+    return xx, xy, xt, yy, yt, tt
+
+
+_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def _matrix(c: Six) -> FloatArray:
+    xx, xy, xt, yy, yt, tt = c
+    return np.array([[xx, xy, xt], [xy, yy, yt], [xt, yt, tt]])
