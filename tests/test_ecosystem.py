@@ -148,7 +148,8 @@ def test_ros_round_trip(
 
         poses, covs, twists, tcovs = [], [], [], []
         with AnyReader([out]) as reader:
-            for conn, _, raw in reader.messages():
+            odom = [c for c in reader.connections if c.topic == "/odom"]  # not /tf
+            for conn, _, raw in reader.messages(connections=odom):
                 m = reader.deserialize(raw, conn.msgtype)
                 twists.append([m.twist.twist.linear.x, m.twist.twist.angular.z])
                 tcovs.append(np.asarray(m.twist.covariance).reshape(6, 6))

@@ -1,17 +1,24 @@
-"""``odokit ros-odometry``: JointState bag in, nav_msgs/Odometry bag with covariance out."""
+"""``odokit ros-odometry``: JointState bag in, nav_msgs/Odometry and /tf bag out."""
 
 from __future__ import annotations
 
 import argparse
+import json
+from typing import TYPE_CHECKING
 
+from odokit.cli._inputs import robot_and_noise
 from odokit.cli._options import (
     CliError,
     Parents,
     Subparsers,
     add_command,
+    finite,
     output_options,
     refuse_overwrite,
 )
+
+if TYPE_CHECKING:
+    from odokit.io.rosbag import JointLog
 
 NAME = "ros-odometry"
 
@@ -21,22 +28,46 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     p = add_command(
         subparsers,
         NAME,
-        help="JointState bag in, nav_msgs/Odometry bag with propagated covariance out",
+        help="JointState bag in, nav_msgs/Odometry (propagated covariance) and /tf out",
         description="Read the wheel joints of sensor_msgs/JointState messages from a ROS 1 "
         "or ROS 2 bag, dead-reckon them with covariance, write nav_msgs/Odometry (pose "
-        "covariance x, y, yaw from odokit; z, roll, pitch unobserved). OUT ending in .bag "
-        "is ROS 1, otherwise a ROS 2 bag folder. Needs the extra: pip install 'odokit[ros]'.",
+        "covariance x, y, yaw from odokit; z, roll, pitch unobserved) and tf2_msgs/TFMessage "
+        "(odom -> base_link), stamped with the JointState header stamps to the nanosecond. "
+        "Messages without the wheel joints are skipped and counted; positions wrapped to "
+        "(-pi, pi] are unwrapped; velocity-only messages (position_feedback false) are "
+        "integrated over the stamps (trapezoidal rule); messages out of stamp order are "
+        "sorted. OUT ending in .bag is ROS 1, otherwise a ROS 2 bag folder. Needs the "
+        "extra: pip install 'odokit[ros]'.",
         epilog="example:\n  odokit ros-odometry in.bag -o out.bag --robot robot.toml "
         "--left-joint wheel_left_joint --right-joint wheel_right_joint",
-        parents=[parents.robot_file, out],
+        parents=[parents.robot_file, out, parents.json],
     )
     p.add_argument("input", help="JointState bag")
     # odokit 0.1 took the output as a second positional argument: kept until 0.3, hidden
     p.add_argument("old_output", nargs="?", default=None, help=argparse.SUPPRESS)
     p.add_argument("--left-joint", default="left_wheel_joint")
     p.add_argument("--right-joint", default="right_wheel_joint")
-    p.add_argument("--topic", default=None, help="JointState topic (default: any)")
-    p.add_argument("--odom-topic", default="/odom")
+    p.add_argument(
+        "--topic", default=None, help="JointState topic (needed when the bag has several)"
+    )
+    p.add_argument("--odom-topic", default="/odom", help="output Odometry topic")
+    p.add_argument("--tf-topic", default="/tf", help="output TFMessage topic")
+    p.add_argument("--no-tf", action="store_true", help="write no TFMessage")
+    p.add_argument("--frame-id", default="odom", help="parent frame (header.frame_id)")
+    p.add_argument("--child-frame-id", default="base_link", help="robot frame")
+    p.add_argument(
+        "--storage",
+        choices=["sqlite3", "mcap"],
+        default="sqlite3",
+        help="ROS 2 storage of the output (default sqlite3)",
+    )
+    p.add_argument(
+        "--unobserved-variance",
+        type=finite,
+        default=1e6,
+        metavar="V",
+        help="variance of the unobserved z, roll, pitch (and twist vy, vz, wx, wy)",
+    )
     return p
 
 
@@ -54,31 +85,67 @@ def run(args: argparse.Namespace) -> int:
 
     from odokit.core.dead_reckoning import dead_reckon
     from odokit.core.online import twist
-    from odokit.io.robot_file import read_robot
     from odokit.io.rosbag import read_joint_states, write_odometry
 
-    rf = read_robot(args.robot)
-    robot, noise = rf.robot, rf.noise
-    out = refuse_overwrite(_output(args), args.force)
+    robot, noise = robot_and_noise(args, NAME)
+    out = refuse_overwrite(_output(args), args.force, kind="rosbag", inputs=(args.input,))
+    if out.suffix == ".bag" and args.storage != "sqlite3":
+        raise CliError(f"odokit {NAME}: --storage {args.storage} is for ROS 2; {out} is ROS 1")
     log = read_joint_states(args.input, args.left_joint, args.right_joint, args.topic)
     dl = np.diff(log.left) * robot.left_diameter / 2
     dr = np.diff(log.right) * robot.right_diameter / 2
     r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
-    dt = np.diff(log.t)
-    if np.any(dt <= 0):
-        raise CliError(f"{args.input}: JointState stamps must increase strictly")
+    dt = np.diff(log.stamp_ns) / 1e9
     twists = np.full((log.t.size, 2), np.nan)
     tc = np.zeros((log.t.size, 2, 2))
     twists[1:], tc[1:] = twist(dl, dr, dt, robot.wheel_base, *noise.variances(dl, dr))
     write_odometry(
         out,
-        log.t,
+        log.stamp_ns,
         r.poses,
         r.covs,
         topic=args.odom_topic,
+        frame_id=args.frame_id,
+        child_frame_id=args.child_frame_id,
+        unobserved_variance=args.unobserved_variance,
         force=args.force,
         twists=twists,
         twist_covs=tc,
+        tf_topic=None if args.no_tf else args.tf_topic,
+        storage=args.storage,
     )
-    print(f"wrote {log.t.shape[0]} nav_msgs/Odometry messages to {out}")
+    n = int(log.t.shape[0])
+    _report(args, log, n, str(out))
     return 0
+
+
+def _report(args: argparse.Namespace, log: JointLog, n: int, out: str) -> None:
+    skipped, reordered = log.skipped, log.reordered
+    duplicates, source = log.duplicates, log.source
+    tf = 0 if args.no_tf else n
+    if args.json:
+        res = {
+            "output": out,
+            "odometry": n,
+            "tf": tf,
+            "topic": log.topic,
+            "source": source,
+            "skipped": skipped,
+            "reordered": reordered,
+            "duplicates": duplicates,
+        }
+        print(json.dumps(res))
+        return
+    tail = f" and {tf} tf2_msgs/TFMessage" if tf else ""
+    print(f"wrote {n} nav_msgs/Odometry messages{tail} to {out}")
+    if skipped:
+        print(
+            f"note: skipped {skipped} JointState messages without both wheel joints "
+            "(or without their positions and velocities)"
+        )
+    if reordered:
+        print(f"note: {reordered} JointState messages were out of stamp order; sorted by stamp")
+    if duplicates:
+        print(f"note: dropped {duplicates} repeated JointState messages (same stamp and values)")
+    if source != "position":
+        print(f"note: wheel angles from the joint {source} (velocities integrated over stamps)")

@@ -1,27 +1,60 @@
 """ROS 1 and ROS 2 bags through the ``rosbags`` package (optional extra ``ros``).
 
-In: ``sensor_msgs/JointState`` messages; the two wheel joints' positions (rad, names
-configurable) times the wheel radii give the wheel distances. Out: ``nav_msgs/Odometry``
-whose ``pose.covariance`` (6 x 6, row-major over x, y, z, roll, pitch, yaw) carries the
-propagated covariance: x, y, yaw and their correlations from odokit, the unobserved z,
-roll, pitch set to ``unobserved_variance`` (1e6 by default, as drivers' configurations
-do), and the twist over each interval with its covariance
-(:class:`odokit.core.online.OdometryEstimator`'s model). A path ending in ``.bag`` is
-written as ROS 1, anything else as a ROS 2 bag folder.
+In (:func:`read_joint_states`): the ``sensor_msgs/JointState`` messages of one topic (a
+bag with JointState on several topics needs ``topic``; the error lists them). Each
+message's two wheel joints become wheel angles as :mod:`odokit.io.ros_messages` says:
+
+- a message without both wheel joints (a gripper or a caster on the same topic) is
+  skipped and counted (``JointLog.skipped``);
+- positions wrapped to ``(-pi, pi]`` (continuous joints) are unwrapped;
+- velocity-only messages (``position`` empty: ros2_control with
+  ``position_feedback: false``) are integrated over the stamps by the trapezoidal rule
+  (``JointLog.source`` says which was used);
+- messages out of stamp order are sorted by stamp and counted (``JointLog.reordered``);
+  a message repeated with the same stamp and values is dropped (``JointLog.duplicates``),
+  two different messages with the same stamp are refused.
+
+Stamps are the header stamps as integer nanoseconds (``JointLog.stamp_ns``), never float
+seconds, so the output carries the input's stamps to the nanosecond.
+
+Out (:func:`write_odometry`): ``nav_msgs/Odometry`` whose ``pose.covariance`` (6 x 6,
+row-major over x, y, z, roll, pitch, yaw) carries the propagated covariance: x, y, yaw
+and their correlations from odokit, the unobserved z, roll, pitch set to
+``unobserved_variance`` (1e6 by default, as drivers' configurations do), and the twist
+over each interval with its covariance (:class:`odokit.core.online.OdometryEstimator`'s
+model); and ``tf2_msgs/TFMessage`` on ``/tf``, one ``odom -> base_link`` transform per
+Odometry message with the same stamp and pose. Header stamp = the input's header stamp,
+bag log time = header stamp; ROS 1 headers get ``seq`` 0, 1, 2, ... A path ending in
+``.bag`` is written as ROS 1, anything else as a ROS 2 bag folder (``storage`` sqlite3 or
+mcap). The bag is written beside the target and renamed into place when complete.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from odokit._validation import FloatArray
 from odokit.errors import OdokitInputError
+from odokit.io.outputs import atomic_dir, check_output
+from odokit.io.ros_messages import (
+    NS,
+    WheelReading,
+    joint_increment,
+    odometry_message,
+    tf_message,
+    wheel_reading,
+)
 
 __all__ = ["JointLog", "read_joint_states", "write_joint_states", "write_odometry"]
+
+JOINT_STATE = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
+STORAGES = ("sqlite3", "mcap")
+_TF_ROS1 = "geometry_msgs/TransformStamped[] transforms"
 
 
 def _rosbags() -> Any:
@@ -39,78 +72,188 @@ def _rosbags() -> Any:
 
 @dataclass(frozen=True)
 class JointLog:
-    t: FloatArray  # s
-    left: FloatArray  # rad
-    right: FloatArray  # rad
+    """Wheel joint angles at the JointState stamps.
+
+    ``t`` (s, float) and ``stamp_ns`` (int64 ns, exact; from ``t`` if not given);
+    ``left``, ``right`` (rad, unwrapped). The reader's notes: ``skipped`` messages without
+    the wheel joints, ``reordered`` messages sorted back into stamp order, ``duplicates``
+    dropped, ``source`` ``"position"``, ``"velocity"`` or ``"position+velocity"``, and the
+    ``topic`` read.
+    """
+
+    t: FloatArray
+    left: FloatArray
+    right: FloatArray
+    stamp_ns: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    skipped: int = 0
+    reordered: int = 0
+    duplicates: int = 0
+    source: str = "position"
+    topic: str = ""
+
+    def __post_init__(self) -> None:
+        if self.stamp_ns.size == 0 and np.size(self.t):
+            ns = np.array([round(float(s) * NS) for s in np.asarray(self.t)], dtype=np.int64)
+            object.__setattr__(self, "stamp_ns", ns)
+
+
+def _joint_connections(reader: Any, p: Path, topic: str | None) -> list[Any]:
+    conns = [c for c in reader.connections if c.msgtype in JOINT_STATE]
+    topics = sorted({c.topic for c in conns})
+    if not topics:
+        raise OdokitInputError(f"{p}: no sensor_msgs/JointState messages")
+    if topic is None and len(topics) > 1:
+        raise OdokitInputError(
+            f"{p}: sensor_msgs/JointState on {len(topics)} topics ({', '.join(topics)}); "
+            "choose one with `topic` (--topic)"
+        )
+    if topic is not None and topic not in topics:
+        raise OdokitInputError(
+            f"{p}: no sensor_msgs/JointState on `topic` {topic!r} (JointState topics: "
+            f"{', '.join(topics)})"
+        )
+    return [c for c in conns if c.topic == (topic or topics[0])]
+
+
+def _read_readings(
+    p: Path, left_joint: str, right_joint: str, topic: str | None
+) -> tuple[list[WheelReading], int, str]:
+    rb = _rosbags()
+    out: list[WheelReading] = []
+    skipped = 0
+    try:
+        with rb.highlevel.AnyReader([p]) as reader:
+            conns = _joint_connections(reader, p, topic)
+            for conn, _, raw in reader.messages(connections=conns):
+                r = wheel_reading(reader.deserialize(raw, conn.msgtype), left_joint, right_joint)
+                if r is None:
+                    skipped += 1
+                else:
+                    out.append(r)
+    except OdokitInputError:
+        raise
+    except Exception as exc:
+        raise OdokitInputError(f"{p}: cannot read the bag: {exc}") from exc
+    if not out:
+        raise OdokitInputError(
+            f"{p}: no JointState message on {conns[0].topic} has both joints "
+            f"{left_joint!r} and {right_joint!r} with a position or a velocity "
+            f"({skipped} without)"
+        )
+    return out, skipped, conns[0].topic
+
+
+def _in_order(p: Path, readings: list[WheelReading]) -> tuple[list[WheelReading], int, int]:
+    """Sorted by stamp (stable); the number out of order; repeated messages dropped."""
+    stamps = np.array([r.stamp_ns for r in readings], dtype=np.int64)
+    if stamps.size > 1 and not np.any(stamps):
+        raise OdokitInputError(
+            f"{p}: every JointState header stamp is 0 (not set by the driver); odokit "
+            "stamps its output with the header stamps and cannot order these messages"
+        )
+    running = np.maximum.accumulate(stamps)
+    reordered = int(np.count_nonzero(stamps[1:] < running[:-1]))
+    ordered = [readings[i] for i in np.argsort(stamps, kind="stable")]
+    out = ordered[:1]
+    for r in ordered[1:]:
+        if r.stamp_ns == out[-1].stamp_ns:
+            if r != out[-1]:
+                raise OdokitInputError(
+                    f"{p}: two different JointState messages with the same stamp {r.stamp_ns} ns"
+                )
+            continue
+        out.append(r)
+    return out, reordered, len(ordered) - len(out)
 
 
 def read_joint_states(
     path: str | Path, left_joint: str, right_joint: str, topic: str | None = None
 ) -> JointLog:
-    """Wheel joint positions from the JointState messages of a ROS 1 or ROS 2 bag."""
-    rb = _rosbags()
+    """The wheel joints of the JointState messages of a ROS 1 or ROS 2 bag (module
+    docstring: skipped messages, unwrapping, velocity-only messages, stamp order)."""
     p = Path(path)
     if not p.exists():
         raise OdokitInputError(f"{p}: no such bag")
-    t, lft, rgt = [], [], []
-    try:
-        with rb.highlevel.AnyReader([p]) as reader:
-            conns = [
-                c
-                for c in reader.connections
-                if c.msgtype in ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
-                and (topic is None or c.topic == topic)
-            ]
-            if not conns:
-                raise OdokitInputError(
-                    f"{p}: no sensor_msgs/JointState messages" + (f" on {topic}" if topic else "")
-                )
-            for conn, _, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
-                names = list(msg.name)
-                if left_joint not in names or right_joint not in names:
-                    raise OdokitInputError(
-                        f"{p}: JointState without joints {left_joint!r} and {right_joint!r} "
-                        f"(has {names})"
-                    )
-                t.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-                lft.append(float(msg.position[names.index(left_joint)]))
-                rgt.append(float(msg.position[names.index(right_joint)]))
-    except OdokitInputError:
-        raise
-    except Exception as exc:
-        raise OdokitInputError(f"{p}: cannot read the bag: {exc}") from exc
-    tt = np.array(t)
-    if tt.size < 2:
-        raise OdokitInputError(f"{p}: fewer than 2 JointState messages")
-    if np.any(np.diff(tt) < 0):
-        raise OdokitInputError(f"{p}: JointState stamps go backward")
-    return JointLog(tt, np.array(lft), np.array(rgt))
+    readings, skipped, used = _read_readings(p, left_joint, right_joint, topic)
+    readings, reordered, dups = _in_order(p, readings)
+    if len(readings) < 2:
+        raise OdokitInputError(
+            f"{p}: fewer than 2 JointState messages with the wheel joints on {used}"
+        )
+    first = readings[0].position or (0.0, 0.0)
+    inc = np.empty((len(readings), 2))
+    inc[0] = first
+    sources = set()
+    for k in range(1, len(readings)):
+        try:
+            dl, dr, how = joint_increment(readings[k - 1], readings[k])
+        except OdokitInputError as exc:
+            raise OdokitInputError(f"{p}: {exc}") from None
+        inc[k] = dl, dr
+        sources.add(how)
+    angles = np.cumsum(inc, axis=0)
+    ns = np.array([r.stamp_ns for r in readings], dtype=np.int64)
+    source = "+".join(s for s in ("position", "velocity") if s in sources)
+    t = ns / NS  # float seconds, for arithmetic; ``ns`` is exact
+    return JointLog(t, angles[:, 0], angles[:, 1], ns, skipped, reordered, dups, source, used)
 
 
-def _stores(path: Path) -> tuple[Any, Any, bool]:
+# ---------------------------------------------------------------------------- writing
+def _typestore(ros1: bool) -> Any:
     rb = _rosbags()
-    ros1 = path.suffix == ".bag"
-    store = rb.typesys.get_typestore(
-        rb.typesys.Stores.ROS1_NOETIC if ros1 else rb.typesys.Stores.ROS2_HUMBLE
-    )
-    writer = rb.rosbag1.Writer(path) if ros1 else rb.rosbag2.Writer(path, version=9)
-    return store, writer, ros1
+    ts = rb.typesys
+    store = ts.get_typestore(ts.Stores.ROS1_NOETIC if ros1 else ts.Stores.ROS2_HUMBLE)
+    if "tf2_msgs/msg/TFMessage" not in store.types:
+        store.register(ts.get_types_from_msg(_TF_ROS1, "tf2_msgs/msg/TFMessage"))
+    return store
 
 
-def _header(store: Any, t: float, frame_id: str, ros1: bool) -> Any:
-    kw = {"seq": 0} if ros1 else {}
-    return store.types["std_msgs/msg/Header"](stamp=_stamp(store, t), frame_id=frame_id, **kw)
+def _writer(path: Path, ros1: bool, storage: str) -> Any:
+    rb = _rosbags()
+    if ros1:
+        return rb.rosbag1.Writer(path)
+    plugin = rb.rosbag2.StoragePlugin.MCAP if storage == "mcap" else None
+    kw = {} if plugin is None else {"storage_plugin": plugin}
+    return rb.rosbag2.Writer(path, version=9, **kw)
 
 
-def _stamp(store: Any, t: float) -> Any:
-    sec = int(np.floor(t))
-    return store.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=round((t - sec) * 1e9))
+def _stamps(t: ArrayLike, n: int) -> list[int]:
+    a = np.asarray(t)
+    if a.shape != (n,):
+        raise OdokitInputError(f"Expected `t` to have shape ({n},) like `poses`, got {a.shape}")
+    if np.issubdtype(a.dtype, np.integer):
+        return [int(v) for v in a]
+    if not np.all(np.isfinite(a)):
+        raise OdokitInputError("Expected `t` to be finite")
+    return [round(float(v) * NS) for v in a]
+
+
+def _check_arrays(
+    poses: FloatArray,
+    covs: FloatArray,
+    twists: FloatArray | None,
+    twist_covs: FloatArray | None,
+    unobserved: float,
+    storage: str,
+) -> int:
+    n = np.shape(poses)[0] if np.ndim(poses) == 2 else -1
+    if np.shape(poses) != (n, 3):
+        raise OdokitInputError(f"Expected `poses` to have shape (N, 3), got {np.shape(poses)}")
+    if np.shape(covs) != (n, 3, 3):
+        raise OdokitInputError(f"Expected `covs` to have shape ({n}, 3, 3), got {np.shape(covs)}")
+    if not (np.isfinite(unobserved) and unobserved > 0):
+        raise OdokitInputError(f"Expected `unobserved_variance` > 0, got {unobserved!r}")
+    for name, a, shape in (("twists", twists, (n, 2)), ("twist_covs", twist_covs, (n, 2, 2))):
+        if a is not None and np.shape(a) != shape:
+            raise OdokitInputError(f"Expected `{name}` to have shape {shape}, got {np.shape(a)}")
+    if storage not in STORAGES:
+        raise OdokitInputError(f"Expected `storage` in {STORAGES}, got {storage!r}")
+    return n
 
 
 def write_odometry(
     path: str | Path,
-    t: FloatArray,
+    t: ArrayLike,
     poses: FloatArray,
     covs: FloatArray,
     *,
@@ -121,63 +264,55 @@ def write_odometry(
     force: bool = False,
     twists: FloatArray | None = None,
     twist_covs: FloatArray | None = None,
+    tf_topic: str | None = "/tf",
+    storage: str = "sqlite3",
 ) -> Path:
-    """A bag of ``nav_msgs/Odometry``, one message per pose.
+    """A bag of ``nav_msgs/Odometry`` and ``tf2_msgs/TFMessage``, one of each per pose.
 
-    ``twists`` (N, 2) ``[v, omega]`` in the body frame and ``twist_covs`` (N, 2, 2) fill
-    the twist; where a row is NaN (the first message, before any interval) the twist
-    covariance is marked unknown (``covariance[0] = -1``).
+    ``t``: stamps, integer nanoseconds (exact; what :func:`read_joint_states` gives in
+    ``stamp_ns``) or float seconds (rounded to the nanosecond). ``twists`` (N, 2)
+    ``[v, omega]`` in the body frame and ``twist_covs`` (N, 2, 2) fill the twist; where a
+    row is NaN (the first message, before any interval) the twist covariance is marked
+    unknown (``covariance[0] = -1``). ``tf_topic=None`` writes no transforms. ``storage``:
+    ``"sqlite3"`` or ``"mcap"`` (ROS 2 only). An existing bag at ``path`` is replaced
+    only with ``force``; anything else there is never deleted
+    (:func:`odokit.io.outputs.check_output`, kind ``"rosbag"``).
     """
     p = Path(path)
-    if p.exists() and not force:
-        raise OdokitInputError(f"{p} exists; pass --force to overwrite it")
-    if p.exists():
-        import shutil
-
-        shutil.rmtree(p) if p.is_dir() else p.unlink()
-    store, writer, ros1 = _stores(p)
-    T = store.types
-    odom_type = "nav_msgs/msg/Odometry"
-    with writer:
-        conn = writer.add_connection(topic, odom_type, typestore=store)
-        for k in range(t.shape[0]):
-            c = np.zeros((6, 6))
-            c[2, 2] = c[3, 3] = c[4, 4] = unobserved_variance
-            idx = [0, 1, 5]
-            c[np.ix_(idx, idx)] = covs[k]
-            half = 0.5 * poses[k, 2]
-            pose = T["geometry_msgs/msg/PoseWithCovariance"](
-                pose=T["geometry_msgs/msg/Pose"](
-                    position=T["geometry_msgs/msg/Point"](x=poses[k, 0], y=poses[k, 1], z=0.0),
-                    orientation=T["geometry_msgs/msg/Quaternion"](
-                        x=0.0, y=0.0, z=np.sin(half), w=np.cos(half)
-                    ),
-                ),
-                covariance=c.ravel(),
+    ros1 = p.suffix == ".bag"
+    n = _check_arrays(poses, covs, twists, twist_covs, unobserved_variance, storage)
+    if ros1 and storage != "sqlite3":
+        raise OdokitInputError(f"`storage` {storage!r} is for ROS 2 bags; {p} is ROS 1 (.bag)")
+    stamps = _stamps(t, n)
+    uv = unobserved_variance
+    store = _typestore(ros1)
+    ser = store.serialize_ros1 if ros1 else store.serialize_cdr
+    check_output(p, kind="rosbag", force=force)
+    with atomic_dir(p, create=False) as tmp, _writer(tmp, ros1, storage) as writer:
+        odom = writer.add_connection(topic, "nav_msgs/msg/Odometry", typestore=store)
+        tf = None
+        if tf_topic is not None:
+            tf = writer.add_connection(tf_topic, "tf2_msgs/msg/TFMessage", typestore=store)
+        frames = {"frame_id": frame_id, "child_frame_id": child_frame_id}
+        for k, ns in enumerate(stamps):
+            seq = k if ros1 else None
+            tw = None if twists is None else twists[k]
+            tc = None if twist_covs is None else twist_covs[k]
+            msg = odometry_message(
+                store.types,
+                ns,
+                poses[k],
+                covs[k],
+                tw,
+                tc,
+                seq=seq,
+                unobserved_variance=uv,
+                **frames,
             )
-            vec = T["geometry_msgs/msg/Vector3"]
-            tw = np.zeros((6, 6))
-            v = w = 0.0
-            if twists is None or twist_covs is None or not np.all(np.isfinite(twists[k])):
-                tw[0, 0] = -1.0
-            else:
-                v, w = float(twists[k, 0]), float(twists[k, 1])
-                tw[1, 1] = tw[2, 2] = tw[3, 3] = tw[4, 4] = unobserved_variance
-                tw[np.ix_([0, 5], [0, 5])] = twist_covs[k]
-            twist = T["geometry_msgs/msg/TwistWithCovariance"](
-                twist=T["geometry_msgs/msg/Twist"](
-                    linear=vec(x=v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=w)
-                ),
-                covariance=tw.ravel(),
-            )
-            header = _header(store, float(t[k]), frame_id, ros1)
-            msg = T[odom_type](header=header, child_frame_id=child_frame_id, pose=pose, twist=twist)
-            data = (
-                store.serialize_ros1(msg, odom_type)
-                if ros1
-                else store.serialize_cdr(msg, odom_type)
-            )
-            writer.write(conn, round(float(t[k]) * 1e9), data)
+            writer.write(odom, ns, ser(msg, "nav_msgs/msg/Odometry"))
+            if tf is not None:
+                m = tf_message(store.types, ns, poses[k], seq=seq, **frames)
+                writer.write(tf, ns, ser(m, "tf2_msgs/msg/TFMessage"))
     return p
 
 
@@ -188,22 +323,26 @@ def write_joint_states(
     right_joint: str,
     topic: str = "/joint_states",
 ) -> Path:
-    """A bag of ``sensor_msgs/JointState`` (for tests and examples)."""
+    """A bag of ``sensor_msgs/JointState`` (for tests and examples), stamped
+    ``log.stamp_ns``."""
     p = Path(path)
-    store, writer, ros1 = _stores(p)
+    ros1 = p.suffix == ".bag"
+    store = _typestore(ros1)
     T = store.types
     js = "sensor_msgs/msg/JointState"
-    with writer:
+    ser = store.serialize_ros1 if ros1 else store.serialize_cdr
+    with _writer(p, ros1, "sqlite3") as writer:
         conn = writer.add_connection(topic, js, typestore=store)
-        for k in range(log.t.shape[0]):
-            header = _header(store, float(log.t[k]), "", ros1)
+        for k, ns in enumerate(log.stamp_ns):
+            kw = {"seq": k} if ros1 else {}
+            sec, nsec = divmod(int(ns), NS)
+            stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
             msg = T[js](
-                header=header,
+                header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="", **kw),
                 name=[left_joint, right_joint],
                 position=np.array([log.left[k], log.right[k]]),
                 velocity=np.zeros(0),
                 effort=np.zeros(0),
             )
-            data = store.serialize_ros1(msg, js) if ros1 else store.serialize_cdr(msg, js)
-            writer.write(conn, round(float(log.t[k]) * 1e9), data)
+            writer.write(conn, int(ns), ser(msg, js))
     return p

@@ -1,0 +1,63 @@
+"""``odokit export ros2-control``: a calibrated robot file to diff_drive_controller YAML."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from odokit.cli._options import Parents, Subparsers, add_command, finite
+
+NAME = "export"
+
+
+def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
+    p = add_command(
+        subparsers,
+        NAME,
+        help="a calibrated robot to other software's configuration (ros2-control)",
+        description="Write ros2_control's diff_drive_controller parameters (ROS 2 YAML) of "
+        "a calibrated robot file: wheel_separation, wheel_radius and the three "
+        "multipliers (reproducing the calibrated odometry), publish_rate, and the pose and "
+        "twist covariance diagonals of the robot's wheel noise at --speed V driving "
+        "straight and --rate HZ (a constant covariance is a compromise; the file says "
+        "what odokit publishes instead).",
+        epilog="example:\n  odokit export ros2-control --robot robot.toml -o diff_drive.yaml "
+        "--speed 0.5 --rate 50",
+        parents=[parents.robot_file, parents.output, parents.json],
+    )
+    p.add_argument("target", choices=["ros2-control"], help="what to export to")
+    p.add_argument("--speed", type=finite, default=0.5, metavar="V", help="m/s (default 0.5)")
+    p.add_argument("--rate", type=finite, default=50.0, metavar="HZ", help="update rate, Hz")
+    p.add_argument("--nominal", metavar="FILE", help="nominal robot TOML: multipliers vs it")
+    p.add_argument("--left-joint", default="left_wheel_joint")
+    p.add_argument("--right-joint", default="right_wheel_joint")
+    p.add_argument("--controller-name", default="diff_drive_controller")
+    p.add_argument("--unobserved-variance", type=finite, default=1e6, metavar="V")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from odokit.io.robot_file import read_robot
+    from odokit.io.ros2_control import diff_drive_parameters, to_yaml, write_diff_drive_yaml
+
+    rf = read_robot(args.robot)
+    nominal = None if args.nominal is None else read_robot(args.nominal).robot
+    params = diff_drive_parameters(
+        rf.robot,
+        rf.noise,
+        speed=args.speed,
+        rate=args.rate,
+        nominal=nominal,
+        left_joint=args.left_joint,
+        right_joint=args.right_joint,
+        unobserved_variance=args.unobserved_variance,
+    )
+    text = to_yaml(params, controller=args.controller_name, source=str(args.robot))
+    out = write_diff_drive_yaml(args.output, text, force=args.force)
+    if args.json:
+        print(json.dumps({"output": str(out), **asdict(params)}))
+    else:
+        print(f"wrote {args.controller_name} parameters to {out}")
+    return 0

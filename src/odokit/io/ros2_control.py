@@ -1,0 +1,204 @@
+"""From calibration to the robot: ros2_control's ``diff_drive_controller`` parameters.
+
+:func:`diff_drive_parameters` turns a calibrated robot (and its wheel noise) into the
+controller's parameters; :func:`to_yaml` lays them out as a ROS 2 parameter file::
+
+    diff_drive_controller:
+      ros__parameters:
+        wheel_separation: ...
+
+The controller's odometry uses ``wheel_separation_multiplier * wheel_separation`` as the
+wheel base and ``left_wheel_radius_multiplier * wheel_radius`` (right likewise) as the
+wheel radii (:func:`geometry`). Without a nominal robot, ``wheel_radius`` is the mean of
+the calibrated radii and the multipliers carry their difference (separation multiplier
+1); with one, the nominal values are written and the multipliers are the calibration.
+
+Covariances: the controller publishes constant diagonals, ``pose_covariance_diagonal``
+and ``twist_covariance_diagonal`` (x, y, z, roll, pitch, yaw). A constant is a
+compromise: the real pose covariance grows with the distance driven (Chong & Kleeman
+eq. 25) and the twist covariance with the speed. odokit writes, at a stated speed ``V``
+driving straight and update rate ``HZ``: the pose covariance that one update adds
+(``V / HZ`` per wheel, eq. 25) and the covariance of the twist over one update
+(:func:`odokit.core.online.twist`); the unobserved z, roll, pitch (and vy, vz, wx, wy)
+get ``unobserved_variance``. What odokit publishes instead, per message, is the
+propagated pose covariance and the twist covariance of each interval
+(``odokit ros-odometry``, and the node of ``docs/ros2_node.md``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from odokit.core.chong_kleeman import arc_covariance
+from odokit.core.error_model import WheelNoise
+from odokit.core.online import twist
+from odokit.core.robot import DiffDrive
+from odokit.errors import OdokitInputError
+from odokit.io.outputs import OutputError, atomic_file
+
+__all__ = [
+    "HEADER",
+    "DiffDriveParameters",
+    "diff_drive_parameters",
+    "geometry",
+    "to_yaml",
+    "write_diff_drive_yaml",
+]
+
+HEADER = "# odokit export ros2-control"
+
+
+@dataclass(frozen=True)
+class DiffDriveParameters:
+    """The ``diff_drive_controller`` parameters odokit sets (names as the controller's)."""
+
+    left_wheel_names: tuple[str, ...]
+    right_wheel_names: tuple[str, ...]
+    wheel_separation: float
+    wheel_radius: float
+    wheel_separation_multiplier: float
+    left_wheel_radius_multiplier: float
+    right_wheel_radius_multiplier: float
+    publish_rate: float
+    pose_covariance_diagonal: tuple[float, ...]
+    twist_covariance_diagonal: tuple[float, ...]
+    speed: float  # m/s, the speed the covariances are computed at (not a parameter)
+
+
+def _positive(v: float, name: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0):
+        raise OdokitInputError(f"Expected `{name}` > 0 and finite, got {v!r}")
+    return float(v)
+
+
+def diff_drive_parameters(
+    robot: DiffDrive,
+    noise: WheelNoise | None,
+    *,
+    speed: float = 0.5,
+    rate: float = 50.0,
+    nominal: DiffDrive | None = None,
+    left_joint: str = "left_wheel_joint",
+    right_joint: str = "right_wheel_joint",
+    unobserved_variance: float = 1e6,
+) -> DiffDriveParameters:
+    """The controller's parameters of a calibrated ``robot`` (module docstring)."""
+    speed, rate = _positive(speed, "speed"), _positive(rate, "rate")
+    uv = _positive(unobserved_variance, "unobserved_variance")
+    if noise is None or (noise.k_left == 0.0 and noise.k_right == 0.0):
+        raise OdokitInputError(
+            "`noise`: the robot has no error model (no [noise] table, or k_left = k_right "
+            "= 0), so the covariances would be zero: fit the noise constants with `odokit "
+            "calibrate noise --optiodom DIR ... --write-robot FILE` (or add [noise] with "
+            "k_left, k_right in m^1/2)"
+        )
+    rl, rr = robot.left_diameter / 2, robot.right_diameter / 2
+    ref = robot if nominal is None else nominal
+    separation = ref.wheel_base
+    radius = (ref.left_diameter + ref.right_diameter) / 4
+    b = robot.wheel_base
+    d = speed / rate  # per wheel and update
+    pose = arc_covariance(d, d, b, noise.k_left, noise.k_right)  # Chong & Kleeman eq. 25
+    var_l, var_r = noise.variances(np.array([d]), np.array([d]))
+    _, tc = twist(np.array([d]), np.array([d]), np.array([1.0 / rate]), b, var_l, var_r)
+    return DiffDriveParameters(
+        (left_joint,),
+        (right_joint,),
+        separation,
+        radius,
+        b / separation,
+        rl / radius,
+        rr / radius,
+        rate,
+        (float(pose[0, 0]), float(pose[1, 1]), uv, uv, uv, float(pose[2, 2])),
+        (float(tc[0, 0, 0]), uv, uv, uv, uv, float(tc[0, 1, 1])),
+        speed,
+    )
+
+
+def geometry(params: DiffDriveParameters) -> tuple[float, float, float]:
+    """``(wheel_base, left_radius, right_radius)`` as the controller's odometry uses them."""
+    return (
+        params.wheel_separation_multiplier * params.wheel_separation,
+        params.left_wheel_radius_multiplier * params.wheel_radius,
+        params.right_wheel_radius_multiplier * params.wheel_radius,
+    )
+
+
+def _num(v: float) -> str:
+    """A float YAML 1.1 and 1.2 readers both take as a float (``1.0e-06``, not ``1e-06``)."""
+    s = repr(float(v))
+    if "e" in s and "." not in s.split("e")[0]:
+        m, e = s.split("e")
+        s = f"{m}.0e{e if e[0] in '+-' else '+' + e}"
+    return s
+
+
+def to_yaml(
+    params: DiffDriveParameters, *, controller: str = "diff_drive_controller", source: str = ""
+) -> str:
+    """The ROS 2 parameter file (YAML) of ``params``, with comments on the covariances."""
+    p = params
+    d = p.speed / p.publish_rate
+    unobserved = p.pose_covariance_diagonal[2]
+    lines = [
+        f"{HEADER}" + (f" of {source}" if source else ""),
+        "# Geometry: the controller uses wheel_separation_multiplier * wheel_separation and",
+        "# *_wheel_radius_multiplier * wheel_radius; these reproduce the calibrated odometry.",
+        f"# Covariances at {p.speed:g} m/s straight and {p.publish_rate:g} Hz ({d:g} m per wheel "
+        "and update),",
+        "# from the robot's wheel noise (Chong & Kleeman eq. 4): the pose covariance that one",
+        "# update adds, and the covariance of the twist over one update. A constant covariance",
+        "# is a compromise: the real pose covariance grows with the distance driven and the",
+        "# twist's with the speed. odokit publishes instead the propagated pose covariance and",
+        "# each interval's twist covariance in every message (odokit ros-odometry, and the",
+        "# node of odokit's docs/ros2_node.md); when fusing this controller's odometry, fuse",
+        "# its twist.",
+        f"# z, roll, pitch (and vy, vz, wx, wy) are unobserved: {_num(unobserved)}.",
+        f"{controller}:",
+        "  ros__parameters:",
+        f"    left_wheel_names: [{', '.join(json.dumps(n) for n in p.left_wheel_names)}]",
+        f"    right_wheel_names: [{', '.join(json.dumps(n) for n in p.right_wheel_names)}]",
+    ]
+    for name in (
+        "wheel_separation",
+        "wheel_radius",
+        "wheel_separation_multiplier",
+        "left_wheel_radius_multiplier",
+        "right_wheel_radius_multiplier",
+        "publish_rate",
+    ):
+        lines.append(f"    {name}: {_num(getattr(p, name))}")
+    for name in ("pose_covariance_diagonal", "twist_covariance_diagonal"):
+        values = ", ".join(_num(float(f"{v:.6g}")) for v in getattr(p, name))
+        lines.append(f"    {name}: [{values}]  # 6 significant digits")
+    return "\n".join(lines) + "\n"
+
+
+def write_diff_drive_yaml(path: str | Path, text: str, *, force: bool = False) -> Path:
+    """Write :func:`to_yaml`'s text to ``path`` (atomically). An existing file is replaced
+    only with ``force`` and only if it is an earlier odokit export (its first line)."""
+    p = Path(os.fspath(path))
+    if not p.parent.is_dir():
+        raise OutputError(f"--output {p}: folder {p.parent} does not exist")
+    if os.path.lexists(p):
+        if not force:
+            raise OutputError(f"{p} exists; pass --force to overwrite it")
+        try:
+            first = p.read_text().split("\n", 1)[0] if p.is_file() else ""
+        except (OSError, UnicodeDecodeError):
+            first = ""
+        if not first.startswith(HEADER):
+            raise OutputError(
+                f"{p} exists and is not an earlier odokit export; odokit replaces only "
+                "those (with --force): remove it yourself or choose another output"
+            )
+    with atomic_file(p) as fh:
+        fh.write(text)
+    return p
