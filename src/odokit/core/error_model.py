@@ -131,6 +131,8 @@ class WheelNoise(DensitySource):
 class ErrorModel:
     """A sum of independent error sources; build with ``+``.
 
+    Examples
+    --------
     >>> from odokit.core.kelly import GyroNoise
     >>> m = WheelNoise(0.003, 0.002) + GyroNoise(1e-6)
     >>> [type(s).__name__ for s in m.sources]
