@@ -30,9 +30,19 @@ from odokit.cli import main
 from odokit.core.ekf import Fix, PoseEKF, run_with_fixes
 from odokit.core.error_model import WheelNoise
 from odokit.core.exact import exact_moments
-from odokit.core.kinematics import integrate
+from odokit.core.kelly import (
+    ErrorModel,
+    GyroNoise,
+    initial_response,
+    propagate,
+    propagate_direct,
+)
+from odokit.core.kinematics import MAX_HEADING, integrate
 from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
+from odokit.core.sizing import required_scale
+from odokit.core.systematic import SystematicErrors, pose_error, sensitivities
+from odokit.core.trajectory import Trajectory
 from odokit.io.optiodom import bundled_set_dirs, read_set
 from odokit.io.robot_file import write_robot
 from references import relerr
@@ -57,7 +67,7 @@ def assert_one_error_line(status: int, out: str, err: str) -> None:
 OVERFLOWS = [
     (lambda: dead_reckon([3.0], [1.0], 0.4, 1e300, 0.0), "finite covariance"),
     (lambda: dead_reckon([1e300], [1e300], 0.4, 1e-3, 1e-3), "finite covariance"),
-    (lambda: dead_reckon([3.0], [1.0], 1e-300, 1e-3, 1e-3), "finite covariance"),
+    (lambda: dead_reckon([3.0], [1.0], 1e-300, 1e-3, 1e-3), "heading change within"),
     (lambda: dead_reckon([1e308, 1e308], [1e308, 1e308], 0.4), "finite pose"),
     (lambda: integrate([1e308, 1e308], [1e308, 1e308], 0.4), "finite pose"),
     (lambda: arc_covariance(3.0, 1.0, 0.4, 1e300, 0.0), "finite covariance"),
@@ -474,3 +484,139 @@ def test_ekf_correction_that_overflows_is_refused_and_changes_nothing() -> None:
     with pytest.raises(OdokitInputError, match="`fix z` and `fix cov` to give a finite"):
         f.correct(Fix(1.0, np.array([1e308, -1e308]), np.eye(2) * 1e-300))
     assert np.array_equal(f.pose, before[0]) and np.array_equal(f.cov, before[1])
+
+
+# --------------------------------------- cause 5 continued: overflow in the other engines
+def _wheels(d_left: float, d_right: float, b: float, **kw: float) -> Trajectory:
+    return Trajectory.from_wheels([d_left], [d_right], b, **kw)  # type: ignore[arg-type]
+
+
+ENGINE_OVERFLOWS = [  # (call, names the message must contain)
+    # systematic errors: a tiny or subnormal wheel base, a huge move, a huge parameter error
+    (lambda: sensitivities(Trajectory.from_wheels([0, 0], [0, 1], 5.6e-168)), ["wheel_base"]),
+    (lambda: sensitivities(_wheels(1.0, 1.0, 1e-320)), ["wheel_base", "d_left"]),
+    (lambda: pose_error(_wheels(1e300, 1e300, 0.4), SystematicErrors(0.1)), ["d_left"]),
+    (
+        lambda: pose_error(_wheels(1.0, 1.1, 0.4), SystematicErrors(left_scale=1e308)),
+        ["left_scale", "wheel_base"],
+    ),
+    # sizing: a subnormal wheel base; a bound whose square overflows
+    (
+        lambda: required_scale(_wheels(1.0, 1.0, 1e-320), WheelNoise(0.01, 0.0), max_std_x=0.1),
+        ["wheel_base", "k_left"],
+    ),
+    (
+        lambda: required_scale(_wheels(1.0, 1.0, 0.4), WheelNoise(0.01, 0.0), max_std_x=1e200),
+        ["max_std_x"],
+    ),
+    (
+        lambda: required_scale(
+            _wheels(1.0, 1.0, 0.4), WheelNoise(1e-160, 0.0), max_ellipse_95=1e150
+        ),
+        ["max_ellipse_95", "k_left"],
+    ),
+    # Kelly's engine: extreme densities, durations, wheel noise; a huge cov0 moved far
+    (
+        lambda: propagate(_wheels(1.0, 2.0, 0.4, speed=1e-300), GyroNoise(1e300)),
+        ["gyro_density", "speed", "wheel_base"],
+    ),
+    (
+        lambda: propagate(_wheels(1.0, 1.0, 1e-300), WheelNoise(1e300, 0.0)),
+        ["k_left", "wheel_base"],
+    ),
+    (lambda: _wheels(1.0, 2.0, 0.4, speed=1e-320), ["speed"]),
+    (
+        lambda: propagate(_wheels(1e10, 1e10, 0.4), ErrorModel(), np.eye(3) * 1e300),
+        ["cov0", "d_left"],
+    ),
+    (lambda: initial_response(_wheels(1e10, 1e10, 0.4), np.eye(3) * 1e300), ["cov0"]),
+    (lambda: propagate_direct(_wheels(1e10, 1e10, 0.4), encoder_alpha=1e300), ["encoder_alpha"]),
+]
+
+
+@pytest.mark.parametrize(("call", "names"), ENGINE_OVERFLOWS)
+def test_engine_overflow_is_refused_naming_the_inputs(call, names) -> None:  # type: ignore[no-untyped-def]
+    # a finite result, or (the tiny wheel base's turn) a heading within the bound
+    with pytest.raises(OdokitInputError, match=r"to give (a finite|every heading)") as exc:
+        call()
+    assert all(f"`{n}`" in str(exc.value) for n in names), str(exc.value)
+
+
+def test_direct_heading_still_refuses_zero_durations_while_moving() -> None:
+    traj = Trajectory.from_wheels([1.0], [1.0], 0.4, dt=[0.0])
+    with pytest.raises(OdokitInputError, match="`compass_density` needs sample durations > 0"):
+        propagate_direct(traj, compass_density=1.0)
+
+
+# ------------------------------------ cause 11 continued: the estimator refuses, unchanged
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        ((0.1, 1e300, 1e300), "`d_left`, `d_right`"),  # the covariance overflows
+        ((1e-320, 1.0, 1.1), "`dt`"),  # the twist divides by dt^2 == 0.0
+        ((0.1, 1e200, -1e200), "within \\+-2\\*\\*32 rad"),  # a meaningless heading
+    ],
+)
+@pytest.mark.parametrize("quantization", [False, True])
+def test_estimator_refuses_overflow_and_keeps_its_state(
+    args: tuple[float, float, float], match: str, quantization: bool
+) -> None:
+    est = OdometryEstimator(ROBOT, NOISE, quantization=quantization)
+    est.update_distances(0.1, 1.0, 1.1)
+    before = (est.pose, est.cov, est.twist, est.twist_cov)
+    with pytest.raises(OdokitInputError, match=match):
+        est.update_distances(*args)
+    after = (est.pose, est.cov, est.twist, est.twist_cov)
+    assert all(np.array_equal(a, b) for a, b in zip(before, after, strict=True))
+    est.update_distances(0.1, 1.0, 1.1)  # and it goes on
+    assert np.all(np.isfinite(est.cov))
+
+
+# ----------------------------------------- heading bound: sin and cos must mean something
+def test_heading_bound_is_where_rounding_stays_below_5e_7_rad() -> None:
+    assert MAX_HEADING == 2.0**32
+    assert np.spacing(MAX_HEADING) / 2 <= 2.0**-21 < 5e-7
+
+
+@pytest.mark.parametrize(
+    ("call", "names"),
+    [
+        (lambda: Trajectory.from_wheels([1e200], [-1e200], 0.4), "`d_left`, `d_right`"),
+        (lambda: Trajectory.from_wheels([0.0], [1.0], 1e-10), "`wheel_base`"),
+        (lambda: Trajectory.from_wheels([1.0], [1.0], 0.4, (0, 0, 1e20)), "`pose0`"),
+        (lambda: Trajectory.from_increments([1.0], [2.0**32 * 1.5]), "`dtheta`"),
+        (lambda: Trajectory.from_increments([1.0] * 3, [2.0**31] * 3), "`dtheta`"),
+    ],
+)
+def test_heading_beyond_the_bound_is_refused(call, names) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(OdokitInputError, match="within \\+-2\\*\\*32 rad") as exc:
+        call()
+    assert names in str(exc.value)
+
+
+def test_heading_at_the_bound_is_accepted() -> None:
+    t = Trajectory.from_increments([1.0, 1.0], [2.0**31, 2.0**31])
+    assert t.poses[-1, 2] == MAX_HEADING
+    r = propagate(t, ErrorModel(), np.eye(3) * 1e-6)
+    assert np.all(np.isfinite(r.cov))
+
+
+def test_first_order_refuses_meaningless_headings_and_huge_cov0() -> None:
+    """The heading bound holds on the first-order path too (arc_step, integrate,
+    dead_reckon), and a cov0 near the float64 limit is checked without overflowing."""
+    from odokit import arc_step, dead_reckon, integrate
+
+    with pytest.raises(OdokitInputError, match="heading change within"):
+        arc_step([0.0, 0.0, 0.0], 1e200, -1e200, 0.4)
+    with pytest.raises(OdokitInputError, match="heading within"):
+        arc_step([0.0, 0.0, 1e20], 1.0, 1.0, 0.4)
+    with pytest.raises(OdokitInputError, match="`d_left`, `d_right` and `wheel_base`"):
+        integrate([1e200], [-1e200], 0.4)
+    with pytest.raises(OdokitInputError, match="heading change within"):
+        dead_reckon([1e200], [-1e200], 0.4, 0.01, 0.01)
+    huge = np.diag([1e308, 1e308, 1e308])
+    with pytest.raises(OdokitInputError, match="cov0"):
+        dead_reckon([1.0], [2.0], 0.4, 0.0, 0.0, cov0=huge)
+    # at the bound itself a heading is accepted, and an ordinary move is unchanged
+    ok = arc_step([0.0, 0.0, MAX_HEADING - 1.0], 1.0, 1.0, 0.4)
+    assert ok[2] == MAX_HEADING - 1.0

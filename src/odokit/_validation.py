@@ -139,10 +139,11 @@ def as_cov(value: ArrayLike | None, name: str = "cov0") -> FloatArray:
     scale = float(np.max(np.abs(arr)))
     if scale == 0.0:
         return arr.copy()
-    asym = float(np.max(np.abs(arr - arr.T)))
+    with np.errstate(over="ignore"):  # |C - C^T| of entries near the float64 limit
+        asym = float(np.max(np.abs(0.5 * arr - 0.5 * arr.T))) * 2.0
     if asym > _PSD_RTOL * scale:
         raise OdokitInputError(f"Expected `{name}` to be symmetric, got max |C - C^T| = {asym:.3g}")
-    sym = 0.5 * (arr + arr.T)
+    sym = 0.5 * arr + 0.5 * arr.T  # not 0.5 (C + C^T): that overflows near the limit
     if not is_psd(sym, _PSD_RTOL):
         lam = np.linalg.eigvalsh(sym)
         raise OdokitInputError(
@@ -189,7 +190,12 @@ def is_psd(cov: FloatArray, rtol: float = 64 * float(np.finfo(np.float64).eps)) 
     2-norm). Rounding in computing an n x n covariance perturbs eigenvalues by a few ulp of
     the norm; 64 eps (1.4e-14) allows for the products and sums that produced it."""
     c = np.asarray(cov, dtype=np.float64)
-    lam = np.linalg.eigvalsh(0.5 * (c + np.swapaxes(c, -1, -2)))
+    # the test is scale-free: scale each matrix to its largest entry first, so that
+    # entries near the float64 limit neither overflow nor stall the eigensolver
+    scale = np.max(np.abs(c), axis=(-2, -1), keepdims=True)
+    big = scale > 1.0
+    c = np.where(big, c / np.where(big, scale, 1.0), c)
+    lam = np.linalg.eigvalsh(0.5 * c + 0.5 * np.swapaxes(c, -1, -2))
     norm = np.max(np.abs(lam), axis=-1)
     # below the smallest normal float rounding is absolute (subnormals): allow that much
     return bool(np.all(lam[..., 0] >= -rtol * norm - np.finfo(np.float64).tiny))

@@ -27,7 +27,7 @@ from odokit.core import _sym
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES, motion_covariance_body
 from odokit.core.engine import history_in_chunks, use_kernel
 from odokit.core.error_model import WheelNoise, wheel_model
-from odokit.core.kinematics import integrate_unchecked
+from odokit.core.kinematics import check_headings, integrate_unchecked
 from odokit.core.robot import DiffDrive
 
 __all__ = ["DeadReckoning", "dead_reckon"]
@@ -118,7 +118,9 @@ def dead_reckon(
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     with overflow_guard():
+        check_headings((dr - dl) / b, p0[2:], named("d_left", "d_right", "wheel_base"))
         r = _reckon(dl, dr, b, kl, kr, p0, c0, engine)
+    check_headings(np.zeros(0), r.poses[-1:, 2], named("pose0", "d_left", "d_right", "wheel_base"))
     # overflow propagates to the end (running sums of poses and of covariances), so the
     # last sample tells whether any sample overflowed: O(1), not a pass over the history
     finite_result(r.poses[-1], "pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")

@@ -20,21 +20,50 @@ from odokit._validation import (
     as_pose,
     as_positive_scalar,
     finite_result,
+    named,
     overflow_guard,
 )
 from odokit.core._special import dsinc, sinc
 from odokit.errors import OdokitInputError
 
 __all__ = [
+    "MAX_HEADING",
     "arc_input_jacobians",
     "arc_jacobians",
     "arc_step",
     "arc_wheel_jacobians",
+    "check_headings",
     "integrate",
     "integrate_unchecked",
     "transport",
     "wheel_increments",
 ]
+
+MAX_HEADING = 2.0**32
+"""Largest heading, and heading change, odokit accepts: ``2**32`` rad (4.3e9 rad, 6.8e8
+turns; 136 years of turning at 1 rad/s).
+
+float64 rounds a heading of magnitude below ``2**k`` by at most ``2**(k - 53)``: below
+this bound by at most ``2**-21`` rad (4.8e-7 rad, 0.1 arcsec), finer than any odometry
+resolves. Beyond it the rounding grows until it exceeds pi at ``2**54`` rad, and the sines
+and cosines of the heading, hence the poses and covariances, are finite but meaningless;
+such a heading (``--move 1e200,-1e200``, a tiny wheel base) is refused instead.
+"""
+
+
+def check_headings(dtheta: FloatArray, theta: FloatArray, names: str) -> None:
+    """Refuse heading changes ``dtheta`` or accumulated headings ``theta`` (rad) beyond
+    :data:`MAX_HEADING` in magnitude (or not finite); ``names`` the inputs they came from."""
+    for what, v in (("heading change", dtheta), ("heading", theta)):
+        with overflow_guard():
+            bad = np.flatnonzero(~(np.abs(v) <= MAX_HEADING))
+        if bad.size:
+            raise OdokitInputError(
+                f"Expected {names} to give every {what} within +-2**32 rad "
+                f"({MAX_HEADING:.4g}), got {v[bad[0]]:.6g} rad at sample {int(bad[0])}: "
+                "beyond it float64 rounds a heading by more than 5e-7 rad, and by more than "
+                "pi beyond 2**54, so its sine and cosine carry no information"
+            )
 
 
 def wheel_increments(
@@ -92,6 +121,11 @@ def arc_step(
         chord = ds * sinc(0.5 * dth)
         phi = p[2] + 0.5 * dth
         out = np.array([p[0] + chord * np.cos(phi), p[1] + chord * np.sin(phi), p[2] + dth])
+    check_headings(
+        np.atleast_1d(dth),
+        np.array([p[2], out[2]]),
+        named("pose", "d_left", "d_right", "wheel_base"),
+    )
     return finite_result(out, "pose", "`pose`, `d_left`, `d_right` and `wheel_base`")
 
 
@@ -194,8 +228,12 @@ def integrate(
     if dl.ndim != 1:
         raise OdokitInputError(f"Expected `d_left` to have shape (N,), got {dl.shape}")
     b = as_positive_scalar(wheel_base, "wheel_base")
+    p0 = as_pose(pose0)
     with overflow_guard():
-        out = integrate_unchecked(dl, dr, b, as_pose(pose0))
+        dth = (dr - dl) / b
+        check_headings(dth, np.array([p0[2]]), named("d_left", "d_right", "wheel_base"))
+        out = integrate_unchecked(dl, dr, b, p0)
+    check_headings(dth, out[:, 2], named("pose0", "d_left", "d_right", "wheel_base"))
     return finite_result(out, "pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")
 
 

@@ -228,7 +228,26 @@ class OdometryEstimator:
         for name, d in (("d_left", d_left), ("d_right", d_right)):
             if isinstance(d, bool | np.bool_) or not math.isfinite(d):
                 raise OdokitInputError(f"Expected `{name}` to be a finite number, got {d!r}")
-        self._step(float(d_left), float(d_right), float(dt))
+        from odokit._validation import finite_result, named, overflow_guard
+        from odokit.core.kinematics import MAX_HEADING, check_headings
+
+        saved = dict(vars(self))  # _step rebinds the state; on a refusal restore it
+        try:
+            with overflow_guard():
+                self._step(float(d_left), float(d_right), float(dt))
+            state = (*self._pose, *self._acc, *self._twist, *self._twist_cov, *self._cur.flat)
+        except (ArithmeticError, ValueError):  # math.sin(inf), 1.0 / (dt * dt) == 1 / 0.0
+            state = (math.inf,)
+        turn = np.array([(float(d_right) - float(d_left)) / self.robot.wheel_base])
+        heading = np.array([self._pose[2]])
+        if not (
+            all(math.isfinite(v) for v in state)
+            and max(abs(turn[0]), abs(heading[0])) <= MAX_HEADING
+        ):
+            vars(self).update(saved)
+            names = named("dt", "d_left", "d_right", "cov", "k_left", "k_right")
+            finite_result(state, "pose, covariance and twist", names, " (the state is unchanged)")
+            check_headings(turn, heading, named("pose", "d_left", "d_right"))
 
     def _step(self, dl: float, dr: float, dt: float) -> None:
         b = self.robot.wheel_base

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_positive_scalar
+from odokit._validation import FloatArray, as_positive_scalar, finite_result, named, overflow_guard
 from odokit.core.kelly import ErrorModel, ErrorSource, Trajectory, propagate
 from odokit.core.stats import CHI2_2DOF_95
 from odokit.errors import OdokitInputError
@@ -87,13 +87,22 @@ def required_scale(
     bound = as_positive_scalar(value, name)
     p_init = propagate(traj, ErrorModel(), cov0).cov
     p_in = propagate(traj, model, None).cov
-    if name == "max_ellipse_95":
-        f = _ellipse_scale(p_init[:2, :2], p_in[:2, :2], bound**2 / CHI2_2DOF_95, name)
-    else:
-        i = {"max_std_x": 0, "max_std_y": 1, "max_std_theta": 2}[name]
-        f = _linear_scale(p_init[i, i], p_in[i, i], bound**2, name)
-    scaled = model.scaled(f)
-    return SizingResult(f, scaled, p_init + f * p_in)
+    # bound * bound, not bound**2 (a Python float power raises OverflowError); the scale
+    # f = (bound^2 - initial) / input overflows for a budget that barely matters
+    with overflow_guard():
+        target = float(finite_result(bound * bound, "squared bound", named(name)))
+        names = named(name, *model.parameters(), "cov0", "d_left", "d_right", "wheel_base")
+        if name == "max_ellipse_95":
+            f = _ellipse_scale(p_init[:2, :2], p_in[:2, :2], target / CHI2_2DOF_95, name)
+        else:
+            i = {"max_std_x": 0, "max_std_y": 1, "max_std_theta": 2}[name]
+            f = _linear_scale(p_init[i, i], p_in[i, i], target, name)
+        f = float(finite_result(f, "variance scale", names, _GROWTH))
+        cov = finite_result(p_init + f * p_in, "covariance", names, _GROWTH)
+    return SizingResult(f, model.scaled(f), cov)
+
+
+_GROWTH = " (the scale is the bound squared over the variance the budget gives)"
 
 
 def _linear_scale(a: float, b: float, target: float, name: str) -> float:
@@ -110,10 +119,14 @@ def _ellipse_scale(a: FloatArray, b: FloatArray, target: float, name: str) -> fl
     """Smallest-root ``f`` with ``lambda_max(a + f b) = target`` (increasing in ``f``)."""
     if float(np.linalg.eigvalsh(a)[-1]) >= target:
         raise OdokitInputError(f"`{name}` cannot be met: the initial covariance alone exceeds it")
-    if float(np.linalg.eigvalsh(b)[-1]) <= 0.0:
+    nb = float(np.linalg.eigvalsh(b)[-1])
+    if nb <= 0.0:
         raise OdokitInputError(f"`{name}`: the noise budget does not affect the position")
-    # det(a + f b - L I) = 0 with L = target: c2 f^2 + c1 f + c0 = 0
-    al, bl = a - target * np.eye(2), b
+    # f = g target / nb with det(a / target + g b / nb - I) = 0: c2 g^2 + c1 g + c0 = 0, all
+    # of order one whatever the units (f itself may overflow: the caller refuses it)
+    unit = target / nb
+    a, b, target = a / target, b / nb, 1.0
+    al, bl = a - np.eye(2), b
     c2 = bl[0, 0] * bl[1, 1] - bl[0, 1] ** 2
     c1 = al[0, 0] * bl[1, 1] + bl[0, 0] * al[1, 1] - 2 * al[0, 1] * bl[0, 1]
     c0 = al[0, 0] * al[1, 1] - al[0, 1] ** 2
@@ -121,10 +134,11 @@ def _ellipse_scale(a: FloatArray, b: FloatArray, target: float, name: str) -> fl
     good = [
         float(r.real)
         for r in np.atleast_1d(roots)
-        if abs(r.imag) < 1e-12 * max(1.0, abs(r.real))
+        if np.isfinite(r)
+        and abs(r.imag) < 1e-12 * max(1.0, abs(r.real))
         and r.real > 0
         and abs(float(np.linalg.eigvalsh(a + r.real * b)[-1]) - target) <= 1e-9 * target
     ]
     if not good:  # pragma: no cover - the polynomial always has the root for PSD inputs
         raise OdokitInputError(f"`{name}`: no scale meets the bound")
-    return min(good)
+    return min(good) * unit

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray, as_finite
+from odokit._validation import FloatArray, as_finite, finite_result, named, overflow_guard
 from odokit.core.engine import accumulate_covariance
 from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import arc_input_jacobians
@@ -97,12 +97,27 @@ def sensitivities(traj: Trajectory, names: tuple[str, ...] | None = None) -> dic
             if (n != "gyro_bias" and traj.wheel_base is not None)
             or (n == "gyro_bias" and traj.dt is not None)
         )
-    j_ds, j_dth = arc_input_jacobians(traj.poses[:-1, 2], traj.ds, traj.dtheta)
+    with overflow_guard():
+        j_ds, j_dth = arc_input_jacobians(traj.poses[:-1, 2], traj.ds, traj.dtheta)
     out = {}
     for name in names:
-        e_ds, e_dth = _input_errors(traj, name)
-        out[name] = _propagate_vectors(traj, j_ds * e_ds[:, None] + j_dth * e_dth[:, None])
+        with overflow_guard():
+            e_ds, e_dth = _input_errors(traj, name)
+            s = _propagate_vectors(traj, j_ds * e_ds[:, None] + j_dth * e_dth[:, None])
+        what = f"sensitivity to `{name}`"
+        out[name] = finite_result(s, what, named(*_inputs(traj)), _GROWTH)
     return out
+
+
+_GROWTH = " (sensitivities grow as the distance times the turn, |d|^2 / wheel_base)"
+
+
+def _inputs(traj: Trajectory) -> tuple[str, ...]:
+    """The inputs a trajectory's sensitivities are computed from, for overflow messages."""
+    wheels = (
+        ("d_left", "d_right", "wheel_base") if traj.wheel_base is not None else ("ds", "dtheta")
+    )
+    return ("pose0", *wheels) if traj.dt is None else ("pose0", *wheels, "dt")
 
 
 def pose_error(traj: Trajectory, errors: SystematicErrors) -> FloatArray:
@@ -110,6 +125,7 @@ def pose_error(traj: Trajectory, errors: SystematicErrors) -> FloatArray:
     used = tuple(n for n in PARAMETERS if getattr(errors, n) != 0.0)
     sens = sensitivities(traj, used)
     out = np.zeros((traj.n + 1, 3))
-    for n in used:
-        out += getattr(errors, n) * sens[n]
-    return out
+    with overflow_guard():
+        for n in used:
+            out += getattr(errors, n) * sens[n]
+    return finite_result(out, "pose error", named(*_inputs(traj), *used), _GROWTH)

@@ -11,8 +11,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_finite, as_pose, as_positive_scalar, as_wheel_log
-from odokit.core.kinematics import integrate_unchecked
+from odokit._validation import (
+    FloatArray,
+    as_finite,
+    as_pose,
+    as_positive_scalar,
+    as_wheel_log,
+    finite_result,
+    overflow_guard,
+)
+from odokit.core.kinematics import check_headings, integrate_unchecked
 from odokit.errors import OdokitInputError
 
 __all__ = ["Trajectory"]
@@ -60,8 +68,14 @@ class Trajectory:
         """From per-sample wheel distances; durations from ``dt`` or a constant ``speed``."""
         dl, dr = as_wheel_log(d_left, d_right)
         b = as_positive_scalar(wheel_base, "wheel_base")
-        ds, dth = 0.5 * (dl + dr), (dr - dl) / b
-        p = integrate_unchecked(dl, dr, b, as_pose(pose0))
+        p0 = as_pose(pose0)
+        names = "`pose0`, `d_left`, `d_right` and `wheel_base`"
+        with overflow_guard():  # the turn (d_right - d_left) / wheel_base, the poses
+            ds, dth = 0.5 * (dl + dr), (dr - dl) / b
+            p = integrate_unchecked(dl, dr, b, p0)
+        finite_result(ds, "distance", "`d_left` and `d_right`")
+        check_headings(dth, p[:, 2], names)
+        finite_result(p, "pose", names)
         return cls(p, ds, dth, _durations(ds, dt, speed), dl, dr, b)
 
     @classmethod
@@ -82,8 +96,12 @@ class Trajectory:
                 f"Expected `ds` and `dtheta` to have the same length, got {d.shape[0]} and "
                 f"{t.shape[0]}"
             )
+        p0 = as_pose(pose0)
         # an arc of length ds and turn dtheta is the wheel move ds -/+ dtheta B / 2 (B = 1)
-        p = integrate_unchecked(d - 0.5 * t, d + 0.5 * t, 1.0, as_pose(pose0))
+        with overflow_guard():
+            p = integrate_unchecked(d - 0.5 * t, d + 0.5 * t, 1.0, p0)
+        check_headings(t, p[:, 2], "`pose0` and `dtheta`")
+        finite_result(p, "pose", "`pose0`, `ds` and `dtheta`")
         return cls(p, d, t, _durations(d, dt, speed))
 
     def durations(self, who: str) -> FloatArray:
@@ -100,7 +118,9 @@ def _durations(ds: FloatArray, dt: ArrayLike | None, speed: float | None) -> Flo
         raise OdokitInputError("Give either `dt` or `speed`, not both")
     if speed is not None:
         v = as_positive_scalar(speed, "speed")
-        return np.abs(ds) / v
+        with overflow_guard():
+            dur = np.abs(ds) / v
+        return finite_result(dur, "sample duration", "`d_left`, `d_right` (or `ds`) and `speed`")
     if dt is None:
         return None
     d = as_finite(dt, "dt")

@@ -38,6 +38,9 @@ from odokit._validation import (
     as_cov,
     as_finite,
     as_nonnegative_scalar,
+    finite_result,
+    named,
+    overflow_guard,
 )
 from odokit.core import _sym
 from odokit.core.chong_kleeman import input_covariance_body
@@ -98,15 +101,16 @@ def input_transition_matrix(pose_t: ArrayLike, pose_tau: ArrayLike) -> FloatArra
 def initial_response(traj: Trajectory, cov0: ArrayLike | None) -> FloatArray:
     """``Phi(t, 0) P(0) Phi(t, 0)^T`` at every sample: path independent (Kelly 2.4)."""
     c0 = as_cov(cov0, "cov0")
-    d = traj.poses[:, :2] - traj.poses[0, :2]
-    out: FloatArray = _sym.to_matrix(
-        _sym.transition(
-            tuple(np.full(traj.n + 1, v) for v in _sym.from_matrix(c0)),  # type: ignore[arg-type]
-            d[:, 0],
-            d[:, 1],
+    with overflow_guard():
+        d = traj.poses[:, :2] - traj.poses[0, :2]
+        out = _sym.to_matrix(
+            _sym.transition(
+                tuple(np.full(traj.n + 1, v) for v in _sym.from_matrix(c0)),  # type: ignore[arg-type]
+                d[:, 0],
+                d[:, 1],
+            )
         )
-    )
-    return out
+    return finite_result(out, "covariance", _inputs(traj, ErrorModel()))
 
 
 def _split(model: ErrorModel) -> tuple[list[DensitySource], list[ErrorSource]]:
@@ -167,20 +171,38 @@ def propagate(
     """
     c0 = as_cov(cov0, "cov0")
     m = as_error_model(model)
+    with overflow_guard():
+        covs = _engine(traj, m, c0, engine)
+    # the sources' terms at sample points do not run on to the end: check every sample
+    finite_result(covs, "covariance", _inputs(traj, m), _GROWTH)
+    return DeadReckoning(traj.poses, covs)
+
+
+_GROWTH = " (variances grow as the densities times |d|^3 / wheel_base^2 or the durations)"
+
+
+def _inputs(traj: Trajectory, model: ErrorModel, *extra: str) -> str:
+    """The inputs a covariance of ``traj`` and ``model`` is computed from (for messages)."""
+    path = ("d_left", "d_right", "wheel_base") if traj.wheel_base is not None else ("ds", "dtheta")
+    time = ("dt", "speed") if traj.dt is not None else ()
+    return named(*path, *time, *model.parameters(), *extra, "cov0")
+
+
+def _engine(traj: Trajectory, m: ErrorModel, c0: FloatArray, engine: str) -> FloatArray:
     dens, other = _split(m)
     if not other and use_kernel(engine, traj.n):
         from odokit.core._kernels import covariance_history
 
-        covs = covariance_history(
+        out: FloatArray = covariance_history(
             traj.ds, traj.dtheta, _densities(traj, dens), traj.poses, np.array(_sym.from_matrix(c0))
         )
-        return DeadReckoning(traj.poses, covs)
+        return out
     inc, cur = _increments(traj, m)
     covs = accumulate_covariance(traj.poses, inc, c0)
     if cur is not None:
         covs = np.ascontiguousarray(covs)
         covs[1:] += _sym.to_matrix(tuple(cur))
-    return DeadReckoning(traj.poses, covs)
+    return covs
 
 
 def propagate_direct(
@@ -206,20 +228,41 @@ def propagate_direct(
     c0 = as_cov(cov0, "cov0")
     a = as_nonnegative_scalar(encoder_alpha, "encoder_alpha")
     cd = as_nonnegative_scalar(compass_density, "compass_density")
-    q_ss = a * np.abs(traj.ds)
-    if k_left or k_right:
-        q_ss = q_ss + WheelNoise(k_left, k_right).densities(traj)[0]
-    from odokit.core._moments import arc_moments
-
-    m = arc_moments(traj.dtheta)
+    noise = WheelNoise(k_left, k_right)
+    vt = (
+        None
+        if compass_variance is None
+        else as_nonnegative_scalar(compass_variance, "compass_variance")
+    )
     if cd > 0.0:
         dt = traj.durations("compass_density")
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q_c = np.where(traj.ds == 0.0, 0.0, cd * traj.ds**2 / dt)  # V^2 C dt
-        if not np.all(np.isfinite(q_c)):
-            raise OdokitInputError("compass_density needs sample durations > 0 where ds != 0")
-    else:
-        q_c = np.zeros_like(q_ss)
+        if np.any((dt <= 0.0) & (traj.ds != 0.0)) or (vt is None and np.any(dt <= 0.0)):
+            raise OdokitInputError(
+                "`compass_density` needs sample durations > 0 where ds != 0 (everywhere "
+                "unless `compass_variance` is given)"
+            )
+    with overflow_guard():
+        covs = _direct(traj, a, cd, noise, c0, vt)
+    names = _inputs(traj, ErrorModel((noise,)), "encoder_alpha", "compass_density")
+    finite_result(covs, "covariance", names, _GROWTH)
+    return DeadReckoning(traj.poses, covs)
+
+
+def _direct(
+    traj: Trajectory, a: float, cd: float, noise: WheelNoise, c0: FloatArray, vt: float | None
+) -> FloatArray:
+    """Kelly eq. 10 over every sample (validated inputs; durations > 0 where they divide)."""
+    from odokit.core._moments import arc_moments
+
+    q_ss = a * np.abs(traj.ds)
+    if noise.k_left or noise.k_right:
+        q_ss = q_ss + noise.densities(traj)[0]
+    m = arc_moments(traj.dtheta)
+    q_c = np.zeros_like(q_ss)
+    if cd > 0.0:
+        dt = traj.durations("compass_density")
+        moving = traj.ds != 0.0
+        q_c[moving] = cd * traj.ds[moving] ** 2 / dt[moving]  # V^2 C dt
     z = np.zeros_like(q_ss)
     body = (  # Kelly eq. 10 over each arc, start frame: G = [[c, -V s], [s, V c]]
         q_ss * m["cc"] + q_c * m["ss"],
@@ -238,15 +281,6 @@ def propagate_direct(
     covs[1:, 1, 1] += np.cumsum(u[3])
     covs[1:, 1, 0] = covs[1:, 0, 1]
     covs[0] = c0
-    if traj.n:
-        if compass_variance is not None:
-            vt = as_nonnegative_scalar(compass_variance, "compass_variance")
-            covs[1:, 2, 2] = vt
-        elif cd > 0.0:
-            dt = traj.durations("compass_density")
-            if np.any(dt <= 0.0):
-                raise OdokitInputError(
-                    "compass_density needs sample durations > 0; or give `compass_variance`"
-                )
-            covs[1:, 2, 2] = cd / dt
-    return DeadReckoning(traj.poses, covs)
+    if traj.n and (vt is not None or cd > 0.0):
+        covs[1:, 2, 2] = vt if vt is not None else cd / traj.durations("compass_density")
+    return covs
