@@ -7,7 +7,7 @@ chi-square quantile ``-2 ln 0.05 = 5.991`` (2 dof); its semi-axes are
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,6 +20,7 @@ __all__ = [
     "ellipse_points",
     "plot_covariance_elements",
     "plot_endpoint_errors",
+    "plot_held_out",
     "plot_path_ellipses",
     "plot_simulated_endpoints",
     "plot_trajectories",
@@ -39,7 +40,10 @@ def pyplot() -> Any:
     return plt
 
 
-def save_figure(fig: Any, file: Any, *, format: str = "png", dpi: float = 100) -> None:
+FIGURE_DPI = 150  # every figure odokit writes
+
+
+def save_figure(fig: Any, file: Any, *, format: str = "png", dpi: float = FIGURE_DPI) -> None:
     """Lay out ``fig`` and save it to ``file`` (a path or a binary file object, e.g. of
     :func:`odokit.io.outputs.atomic_file`) in ``format`` (``png``, ``pdf``, ``svg``, ...).
     The figure is not closed: the caller owns it."""
@@ -212,14 +216,32 @@ def plot_simulated_endpoints(ax: Any, samples: ArrayLike, mean: ArrayLike, cov: 
     ax.legend(loc="best", fontsize="small")
 
 
-def plot_trajectories(ax: Any, truth: ArrayLike, paths: Mapping[str, ArrayLike]) -> None:
-    """Ground truth against dead-reckoned paths (e.g. nominal and calibrated)."""
-    g = np.asarray(truth, dtype=float)
-    ax.plot(g[:, 0], g[:, 1], "k-", lw=1.5, label="ground truth")
-    for name, p in paths.items():
-        q = np.asarray(p, dtype=float)
-        ax.plot(q[:, 0], q[:, 1], lw=1, label=name)
+def plot_trajectories(
+    ax: Any, truth: ArrayLike, paths: Mapping[str, ArrayLike], *, title: str | None = None
+) -> None:
+    """Ground truth against dead-reckoned paths (e.g. nominal and calibrated), in m."""
+    plot_held_out(ax, [(truth, paths)], title=title)
+
+
+def plot_held_out(
+    ax: Any,
+    runs: Sequence[tuple[ArrayLike, Mapping[str, ArrayLike]]],
+    *,
+    title: str | None = None,
+) -> None:
+    """Runs ``(truth, {name: path})`` (poses in m), each ground truth against its
+    dead-reckoned paths: one colour per name, one legend entry per name, equal axes."""
+    colors: dict[str, str] = {}
+    for i, (truth, paths) in enumerate(runs):
+        g = np.asarray(truth, dtype=float)
+        ax.plot(g[:, 0], g[:, 1], "k-", lw=1.5, label="ground truth" if i == 0 else None)
+        for name, p in paths.items():
+            q = np.asarray(p, dtype=float)
+            c = colors.setdefault(name, f"C{len(colors)}")
+            ax.plot(q[:, 0], q[:, 1], color=c, lw=1, label=name if i == 0 else None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.axis("equal")
+    if title is not None:
+        ax.set_title(title)
     ax.legend(loc="best", fontsize="small")

@@ -1,5 +1,5 @@
 """What the commands read: the robot's error model (``--no-noise``) and log counters
-(``--counter-bits``).
+(``--counter-bits``); and the progress bar of the long commands (:class:`Progress`).
 
 A robot file without a ``[noise]`` table (what ``calibrate umbmark`` and ``calibrate
 trajectory --write-robot`` write) holds no error model: a command that computes a
@@ -12,7 +12,8 @@ nothing of :mod:`odokit.cli._options`, which builds its parent parsers with it.
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+import sys
+from typing import TYPE_CHECKING, Any, TextIO
 
 from odokit.errors import OdokitInputError
 
@@ -21,7 +22,7 @@ if TYPE_CHECKING:
     from odokit.core.robot import DiffDrive
     from odokit.io.robot_file import RobotFile
 
-__all__ = ["add_counter_bits", "add_no_noise", "fill_noise", "robot_and_noise"]
+__all__ = ["Progress", "add_counter_bits", "add_no_noise", "fill_noise", "robot_and_noise"]
 
 NOISE_FLAGS = ("k_left", "k_right")
 
@@ -110,3 +111,69 @@ def fill_noise(args: argparse.Namespace, rf: RobotFile | None, needs_noise: bool
     for k in NOISE_FLAGS:
         if getattr(args, k) is None:
             setattr(args, k, 0.0)
+
+
+class Progress:
+    """A progress bar on stderr (tqdm) when ``enabled``, shown only once the work has run
+    ``delay`` seconds (then redrawn every second, so a long step without updates still
+    shows its elapsed time); erased when done. Use ``with``; disabled, it does nothing
+    and tqdm is not imported."""
+
+    def __init__(
+        self,
+        enabled: bool,
+        total: float | None,
+        *,
+        unit: str,
+        desc: str,
+        delay: float = 2.0,
+        file: TextIO | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.bar: Any = None
+        if not enabled:
+            return
+        import threading
+
+        from tqdm import tqdm
+
+        self._stop = threading.Event()
+        self.bar = tqdm(
+            total=total,
+            unit=unit,
+            desc=desc,
+            delay=delay,
+            leave=False,
+            file=file if file is not None else sys.stderr,
+            **kwargs,
+        )
+        self._ticker = threading.Thread(target=self._tick, args=(delay,), daemon=True)
+        self._ticker.start()
+
+    def _tick(self, delay: float) -> None:
+        if self._stop.wait(delay + 0.05):
+            return
+        self.bar.update(0)  # the first drawing, once the delay has passed
+        while not self._stop.wait(1.0):
+            self.bar.refresh()
+
+    def update(self, n: float = 1, step: str | None = None) -> None:
+        """``n`` more done; ``step``: what is being done now (shown beside the bar)."""
+        if self.bar is None:
+            return
+        if step is not None:
+            self.bar.set_postfix_str(step, refresh=False)
+        self.bar.update(n)
+
+    def close(self) -> None:
+        if self.bar is None:
+            return
+        self._stop.set()
+        self._ticker.join()
+        self.bar.close()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -124,14 +124,25 @@ def _add_move(p: argparse.ArgumentParser, required: bool) -> None:
 
 def _add_pose0(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--pose0", type=pose, default=[0.0, 0.0, 0.0], metavar="x,y,theta", help="initial pose"
+        "--pose0",
+        type=pose,
+        default=[0.0, 0.0, 0.0],
+        metavar="x,y,theta",
+        help="initial pose: x, y in m, theta in rad",
     )
 
 
 def _add_cov0(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--cov0-diag", type=_diag, metavar="vx,vy,vtheta", help="initial variances")
-    g.add_argument("--cov0", type=_cov9, metavar="c11,...,c33", help="initial covariance")
+    g.add_argument(
+        "--cov0-diag", type=_diag, metavar="vx,vy,vtheta", help="initial variances: m^2, m^2, rad^2"
+    )
+    g.add_argument(
+        "--cov0",
+        type=_cov9,
+        metavar="c11,...,c33",
+        help="initial 3 x 3 covariance of x (m), y (m), theta (rad), row-major: m^2, m rad, rad^2",
+    )
 
 
 def _add_force(p: argparse.ArgumentParser) -> None:

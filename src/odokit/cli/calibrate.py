@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import TYPE_CHECKING
 
+from odokit.cli._inputs import Progress
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -14,6 +16,7 @@ from odokit.cli._options import (
     count,
     finite,
     num,
+    show_progress,
 )
 
 if TYPE_CHECKING:
@@ -46,7 +49,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "k_left, k_right to repeated runs (each folder and sense one group; give the "
         "calibrated parameters). Nominal parameters default to the OptiOdom metadata.",
         epilog=EPILOG,
-        parents=[parents.robot, parents.force, parents.json],
+        parents=[parents.robot, parents.force, parents.json, parents.progress],
     )
     p.add_argument("method", choices=["umbmark", "trajectory", "noise"])
     src = p.add_mutually_exclusive_group(required=True)
@@ -63,9 +66,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         default=None,
         help="the OptiOdom sets of that kind shipped with odokit (a real robot's runs)",
     )
-    p.add_argument("--left-diameter", type=finite, default=None, metavar="D")
-    p.add_argument("--right-diameter", type=finite, default=None, metavar="D")
-    p.add_argument("--ticks-per-rev", type=finite, default=None, metavar="T")
+    _add_geometry(p)
     p.add_argument(
         "--side",
         type=finite,
@@ -78,7 +79,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         type=count,
         default=40,
         metavar="N",
-        help="trajectory: samples per window (default 40)",
+        help="trajectory: samples per window (a count of samples; default 40)",
     )
     p.add_argument(
         "--write-robot",
@@ -87,6 +88,23 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="write the calibrated robot description (TOML; --force overwrites it)",
     )
     return p
+
+
+def _add_geometry(p: argparse.ArgumentParser) -> None:
+    """The nominal geometry of plain CSV runs (beside --wheel-base)."""
+    p.add_argument(
+        "--left-diameter", type=finite, default=None, metavar="D", help="left wheel diameter, m"
+    )
+    p.add_argument(
+        "--right-diameter", type=finite, default=None, metavar="D", help="right wheel diameter, m"
+    )
+    p.add_argument(
+        "--ticks-per-rev",
+        type=finite,
+        default=None,
+        metavar="T",
+        help="encoder resolution, ticks/rev (ticks per wheel revolution)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -104,19 +122,24 @@ def run(args: argparse.Namespace) -> int:
         check_output(
             args.write_robot, kind="robot", force=args.force, inputs=inputs, name="--write-robot"
         )
-    groups, robot, side = _load(args)
-    res = _fit(args, groups, robot, side)
+    steps = len(args.optiodom or ()) + (1 if args.csv else 0) + 1
+    with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
+        groups, robot, side = _load(args, bar)
+        bar.update(0, f"{args.method} fit")
+        res = _fit(args, groups, robot, side)
+        bar.update(1)
     if args.write_robot:
         _write_robot(args, robot, res)
     if args.json:
         print(json.dumps(res))
     else:
-        for k, v in res.items():
-            print(f"{k}: {v}")
+        print(result_table(args.method, res))
     return 0
 
 
-def _load(args: argparse.Namespace) -> tuple[list[list[Run]], DiffDrive, float | None]:
+def _load(
+    args: argparse.Namespace, bar: Progress
+) -> tuple[list[list[Run]], DiffDrive, float | None]:
     """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
     path, as the noise fit needs them), the nominal robot and the UMBmark side (flag, else
     metadata)."""
@@ -128,12 +151,16 @@ def _load(args: argparse.Namespace) -> tuple[list[list[Run]], DiffDrive, float |
     meta_robot = None
     if args.optiodom:
         for d in args.optiodom:
+            bar.update(0, f"reading {d}")
             st = read_set(d)
+            bar.update(1)
             meta_robot = meta_robot or st.robot()
             side = side if side is not None else st.side
             groups.append(list(st.runs))
     else:
+        bar.update(0, "reading the CSV runs")
         groups = [[read_run_csv(f) for f in args.csv]]
+        bar.update(1)
     given = {k: getattr(args, k) for k in GEOMETRY}
     if meta_robot is None:
         missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
@@ -188,3 +215,85 @@ def _write_robot(args: argparse.Namespace, robot: DiffDrive, res: dict[str, obje
     )
     comment = f"by odokit calibrate {args.method}"
     write_robot(args.write_robot, new, force=args.force, comment=comment)
+
+
+# ----------------------------------------------------------------- the printed results
+def _g(v: object, digits: int = 4) -> str:
+    return f"{num(v):.{digits}g}"
+
+
+def _pair(v: object, fmt: str = "{:.1f}", scale: float = 1e3) -> str:
+    vals = v if isinstance(v, list) else []
+    return ", ".join(fmt.format(num(x) * scale) for x in vals)
+
+
+def _geometry(res: dict[str, object]) -> list[tuple[str, str, str]]:
+    std = res.get("std")
+    rows = []
+    for key, label in (
+        ("wheel_base", "wheel base"),
+        ("left_diameter", "left wheel diameter"),
+        ("right_diameter", "right wheel diameter"),
+    ):
+        value = f"{num(res[key]):.6f}"  # m, to the micrometre
+        if isinstance(std, dict):
+            value += f" +- {num(std[key]):.6f}"
+        rows.append((label, value, "m"))
+    return rows
+
+
+def _umbmark_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
+    after = res["emax_after"]
+    return [
+        *_geometry(res),
+        ("alpha (turn error)", _g(res["alpha"]), "rad"),
+        ("beta (curvature error)", _g(res["beta"]), "rad"),
+        ("E_d (diameter ratio R/L)", f"{num(res['e_d']):.6f}", "(ratio)"),
+        ("E_b (wheel-base factor)", f"{num(res['e_b']):.6f}", "(ratio)"),
+        ("centre of gravity cw (x, y)", _pair(res["cg_cw"]), "mm"),
+        ("centre of gravity ccw (x, y)", _pair(res["cg_ccw"]), "mm"),
+        ("E_max,syst before", f"{num(res['emax_before']) * 1e3:.1f}", "mm"),
+        ("E_max,syst after", "n/a" if after is None else f"{num(after) * 1e3:.1f}", "mm"),
+        ("square side", f"{num(res['side']):.3f}", "m"),
+    ]
+
+
+def _trajectory_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
+    import numpy as np
+
+    cov = np.array(res["cov"], dtype=float)
+    s = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(s, s)
+    det = res["determined"]
+    undetermined = [k for k, ok in det.items() if not ok] if isinstance(det, dict) else []
+    return [
+        *_geometry(res),
+        ("correlation L-R, L-B, R-B", f"{corr[0, 1]:.2f}, {corr[0, 2]:.2f}, {corr[1, 2]:.2f}", ""),
+        ("chi2 / dof", f"{num(res['chi2']):.1f} / {res['dof']}", ""),
+        ("reduced chi2", f"{num(res['reduced_chi2']):.3g}", ""),
+        ("singular values (relative)", _pair(res["singular_values"], "{:.3g}", 1.0), ""),
+        ("not determined", ", ".join(undetermined) or "none", ""),
+        ("windows", str(res["windows"]), "(count)"),
+    ]
+
+
+def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
+    rows = []
+    for side in ("left", "right"):
+        ci = res[f"k_{side}_ci"]
+        lo, hi = ci if isinstance(ci, list) else (math.nan, math.nan)
+        rows.append((f"k_{side}", _g(res[f"k_{side}"], 3), "m^1/2"))
+        rows.append((f"k_{side} 95 % interval", f"{_g(lo, 3)} to {_g(hi, 3)}", "m^1/2"))
+    return [*rows, ("runs", str(res["runs"]), "(count)")]
+
+
+def result_table(method: str, res: dict[str, object]) -> str:
+    """The results of ``calibrate METHOD`` as a table: quantity, value, unit."""
+    rows = {"umbmark": _umbmark_rows, "trajectory": _trajectory_rows, "noise": _noise_rows}[method](
+        res
+    )
+    width = max(len(v) for _, v, _ in rows)
+    lines = [f"calibrate {method}", f"{'quantity':<30} {'value':>{width}}  unit"]
+    lines += [f"{k:<30} {v:>{width}}  {u}".rstrip() for k, v, u in rows]
+    return "\n".join(lines)

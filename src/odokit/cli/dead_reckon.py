@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING
 
-from odokit.cli._inputs import add_counter_bits, robot_and_noise
+from odokit.cli._inputs import Progress, add_counter_bits, robot_and_noise
 from odokit.cli._options import CliError, Parents, Subparsers, add_command, count, show_progress
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 NAME = "dead-reckon"
 
@@ -27,13 +30,15 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         parents=[parents.robot_file, parents.output, parents.pose0, parents.progress],
     )
     p.add_argument("log", help="CSV encoder log")
-    p.add_argument("--time-column", default="t")
-    p.add_argument("--left-column", default=None)
-    p.add_argument("--right-column", default=None)
-    p.add_argument("--distances", action="store_true", help="columns are metres")
+    p.add_argument("--time-column", default="t", help="column of the times, s (default t)")
+    p.add_argument("--left-column", default=None, help="left wheel column (default ticks_left)")
+    p.add_argument("--right-column", default=None, help="right wheel column")
+    p.add_argument("--distances", action="store_true", help="the wheel columns are m")
     p.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
     add_counter_bits(p)
-    p.add_argument("--chunk-rows", type=count, default=100_000)
+    p.add_argument(
+        "--chunk-rows", type=count, default=100_000, help="rows read at a time (default 100000)"
+    )
     return p
 
 
@@ -60,43 +65,45 @@ def run(args: argparse.Namespace) -> int:
         args.counter_bits,
     )
     writer = TrajectoryWriter(args.output, force=args.force, inputs=(args.log, args.robot))
-    bar = _progress_bar(args)
+    shown = show_progress(args)
+    total = log_rows(args.log) if shown else None  # in the rows it advances by
+    bar = Progress(shown, total, unit="row", desc=NAME, unit_scale=True)
     pose = np.array(args.pose0, dtype=float)
     cov = np.zeros((3, 3))
     n = 0
     # about 24 bytes a row: a long log takes the compiled engine for every chunk
     expect_samples(os.path.getsize(args.log) // 24 if os.path.isfile(args.log) else 0)
-    try:
-        with writer:  # the output appears only if every chunk was written
-            for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
-                dl, dr = (left, right) if args.distances else robot.wheel_distances(left, right)
-                r = dead_reckon(
-                    dl, dr, robot.wheel_base, noise.k_left, noise.k_right, pose0=pose, cov0=cov
-                )
-                writer.write(t, r.poses[1:], r.covs[1:])
-                pose, cov = r.pose, r.cov
-                n += t.shape[0]
-                if bar is not None:
-                    bar.update(int(t.shape[0] * 24))
-    finally:
-        if bar is not None:
-            bar.close()
+    with bar, writer:  # the output appears only if every chunk was written
+        for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
+            dl, dr = (left, right) if args.distances else robot.wheel_distances(left, right)
+            r = dead_reckon(
+                dl, dr, robot.wheel_base, noise.k_left, noise.k_right, pose0=pose, cov0=cov
+            )
+            writer.write(t, r.poses[1:], r.covs[1:])
+            pose, cov = r.pose, r.cov
+            n += t.shape[0]
+            bar.update(t.shape[0])
     print(f"wrote {n} poses to {args.output}")
     return 0
 
 
-def _progress_bar(args: argparse.Namespace) -> Any:
-    """A progress bar over the log's bytes (about 24 per row), or None."""
-    if not show_progress(args):
-        return None
-    import os
+def log_rows(path: str | Path) -> int | None:
+    """The data rows of a log as :func:`odokit.io.logs.iter_log_chunks` yields them (the
+    lines after the header that are not blank; a gzip log decompressed), the progress
+    bar's total; None when the file cannot be read (the reading reports why)."""
+    import gzip
+    import zlib
+    from pathlib import Path
 
-    from tqdm import tqdm
-
-    from odokit.io.optiodom import DataFormatError
-
+    p = Path(path)
     try:
-        size = os.path.getsize(args.log)
-    except OSError as exc:
-        raise DataFormatError(f"{args.log}: cannot read: {exc.strerror}") from exc
-    return tqdm(total=size, unit="B", unit_scale=True, desc="dead-reckon", leave=False)
+        with p.open("rb") as fh:
+            gz = fh.read(2) == b"\x1f\x8b"
+        with gzip.open(p, "rb") if gz else p.open("rb") as fh:
+            fh.readline()  # the header
+            n = 0
+            while lines := fh.readlines(1 << 20):
+                n += len(lines) - sum(map(bytes.isspace, lines))
+    except (OSError, EOFError, zlib.error):
+        return None
+    return n

@@ -26,13 +26,24 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         parents=[parents.robot_file, parents.output, parents.json],
     )
     p.add_argument("target", choices=["ros2-control"], help="what to export to")
-    p.add_argument("--speed", type=finite, default=0.5, metavar="V", help="m/s (default 0.5)")
+    p.add_argument(
+        "--speed", type=finite, default=0.5, metavar="V", help="speed, m/s (default 0.5)"
+    )
     p.add_argument("--rate", type=finite, default=50.0, metavar="HZ", help="update rate, Hz")
     p.add_argument("--nominal", metavar="FILE", help="nominal robot TOML: multipliers vs it")
-    p.add_argument("--left-joint", default="left_wheel_joint")
-    p.add_argument("--right-joint", default="right_wheel_joint")
-    p.add_argument("--controller-name", default="diff_drive_controller")
-    p.add_argument("--unobserved-variance", type=finite, default=1e6, metavar="V")
+    p.add_argument("--left-joint", default="left_wheel_joint", help="left wheel joint name")
+    p.add_argument("--right-joint", default="right_wheel_joint", help="right wheel joint name")
+    p.add_argument(
+        "--controller-name", default="diff_drive_controller", help="the controller's name"
+    )
+    p.add_argument(
+        "--unobserved-variance",
+        type=finite,
+        default=1e6,
+        metavar="V",
+        help="variance of the unobserved pose and twist entries, m^2 or rad^2 "
+        "((m/s)^2, (rad/s)^2 for the twist; default 1e6)",
+    )
     return p
 
 

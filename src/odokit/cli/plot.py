@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from odokit.cli._inputs import Progress
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -15,6 +16,7 @@ from odokit.cli._options import (
     move,
     refuse_overwrite,
     seed,
+    show_progress,
 )
 
 NAME = "plot"
@@ -31,19 +33,41 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "path / covariance: a CSV encoder log with --robot (ellipses along the path, the "
         "covariance elements over time); umbmark / trajectories: OptiOdom sets (end points "
         "and centres of gravity before and after UMBmark; nominal and calibrated paths "
-        "against the ground truth); montecarlo: the predict flags with --runs, "
-        "--partitions, --seed (simulated end points against the predicted ellipse).",
+        "of held-out runs against the ground truth: the runs of --held-out DIR, else of the "
+        "last of several sets, else the last run, the others calibrating); montecarlo: "
+        "the predict flags with --runs, --partitions, --seed (simulated end points "
+        "against the predicted ellipse).",
         epilog="examples:\n  odokit plot path log.csv --robot robot.toml -o path.png\n"
         "  odokit plot umbmark --optiodom DIR DIR -o umbmark.png",
-        parents=[parents.robot, parents.noise, parents.output],
+        parents=[parents.robot, parents.noise, parents.output, parents.progress],
     )
     p.add_argument("kind", choices=KINDS)
     p.add_argument("log", nargs="?", default=None, help="CSV encoder log (path, covariance)")
-    p.add_argument("--optiodom", nargs="+", metavar="DIR", default=None)
-    p.add_argument("--move", type=move, action="append", metavar="L,R", default=None)
-    p.add_argument("--runs", type=count, default=2000)
-    p.add_argument("--partitions", type=count, default=200)
-    p.add_argument("--seed", type=seed, default=1)
+    p.add_argument(
+        "--optiodom", nargs="+", metavar="DIR", default=None, help="OptiOdom set folders"
+    )
+    p.add_argument(
+        "--held-out",
+        nargs="+",
+        metavar="DIR",
+        default=None,
+        help="trajectories: OptiOdom sets to draw, not used for calibration",
+    )
+    p.add_argument(
+        "--move",
+        type=move,
+        action="append",
+        metavar="L,R",
+        default=None,
+        help="montecarlo: left and right wheel distances of a move, m; repeat for a path",
+    )
+    p.add_argument(
+        "--runs", type=count, default=2000, help="montecarlo: simulated runs (default 2000)"
+    )
+    p.add_argument(
+        "--partitions", type=count, default=200, help="montecarlo: parts per move (default 200)"
+    )
+    p.add_argument("--seed", type=seed, default=1, help="montecarlo: integer seed >= 0")
     return p
 
 
@@ -63,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             _plot_montecarlo(ax, args)
         with atomic_file(out, "wb") as fh:
-            P.save_figure(fig, fh, format=out.suffix.lower()[1:], dpi=100)
+            P.save_figure(fig, fh, format=out.suffix.lower()[1:])  # FIGURE_DPI
     finally:
         plt.close(fig)
     print(f"wrote {out}")
@@ -114,12 +138,32 @@ def _plot_optiodom(ax: Any, args: argparse.Namespace) -> None:
             {k: endpoint_errors(v, res.robot) for k, v in by.items()},
         )
         return
-    cal = calibrate_trajectory(runs, robot).robot
-    paths = {}
-    for name, rb in (("nominal", robot), ("calibrated", cal)):
-        a, b = runs[0].wheel_distances(rb)
-        paths[name] = integrate(a, b, rb.wheel_base)
-    P.plot_trajectories(ax, runs[0].gt, paths)
+    fit, held = held_out_split(args, sets)
+    cal = calibrate_trajectory(fit, robot).robot
+    shown = []
+    for run in held:
+        paths = {}
+        for name, rb in (("nominal", robot), ("calibrated", cal)):
+            a, b = run.wheel_distances(rb)
+            paths[name] = integrate(a, b, rb.wheel_base)
+        shown.append((run.gt, paths))
+    title = f"{len(held)} held-out run(s); trajectory calibration on {len(fit)} others"
+    P.plot_held_out(ax, shown, title=title)
+
+
+def held_out_split(args: argparse.Namespace, sets: list[Any]) -> tuple[list[Any], list[Any]]:
+    """The runs that calibrate and the held-out runs drawn: those of ``--held-out``, else
+    the last set's when there are several, else the last run."""
+    from odokit.io.optiodom import read_set
+
+    runs = [x for st in sets for x in st.runs]
+    if args.held_out:
+        return runs, [x for d in args.held_out for x in read_set(d).runs]
+    if len(sets) > 1:
+        return [x for st in sets[:-1] for x in st.runs], list(sets[-1].runs)
+    if len(runs) < 2:
+        raise CliError("plot trajectories needs two runs or more (one is held out)")
+    return runs[:-1], runs[-1:]
 
 
 def _plot_montecarlo(ax: Any, args: argparse.Namespace) -> None:
@@ -134,5 +178,14 @@ def _plot_montecarlo(ax: Any, args: argparse.Namespace) -> None:
     m = np.array(args.move)
     wheels = (m[:, 0], m[:, 1], args.wheel_base, args.k_left, args.k_right)
     th = dead_reckon(*wheels)
-    sim = simulate(*wheels, runs=args.runs, partitions=args.partitions, seed=args.seed)
+    last = [0]  # runs done at the last report
+    with Progress(show_progress(args), args.runs, unit="run", desc="plot montecarlo") as bar:
+
+        def advance(done: int, total: int) -> None:
+            bar.update(done - last[0])
+            last[0] = done
+
+        sim = simulate(
+            *wheels, runs=args.runs, partitions=args.partitions, seed=args.seed, progress=advance
+        )
     P.plot_simulated_endpoints(ax, sim.samples, th.pose, th.cov)

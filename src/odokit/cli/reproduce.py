@@ -37,10 +37,14 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     )
     p.add_argument("paper", choices=["chong-kleeman-1997"])
     p.add_argument("--quick", action="store_true", help="1000 runs x 1000 partitions")
-    p.add_argument("--runs", type=count, default=None, help="default 10000 (1000 with --quick)")
-    p.add_argument("--partitions", type=count, default=None, help="default 10000 (1000 quick)")
-    p.add_argument("--seed", type=seed, default=1997)
-    p.add_argument("--workers", type=count, default=None)
+    p.add_argument(
+        "--runs", type=count, default=None, help="simulated runs (default 10000; 1000 quick)"
+    )
+    p.add_argument(
+        "--partitions", type=count, default=None, help="parts per move (default 10000; 1000 quick)"
+    )
+    p.add_argument("--seed", type=seed, default=1997, help="integer seed >= 0 (default 1997)")
+    p.add_argument("--workers", type=count, default=None, help="processes")
     return p
 
 

@@ -18,6 +18,17 @@ from odokit.cli._options import (
 
 NAME = "requirement"
 
+# the units of the error sources' parameters, as printed
+UNITS = {
+    "k_left": "m^1/2",
+    "k_right": "m^1/2",
+    "encoder_alpha": "m",
+    "gyro_density": "rad^2/s",
+    "correlation": "(dimensionless)",
+    "res_left": "m",
+    "res_right": "m",
+}
+
 
 def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
     p = add_command(
@@ -37,14 +48,16 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         ],
     )
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--max-std-x", type=finite, metavar="M")
-    g.add_argument("--max-std-y", type=finite, metavar="M")
-    g.add_argument("--max-std-theta", type=finite, metavar="RAD")
+    g.add_argument("--max-std-x", type=finite, metavar="M", help="bound on the std of x, m")
+    g.add_argument("--max-std-y", type=finite, metavar="M", help="bound on the std of y, m")
+    g.add_argument(
+        "--max-std-theta", type=finite, metavar="RAD", help="bound on the std of theta, rad"
+    )
     g.add_argument(
         "--max-ellipse-95",
         type=finite,
         metavar="M",
-        help="semi-major axis of the 95%% position ellipse",
+        help="bound on the semi-major axis of the 95%% position ellipse, m",
     )
     return p
 
@@ -77,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         f"{math.sqrt(r.variance_scale):.6g})"
     )
     for k, v in params.items():
-        print(f"  {k} = {v:.6g}")
+        print(f"  {k} = {v:.6g} {UNITS.get(k, '')}".rstrip())
     print(
         f"final std x {std[0]:.6g} m, y {std[1]:.6g} m, theta {std[2]:.6g} rad; "
         f"95% ellipse semi-major {ellipse_95_semi_major(r.cov):.6g} m"

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
-from odokit.cli._inputs import robot_and_noise
+from odokit.cli._inputs import Progress, robot_and_noise
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -15,6 +15,7 @@ from odokit.cli._options import (
     finite,
     output_options,
     refuse_overwrite,
+    show_progress,
 )
 
 if TYPE_CHECKING:
@@ -40,13 +41,19 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "extra: pip install 'odokit[ros]'.",
         epilog="example:\n  odokit ros-odometry in.bag -o out.bag --robot robot.toml "
         "--left-joint wheel_left_joint --right-joint wheel_right_joint",
-        parents=[parents.robot_file, out, parents.json],
+        parents=[parents.robot_file, out, parents.json, parents.progress],
     )
     p.add_argument("input", help="JointState bag")
     # odokit 0.1 took the output as a second positional argument: kept until 0.3, hidden
     p.add_argument("old_output", nargs="?", default=None, help=argparse.SUPPRESS)
-    p.add_argument("--left-joint", default="left_wheel_joint")
-    p.add_argument("--right-joint", default="right_wheel_joint")
+    p.add_argument(
+        "--left-joint",
+        default="left_wheel_joint",
+        help="left wheel joint name (its position a wheel angle in rad, velocity rad/s)",
+    )
+    p.add_argument(
+        "--right-joint", default="right_wheel_joint", help="right wheel joint name (rad, rad/s)"
+    )
     p.add_argument(
         "--topic", default=None, help="JointState topic (needed when the bag has several)"
     )
@@ -66,7 +73,8 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         type=finite,
         default=1e6,
         metavar="V",
-        help="variance of the unobserved z, roll, pitch (and twist vy, vz, wx, wy)",
+        help="variance of the unobserved z (m^2), roll, pitch (rad^2) and twist vy, vz "
+        "((m/s)^2), wx, wy ((rad/s)^2) (default 1e6)",
     )
     return p
 
@@ -91,29 +99,34 @@ def run(args: argparse.Namespace) -> int:
     out = refuse_overwrite(_output(args), args.force, kind="rosbag", inputs=(args.input,))
     if out.suffix == ".bag" and args.storage != "sqlite3":
         raise CliError(f"odokit {NAME}: --storage {args.storage} is for ROS 2; {out} is ROS 1")
-    log = read_joint_states(args.input, args.left_joint, args.right_joint, args.topic)
-    dl = np.diff(log.left) * robot.left_diameter / 2
-    dr = np.diff(log.right) * robot.right_diameter / 2
-    r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
-    dt = np.diff(log.stamp_ns) / 1e9
-    twists = np.full((log.t.size, 2), np.nan)
-    tc = np.zeros((log.t.size, 2, 2))
-    twists[1:], tc[1:] = twist(dl, dr, dt, robot.wheel_base, *noise.variances(dl, dr))
-    write_odometry(
-        out,
-        log.stamp_ns,
-        r.poses,
-        r.covs,
-        topic=args.odom_topic,
-        frame_id=args.frame_id,
-        child_frame_id=args.child_frame_id,
-        unobserved_variance=args.unobserved_variance,
-        force=args.force,
-        twists=twists,
-        twist_covs=tc,
-        tf_topic=None if args.no_tf else args.tf_topic,
-        storage=args.storage,
-    )
+    with Progress(show_progress(args), 3, unit="step", desc=NAME) as bar:
+        bar.update(0, f"reading {args.input}")
+        log = read_joint_states(args.input, args.left_joint, args.right_joint, args.topic)
+        dl = np.diff(log.left) * robot.left_diameter / 2
+        dr = np.diff(log.right) * robot.right_diameter / 2
+        bar.update(1, "dead reckoning")
+        r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
+        dt = np.diff(log.stamp_ns) / 1e9
+        twists = np.full((log.t.size, 2), np.nan)
+        tc = np.zeros((log.t.size, 2, 2))
+        twists[1:], tc[1:] = twist(dl, dr, dt, robot.wheel_base, *noise.variances(dl, dr))
+        bar.update(1, f"writing {out}")
+        write_odometry(
+            out,
+            log.stamp_ns,
+            r.poses,
+            r.covs,
+            topic=args.odom_topic,
+            frame_id=args.frame_id,
+            child_frame_id=args.child_frame_id,
+            unobserved_variance=args.unobserved_variance,
+            force=args.force,
+            twists=twists,
+            twist_covs=tc,
+            tf_topic=None if args.no_tf else args.tf_topic,
+            storage=args.storage,
+        )
+        bar.update(1)
     n = int(log.t.shape[0])
     _report(args, log, n, str(out))
     return 0

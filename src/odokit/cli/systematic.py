@@ -16,6 +16,14 @@ from odokit.cli._options import (
 
 NAME = "systematic"
 
+# what d(pose)/d(parameter) is per: a fraction, m, rad/s
+PER = {
+    "left_scale": "1 (a fraction)",
+    "right_scale": "1 (a fraction)",
+    "wheel_base": "m",
+    "gyro_bias": "rad/s",
+}
+
 
 def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
     p = add_command(
@@ -31,11 +39,35 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "--left-scale-error 0.002 --wheel-base-error 0.001 --json",
         parents=[parents.robot, parents.path, parents.json],
     )
-    p.add_argument("--left-scale-error", type=finite, default=0.0, metavar="E")
-    p.add_argument("--right-scale-error", type=finite, default=0.0, metavar="E")
-    p.add_argument("--wheel-base-error", type=finite, default=0.0, metavar="M")
-    p.add_argument("--gyro-bias", type=finite, default=0.0, metavar="RAD_S")
-    p.add_argument("--speed", type=finite, default=None, metavar="V", help="m/s")
+    p.add_argument(
+        "--left-scale-error",
+        type=finite,
+        default=0.0,
+        metavar="E",
+        help="left wheel scale error, a fraction (dimensionless; 0.002 = 0.2 %%)",
+    )
+    p.add_argument(
+        "--right-scale-error",
+        type=finite,
+        default=0.0,
+        metavar="E",
+        help="right wheel scale error, a fraction (dimensionless)",
+    )
+    p.add_argument(
+        "--wheel-base-error",
+        type=finite,
+        default=0.0,
+        metavar="M",
+        help="wheel-base error (true minus nominal), m",
+    )
+    p.add_argument(
+        "--gyro-bias",
+        type=finite,
+        default=0.0,
+        metavar="RAD_S",
+        help="gyro bias (reading minus true rate), rad/s; needs --speed",
+    )
+    p.add_argument("--speed", type=finite, default=None, metavar="V", help="constant speed, m/s")
     return p
 
 
@@ -62,5 +94,8 @@ def run(args: argparse.Namespace) -> int:
         f"dtheta {err[2]:.6g} rad"
     )
     for k, v in sens.items():
-        print(f"d pose / d {k:<12} [{v[0]: .6g}, {v[1]: .6g}, {v[2]: .6g}]")
+        print(
+            f"d pose / d {k:<12} [{v[0]: .6g} m, {v[1]: .6g} m, {v[2]: .6g} rad] "
+            f"per {PER.get(k, '1')}"
+        )
     return 0

@@ -20,14 +20,15 @@ from odokit.calibration.umbmark import endpoint_errors
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.montecarlo import simulate
-from odokit.io.optiodom import bundled_set_dirs, read_set
+from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
 from odokit.io.outputs import atomic_dir, check_output
 from odokit.plot import (
+    FIGURE_DPI,
     plot_covariance_elements,
     plot_endpoint_errors,
+    plot_held_out,
     plot_path_ellipses,
     plot_simulated_endpoints,
-    plot_trajectories,
     plot_umbmark,
     pyplot,
     save_figure,
@@ -40,7 +41,7 @@ __all__ = ["write_report"]
 
 def _save(fig: Any, path: Path) -> None:
     try:
-        save_figure(fig, path, format="png", dpi=150)
+        save_figure(fig, path, format="png", dpi=FIGURE_DPI)
     finally:
         pyplot().close(fig)
 
@@ -101,24 +102,31 @@ def _umbmark(d: Path, study: RealRobotStudy) -> list[str]:
     ]
 
 
+HELD_OUT_TITLE = "Held-out runs (not calibrated on): a line and a circle"
+
+
+def _paths(run: OptiOdomRun, study: RealRobotStudy) -> dict[str, np.ndarray]:
+    """The run dead-reckoned with the nominal, UMBmark and trajectory-calibrated robots."""
+    paths = {}
+    for name, rb in (
+        ("nominal", study.nominal),
+        ("UMBmark", study.umbmark.robot),
+        ("trajectory-calibrated", study.trajectory.robot),
+    ):
+        a, b = run.wheel_distances(rb)
+        paths[name] = integrate(a, b, rb.wheel_base)
+    return paths
+
+
 def _trajectory(d: Path, study: RealRobotStudy) -> list[str]:
     """Section 3: trajectory calibration and held-out validation."""
     plt = pyplot()
-    robot, nominal = study.trajectory.robot, study.nominal
     tr = study.trajectory
     tr_std = np.sqrt(np.diag(tr.cov))
     rms = study.heldout_rms
-    held = read_set(bundled_set_dirs("ivanjko")[0]).runs[0]
-    paths = {}
-    for name, rb in (
-        ("nominal", nominal),
-        ("UMBmark", study.umbmark.robot),
-        ("trajectory-calibrated", robot),
-    ):
-        a, b = held.wheel_distances(rb)
-        paths[name] = integrate(a, b, rb.wheel_base)
+    held = [read_set(bundled_set_dirs(k)[0]).runs[0] for k in ("ivanjko", "circular")]
     fig, ax = plt.subplots(figsize=(6, 5))
-    plot_trajectories(ax, held.gt, paths)
+    plot_held_out(ax, [(run.gt, _paths(run, study)) for run in held], title=HELD_OUT_TITLE)
     _save(fig, d / "trajectories.png")
     return [
         "## 3. Trajectory calibration and validation on held-out runs",
@@ -158,6 +166,7 @@ def _noise(d: Path, study: RealRobotStudy) -> list[str]:
             np.mean(covs, axis=0) + np.diag(GROUND_TRUTH_SIGMA) ** 2,
         )
         ax.set_title(f"set {one.set_id}, {sense}")
+        ax.set_aspect("equal", adjustable="datalim")  # e_x and e_y, both in mm
     _save(fig, d / "noise_fit.png")
     return [
         "## 4. Noise constants (maximum likelihood, REML)",
