@@ -5,8 +5,10 @@ with ``python -c pass`` (the interpreter's own start-up, the floor no Python CLI
 below) and ``python -c "import numpy"``; medians. Also checks which heavy modules each
 command imported (``-X importtime``): ``--help`` must not import numpy.
 
-As an installed package runs, with compiled bytecode: the children write and reuse their
-``.pyc`` files under a temporary ``PYTHONPYCACHEPREFIX`` (warmed up once, so the checkout
+As an installed package runs (``odokit --help`` builds only the list of commands, ``odokit
+CMD --help`` that command's parser, :func:`odokit.cli.build_parser`), with compiled
+bytecode: the children write and reuse their ``.pyc`` files under a temporary
+``PYTHONPYCACHEPREFIX`` (warmed up once, so the checkout
 stays clean), even where ``PYTHONDONTWRITEBYTECODE`` is set, which would otherwise make
 every start-up compile every module it imports.
 Targets: ``odokit --help`` <= 60 ms; commands import only what they need.
@@ -34,6 +36,13 @@ COMMANDS = {
     "python -c 'import odokit'": [sys.executable, "-c", "import odokit"],
     "odokit --help": [str(BIN / "odokit"), "--help"],
     "python -m odokit --help": [sys.executable, "-m", "odokit", "--help"],
+    "odokit dead-reckon --help": [str(BIN / "odokit"), "dead-reckon", "--help"],
+    # what --help did before (0.2): every command's module imported and parser built
+    "every parser built": [
+        sys.executable,
+        "-c",
+        "from odokit.cli import build_parser; print(build_parser().format_help())",
+    ],
     "odokit predict": [
         str(BIN / "odokit"),
         *"predict --wheel-base 0.4 --k-left 0.003 --k-right 0.002 --move 3,1 --json".split(),

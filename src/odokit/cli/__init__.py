@@ -1,10 +1,11 @@
 """The ``odokit`` command.
 
 One module per command, each with ``NAME``, ``add_parser(subparsers, parents)`` and
-``run(args)`` (the layout of evo's command line); :data:`COMMANDS` lists them in the order
-of ``odokit --help``. Options shared by commands are the parent parsers of
-:mod:`odokit.cli._options`, so the same flag means the same thing everywhere; heavy
-imports happen inside ``run``, so ``--help`` is fast.
+``run(args)`` (the layout of evo's command line); :data:`COMMAND_HELP` lists them in the
+order of ``odokit --help``, and only the command run is imported and gets its parser.
+Options shared by commands are the parent parsers of :mod:`odokit.cli._options`, so the
+same flag means the same thing everywhere; heavy imports happen inside ``run``, so
+``--help`` is fast.
 
 Errors in what the user gave end the command with exit status 2 and one line on stderr,
 ``odokit: error: ...``; nothing else is printed to stderr and no traceback is shown.
@@ -17,48 +18,56 @@ import re
 import signal
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from odokit.cli import (
-    calibrate,
-    dead_reckon,
-    demo,
-    example_data,
-    export,
-    plot,
-    predict,
-    reproduce,
-    requirement,
-    ros_odometry,
-    simulate,
-    systematic,
-    tables,
-)
-from odokit.cli import filter as filter_command
 from odokit.cli._options import CliError, Parser, build_parents
 from odokit.errors import OdokitInputError
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+if TYPE_CHECKING:
+    from types import ModuleType
 
-COMMANDS = (
-    predict,
-    systematic,
-    requirement,
-    simulate,
-    reproduce,
-    calibrate,
-    tables,
-    plot,
-    filter_command,
-    demo,
-    dead_reckon,
-    ros_odometry,
-    export,
-    example_data,
-)
+__all__ = ["COMMANDS", "COMMAND_HELP", "build_parser", "main"]
+
+# name -> one-line help, in the order of ``odokit --help``: the commands' modules are
+# imported only for the command run (each module's ``add_parser`` gives the same help;
+# tests/test_fast_paths.py checks it)
+COMMAND_HELP = {
+    "predict": "pose and covariance after a sequence of wheel moves",
+    "systematic": "pose error caused by parameter errors, and its sensitivities",
+    "requirement": "how good must the sensors be for a required final accuracy",
+    "simulate": "Monte Carlo of the wheel-noise model along a sequence of moves",
+    "reproduce": "recompute a paper's tables, theory and simulation",
+    "calibrate": "calibrate systematic (umbmark, trajectory) or random (noise) odometry errors",
+    "tables": "recompute Chong & Kleeman's Tables 1-7 (theory) beside the printed values",
+    "plot": "figures: ellipses along a path, covariance over time, UMBmark, Monte Carlo",
+    "filter": "an EKF over an encoder log with absolute fixes; consistency figures",
+    "demo": "the whole story on the bundled real robot: writes a report",
+    "dead-reckon": "a whole encoder log to a trajectory with covariance (CSV, NPZ or TUM)",
+    "ros-odometry": "JointState bag in, nav_msgs/Odometry (propagated covariance) and /tf out",
+    "export": "a calibrated robot to other software's configuration (ros2-control)",
+    "example-data": "write a small example (log, fixes, robot file, ROS 2 bag) from a real run",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser of the ``odokit`` command and its sub-commands (:data:`COMMANDS`)."""
+def command_module(name: str) -> ModuleType:
+    """The module of the command ``name`` (``dead-reckon`` -> ``odokit.cli.dead_reckon``)."""
+    import importlib
+
+    return importlib.import_module(f"odokit.cli.{name.replace('-', '_')}")
+
+
+def __getattr__(name: str) -> object:
+    if name == "COMMANDS":  # the command modules, in the order of ``odokit --help``
+        return tuple(command_module(n) for n in COMMAND_HELP)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of the ``odokit`` command and its sub-commands (:data:`COMMAND_HELP`).
+
+    Given the command line ``argv``, only the command it names gets its full sub-parser
+    (the others: their name and one-line help, what ``odokit --help`` lists); without
+    it, every command's."""
     from odokit import __version__
 
     parser = Parser(
@@ -70,9 +79,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"odokit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
-    parents = build_parents()
-    for command in COMMANDS:
-        command.add_parser(sub, parents).set_defaults(func=command.run)
+    chosen = next((a for a in argv if not a.startswith("-")), None) if argv is not None else None
+    parents = build_parents() if argv is None or chosen in COMMAND_HELP else None
+    for name, help in COMMAND_HELP.items():
+        if parents is not None and (argv is None or name == chosen):
+            command = command_module(name)
+            command.add_parser(sub, parents).set_defaults(func=command.run)
+        else:
+            sub.add_parser(name, help=help)
     return parser
 
 
@@ -124,10 +138,9 @@ def _error(msg: object) -> None:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    parser = build_parser()
     argv = _attach_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:
-        args = parser.parse_args(argv)
+        args = build_parser(argv).parse_args(argv)
         status: int = args.func(args)
         return status
     except (CliError, OdokitInputError) as exc:

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
 
-from odokit.cli._inputs import robot_and_noise
-from odokit.cli._options import Parents, Subparsers, add_command
+from odokit.cli._inputs import add_counter_bits, robot_and_noise
+from odokit.cli._options import CliError, Parents, Subparsers, add_command, show_progress
 
 if TYPE_CHECKING:
     import numpy as np
 
-    from odokit.core.ekf import Fix, PoseEKF
+    from odokit.core.robot import DiffDrive
 
 NAME = "filter"
 
@@ -24,7 +25,9 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         NAME,
         help="an EKF over an encoder log with absolute fixes; consistency figures",
         description="Run the extended Kalman filter over a CSV encoder log (t, ticks_left, "
-        "ticks_right; optional ground truth gt_x, gt_y, gt_theta), predicting with odokit's "
+        "ticks_right as increments, or distances d_left, d_right with --distances, or "
+        "cumulative counts with --cumulative; optional ground truth gt_x, gt_y, gt_theta), "
+        "read and written chunk by chunk, predicting with odokit's "
         "odometry and covariance and correcting with the fixes of a CSV (t,x,y,theta,"
         "var_x,var_y,var_theta; leave theta and var_theta empty for a position-only fix). "
         "A fix between two rows is applied at its own time (that row's arc split there). "
@@ -34,9 +37,12 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "added to the filter's covariance, headings wrapped).",
         epilog="example:\n  odokit filter log.csv --robot robot.toml --fixes fixes.csv "
         "-o filtered.csv --json",
-        parents=[parents.robot_file, parents.output, parents.json],
+        parents=[parents.robot_file, parents.output, parents.json, parents.progress],
     )
     p.add_argument("log", help="CSV encoder log")
+    p.add_argument("--distances", action="store_true", help="columns are metres")
+    p.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
+    add_counter_bits(p)
     p.add_argument("--fixes", required=True, metavar="FIXES", help="CSV of absolute fixes")
     p.add_argument(
         "--gt-sigma",
@@ -72,103 +78,123 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA
-    from odokit.core.ekf import PoseEKF
-    from odokit.core.stats import CHI2_3DOF_95, nees
+    from odokit.core.ekf import LogFilter
     from odokit.io.fixes import read_fixes
+    from odokit.io.logs import read_columns
     from odokit.io.trajectories import TrajectoryWriter
 
+    if args.counter_bits is not None and (args.distances or not args.cumulative):
+        raise CliError("--counter-bits applies to --cumulative tick counts (not --distances)")
     robot, noise = robot_and_noise(args, NAME)
-    fixes = sorted(read_fixes(args.fixes), key=lambda f: f.t)
+    fixes = read_fixes(args.fixes)
     writer = TrajectoryWriter(
         args.output, force=args.force, inputs=(args.log, args.fixes, args.robot)
     )
-    t, left, right = _read(args.log, ("t", "ticks_left", "ticks_right"))
-    ekf = PoseEKF(robot, noise)
-    poses, covs, predicted, applied = _filter(ekf, t, left, right, fixes)
-    with writer:
-        writer.write(t, poses, covs)
-    if not args.json:
-        print(f"wrote {t.size} filtered poses to {args.output} ({applied} fixes applied)")
-        return 0
-    out: dict[str, object] = {"samples": int(t.size), "fixes_applied": applied}
-    if t.size > 0 and _has_columns(args.log, GROUND_TRUTH):
-        from odokit.io.logs import read_columns
+    gt = None  # the ground truth beside the log, whole columns (not in a log's time order)
+    if args.json and _has_columns(args.log, GROUND_TRUTH):
+        gt = np.column_stack(read_columns(args.log, GROUND_TRUTH))
+    sigma = np.array(GROUND_TRUTH_SIGMA if args.gt_sigma is None else args.gt_sigma)
+    values: list[np.ndarray] = []  # NEES of each chunk's predictions
+    ekf: LogFilter | None = None
+    n = 0
+    bar = _progress_bar(args)
+    try:
+        with writer:  # the output appears only if every chunk was written
+            for t, left, right in _chunks(args, robot):
+                if ekf is None:  # counters at zero one cycle before the first row (_chunks)
+                    t_ref = float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 1.0)
+                    ekf = LogFilter(robot, noise, fixes, t_ref)
+                poses, covs, p, c = ekf.run(t, left, right)
+                writer.write(t, poses, covs)
+                if gt is not None:
+                    from odokit.core.stats import nees  # scipy: only for the NEES
 
-        gt = np.column_stack(read_columns(args.log, GROUND_TRUTH))  # not a log's time order
-        p, c = predicted
-        sigma = np.array(GROUND_TRUTH_SIGMA if args.gt_sigma is None else args.gt_sigma)
-        # the ground truth has its own error: its covariance adds to the filter's (without
-        # it the first samples' near-zero covariance makes the mean NEES meaningless)
-        v = nees(gt - p, c + np.diag(sigma**2))  # heading error wrapped
-        out |= {
-            "nees_mean": float(v.mean()),
-            "nees_median": float(np.median(v)),
-            "inside_95": float(np.mean(v <= CHI2_3DOF_95)),
-            "gt_sigma": sigma.tolist(),
-        }
+                    # the ground truth has its own error: its covariance adds to the
+                    # filter's (else the first samples' near-zero covariance makes the
+                    # mean NEES meaningless); heading error wrapped
+                    values.append(nees(gt[n : n + t.size] - p, c + np.diag(sigma**2)))
+                n += t.size
+                del poses, covs, p, c  # not alive while the next chunk is read and run
+                if bar is not None:
+                    bar.update(int(t.size * 24))
+    finally:
+        if bar is not None:
+            bar.close()
+    applied = 0 if ekf is None else ekf.applied
+    if not args.json:
+        print(f"wrote {n} filtered poses to {args.output} ({applied} fixes applied)")
+        return 0
+    out: dict[str, object] = {"samples": n, "fixes_applied": applied}
+    if values:
+        out |= _nees_summary(np.concatenate(values), sigma)
     print(json.dumps(out))
     return 0
 
 
-def _read(path: str, columns: tuple[str, str, str]) -> tuple[np.ndarray, ...]:
-    """Three columns of a CSV log, whole (by :func:`odokit.io.logs.iter_log_chunks`)."""
+def _nees_summary(v: np.ndarray, sigma: np.ndarray) -> dict[str, object]:
+    import numpy as np
+
+    from odokit.core.stats import CHI2_3DOF_95
+
+    return {
+        "nees_mean": float(v.mean()),
+        "nees_median": float(np.median(v)),
+        "inside_95": float(np.mean(v <= CHI2_3DOF_95)),
+        "gt_sigma": sigma.tolist(),
+    }
+
+
+def _chunks(args: argparse.Namespace, robot: DiffDrive) -> Iterator[tuple[np.ndarray, ...]]:
+    """``(t, d_left, d_right)`` chunks of the log (:func:`odokit.io.logs.iter_log_chunks`,
+    as ``odokit dead-reckon`` reads it). Each row's ticks are the increments of the cycle
+    ending at its time: the counters start at zero one cycle before the first row (the
+    second row's cycle length; 1 s for a one-row log). A fix between two rows is applied
+    at its own time (the row's arc split there, :class:`odokit.core.ekf.LogFilter`); a fix
+    before the first cycle at the start pose."""
     import numpy as np
 
     from odokit.io.logs import LogColumns, iter_log_chunks
 
-    chunks = list(iter_log_chunks(path, LogColumns(*columns)))
-    return tuple(np.concatenate([c[j] for c in chunks]) for j in range(3))
+    kind = "d" if args.distances else "ticks"
+    cols = LogColumns(
+        "t", f"{kind}_left", f"{kind}_right", args.distances, args.cumulative, args.counter_bits
+    )
+    row = 0
+    for t, left, right in iter_log_chunks(args.log, cols, _CHUNK_ROWS):
+        if not args.distances:
+            for name, ticks in ((cols.left, left), (cols.right, right)):
+                frac = np.flatnonzero(ticks != np.round(ticks))
+                if frac.size:
+                    raise CliError(
+                        f"odokit filter: expected whole tick counts in `{name}`, got "
+                        f"{ticks[frac[0]]} in data row {row + int(frac[0]) + 1}"
+                    )
+            left, right = robot.wheel_distances(left, right)
+        row += t.size
+        yield t, left, right
+
+
+_CHUNK_ROWS = 100_000
+
+
+def _progress_bar(args: argparse.Namespace) -> Any:
+    """A progress bar over the log's bytes (about 24 per row), or None (as dead-reckon)."""
+    if not show_progress(args):
+        return None
+    import os
+
+    from tqdm import tqdm
+
+    from odokit.io.optiodom import DataFormatError
+
+    try:
+        size = os.path.getsize(args.log)
+    except OSError as exc:
+        raise DataFormatError(f"{args.log}: cannot read: {exc.strerror}") from exc
+    return tqdm(total=size, unit="B", unit_scale=True, desc="filter", leave=False)
 
 
 def _has_columns(path: str, columns: tuple[str, ...]) -> bool:
     from odokit.io.logs import log_header  # a BOM, gzip, non-UTF-8: as the log reader
 
     return set(columns) <= set(log_header(path))
-
-
-def _filter(
-    ekf: PoseEKF, t: np.ndarray, left: np.ndarray, right: np.ndarray, fixes: list[Fix]
-) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray], int]:
-    """Filtered poses and covariances at every sample, the predictions before the fixes
-    applied there, and the number of fixes applied.
-
-    Each row's ticks are the increments of the cycle ending at its time, as
-    ``odokit dead-reckon`` reads them: the counters start at zero one cycle before the
-    first row (the second row's cycle length; 1 s for a one-row log; the length only
-    affects the twist). A fix between two rows is applied at its own time (the row's arc
-    split there, :class:`odokit.core.ekf.PoseEKF`); a fix before the first cycle at the
-    start pose."""
-    import numpy as np
-
-    from odokit.cli._options import CliError
-    from odokit.core.ekf import same_time
-
-    for name, ticks in (("ticks_left", left), ("ticks_right", right)):
-        frac = np.flatnonzero(ticks != np.round(ticks))
-        if frac.size:
-            raise CliError(
-                f"odokit filter: expected whole tick counts in `{name}`, got "
-                f"{ticks[frac[0]]} in data row {int(frac[0]) + 1}"
-            )
-    cl = np.cumsum(left).astype(np.int64)
-    cr = np.cumsum(right).astype(np.int64)
-    poses, covs = np.empty((t.size, 3)), np.empty((t.size, 3, 3))
-    pred_poses, pred_covs = np.empty((t.size, 3)), np.empty((t.size, 3, 3))
-    t_ref = float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 1.0)
-    k = 0
-    while k < len(fixes) and (fixes[k].t <= t_ref or same_time(fixes[k].t, t_ref)):
-        ekf.correct(fixes[k])  # before any reading: at the start pose
-        k += 1
-    ekf.update(t_ref, 0, 0)
-    for i in range(t.size):
-        ti = float(t[i])
-        while k < len(fixes) and fixes[k].t < ti and not same_time(fixes[k].t, ti):
-            ekf.correct(fixes[k])  # held, applied inside this row's cycle by update
-            k += 1
-        ekf.update(ti, int(cl[i]), int(cr[i]))
-        pred_poses[i], pred_covs[i] = ekf.pose, ekf.cov
-        while k < len(fixes) and (fixes[k].t <= ti or same_time(fixes[k].t, ti)):
-            ekf.correct(fixes[k])
-            k += 1
-        poses[i], covs[i] = ekf.pose, ekf.cov
-    return poses, covs, (pred_poses, pred_covs), k

@@ -19,12 +19,25 @@ import math
 
 import numpy as np
 
+from odokit._validation import FloatArray, finite_result, named, overflow_guard
 from odokit.core._moments import MOMENT_NAMES, SERIES, arc_moments, n_terms
 from odokit.core._special import SINC_COEFFICIENTS
 
-__all__ = ["arc_moments_float", "arc_step_float", "wheel_step"]
+__all__ = [
+    "arc_moments_float",
+    "arc_step_float",
+    "clearly_pd",
+    "correct_float",
+    "correct_pose",
+    "correct_reference",
+    "matrix",
+    "six_of",
+    "valid_fix_floats",
+    "wheel_step",
+]
 
 Six = tuple[float, float, float, float, float, float]
+Pose = tuple[float, float, float]
 
 # (14, nt) coefficient tables in powers of a^2, one per series length (a small matrix
 # product is the cheapest way to evaluate 14 short polynomials from Python)
@@ -120,3 +133,176 @@ def wheel_step(
 
 _ORDER = ("cc", "ss", "cs", "c", "s", "X", "Y", "cX", "cY", "sX", "sY", "XX", "YY", "XY")
 assert MOMENT_NAMES == _ORDER, "wheel_step indexes the moments in this order"
+
+
+# ----------------------------------------------------------------- EKF correction
+# A covariance counts as clearly positive definite when its determinant exceeds this
+# share of trace^3 (trace^2 for 2 x 2): its smallest eigenvalue is then at least about
+# 4e-13 of the trace, far above the rounding of the determinant and of ``eigh``, so the
+# float test and the eigenvalue test of the reference cannot disagree.
+_PD_MARGIN = 1e-13
+
+
+def clearly_pd(m: list[list[float]]) -> bool:
+    """Whether a symmetric 2 x 2 or 3 x 3 matrix is positive definite by a wide margin."""
+    if len(m) == 2:
+        (a, b), (_, d) = m
+        tr = a + d
+        return a > 0.0 and a * d - b * b > _PD_MARGIN * tr * tr
+    (a, b, c), (_, d, e), (_, _, f) = m
+    tr = a + d + f
+    det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c)
+    return a > 0.0 and a * d - b * b > 0.0 and det > _PD_MARGIN * tr * tr * tr
+
+
+Nine = tuple[float, float, float, float, float, float, float, float, float]
+
+
+def _inverse(s: Nine, m: int) -> Nine:
+    """The inverse of a 3 x 3 matrix (row-major), or of its leading 2 x 2 block padded
+    with zeros (``m == 2``)."""
+    a, b, c, d, e, f, g, h, i = s
+    if m == 2:
+        det = a * e - b * d
+        return (e / det, -b / det, 0.0, -d / det, a / det, 0.0, 0.0, 0.0, 0.0)
+    c0, c1, c2 = e * i - f * h, c * h - b * i, b * f - c * e
+    det = a * c0 + d * c1 + g * c2
+    return (
+        c0 / det, c1 / det, c2 / det,
+        (f * g - d * i) / det, (a * i - c * g) / det, (c * d - a * f) / det,
+        (d * h - e * g) / det, (b * g - a * h) / det, (a * e - b * d) / det,
+    )  # fmt: skip
+
+
+def _mm(u: Nine, v: Nine) -> Nine:
+    """``u @ v``, 3 x 3 row-major."""
+    a, b, c, d, e, f, g, h, i = u
+    p, q, r, s, t, w, x, y, z = v
+    return (
+        a * p + b * s + c * x, a * q + b * t + c * y, a * r + b * w + c * z,
+        d * p + e * s + f * x, d * q + e * t + f * y, d * r + e * w + f * z,
+        g * p + h * s + i * x, g * q + h * t + i * y, g * r + h * w + i * z,
+    )  # fmt: skip
+
+
+def _mmt(u: Nine, v: Nine) -> Six:
+    """The six upper components of ``u @ v.T`` (:mod:`odokit.core._sym`'s order)."""
+    a, b, c, d, e, f, g, h, i = u
+    p, q, r, s, t, w, x, y, z = v
+    return (
+        a * p + b * q + c * r, a * s + b * t + c * w, a * x + b * y + c * z,
+        d * s + e * t + f * w, d * x + e * y + f * z, g * x + h * y + i * z,
+    )  # fmt: skip
+
+
+def correct_float(
+    pose: Pose, p: Six, z: list[float], r: list[list[float]]
+) -> tuple[Pose, Six] | None:
+    """One EKF correction with ``H = I`` (pose fix, ``len(z) == 3``) or ``[I 0]``
+    (position fix, done as a pose fix whose third row and column of ``S^-1`` and ``R``
+    are zeros: the same products, plus exact zeros), Joseph form, heading innovation
+    wrapped (as ``odokit.core.ekf``).
+
+    None when the result is not finite or not clearly positive definite
+    (:func:`clearly_pd`): the caller then takes the reference path (its checks, its
+    rounding clip)."""
+    m = len(z)
+    xx, xy, xt, yy, yt, tt = p
+    pm = (xx, xy, xt, xy, yy, yt, xt, yt, tt)
+    if m == 3:
+        (r0, r1, r2), (r3, r4, r5), (r6, r7, r8) = r
+        y2 = math.remainder(z[2] - pose[2], 2 * math.pi)
+    else:
+        (r0, r1), (r3, r4) = r
+        r2 = r5 = r6 = r7 = r8 = y2 = 0.0
+    rm = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    si = _inverse(tuple(a + b for a, b in zip(pm, rm, strict=True)), m)  # type: ignore[arg-type]
+    k = _mm(pm, si)
+    y0, y1 = z[0] - pose[0], z[1] - pose[1]
+    x = (
+        pose[0] + (k[0] * y0 + k[1] * y1 + k[2] * y2),
+        pose[1] + (k[3] * y0 + k[4] * y1 + k[5] * y2),
+        pose[2] + (k[6] * y0 + k[7] * y1 + k[8] * y2),
+    )
+    am = (1.0 - k[0], -k[1], -k[2], -k[3], 1.0 - k[4], -k[5], -k[6], -k[7], 1.0 - k[8])
+    jo = _mmt(_mm(am, pm), am)
+    kr = _mmt(_mm(k, rm), k)
+    six = (jo[0] + kr[0], jo[1] + kr[1], jo[2] + kr[2], jo[3] + kr[3], jo[4] + kr[4], jo[5] + kr[5])
+    s = [[six[0], six[1], six[2]], [six[1], six[3], six[4]], [six[2], six[4], six[5]]]
+    if not (all(map(math.isfinite, x)) and all(map(math.isfinite, six)) and clearly_pd(s)):
+        return None
+    return x, six
+
+
+def correct_reference(
+    x: FloatArray, p: FloatArray, z: FloatArray, cov: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The EKF correction in numpy 3 x 3 matrices (the reference of :func:`correct_float`)."""
+    m = z.size
+    h = np.eye(3)[:m]
+    y = z - x[:m]
+    if m == 3:
+        y[2] = math.remainder(y[2], 2 * math.pi)
+    s = h @ p @ h.T + cov
+    k = p @ h.T @ np.linalg.inv(s)
+    a = np.eye(3) - k @ h
+    p_new = a @ p @ a.T + k @ cov @ k.T  # Joseph form
+    return x + k @ y, _clip_rounding(0.5 * (p_new + p_new.T))
+
+
+def _clip_rounding(p: FloatArray) -> FloatArray:
+    """The Joseph form is PSD in exact arithmetic; rounding leaves eigenvalues of a few ulp
+    of the *prior's* norm below zero, which can be far more than ulps of the (much smaller)
+    corrected covariance, e.g. a rank-one prior corrected by a precise fix. Those are set to
+    zero (the nearest PSD matrix), so the filter never refuses a covariance it made."""
+    lam, vec = np.linalg.eigh(p)
+    if lam[0] >= 0.0:
+        return p
+    out: FloatArray = (vec * np.clip(lam, 0.0, None)) @ vec.T
+    return 0.5 * (out + out.T)
+
+
+def correct_pose(pose: Pose, p: Six, z: FloatArray, cov: FloatArray) -> tuple[Pose, Six]:
+    """:func:`correct_float` where it applies, else :func:`correct_reference`, with the
+    reference's checks: a result that is not finite raises ``OdokitInputError``."""
+    out = correct_float(pose, p, z.tolist(), cov.tolist())
+    if out is not None:
+        return out
+    with overflow_guard():
+        x, c = correct_reference(np.array(pose), matrix(p), z, cov)
+    names = named("fix z", "fix cov")
+    xf = finite_result(x, "pose", names).tolist()
+    return (xf[0], xf[1], xf[2]), six_of(finite_result(c, "covariance", names))
+
+
+def matrix(c: Six) -> FloatArray:
+    """The 3 x 3 matrix of six components."""
+    xx, xy, xt, yy, yt, tt = c
+    return np.array([[xx, xy, xt], [xy, yy, yt], [xt, yt, tt]])
+
+
+def six_of(m: FloatArray) -> Six:
+    """The six upper components of a symmetric 3 x 3 matrix, as floats."""
+    c = m.tolist()
+    return (c[0][0], c[0][1], c[0][2], c[1][1], c[1][2], c[2][2])
+
+
+def valid_fix_floats(z: object, c: object) -> list[list[float]] | None:
+    """The symmetrized covariance of a fix that clearly passes ``Fix``'s checks (float64
+    arrays, shapes (m,) and (m, m), finite, symmetric to 1e-12, :func:`clearly_pd`), or
+    None: the caller then runs the checks themselves."""
+    if not (type(z) is np.ndarray and type(c) is np.ndarray and z.dtype == c.dtype == float):
+        return None
+    m = z.size
+    if z.shape not in ((2,), (3,)) or c.shape != (m, m):
+        return None
+    zl, cl = z.tolist(), c.tolist()
+    if not (all(map(math.isfinite, zl)) and all(math.isfinite(v) for r in cl for v in r)):
+        return None
+    pairs = ((0, 1),) if m == 2 else ((0, 1), (0, 2), (1, 2))
+    for i, j in pairs:  # np.allclose(c, c.T, rtol=1e-12, atol=0), both ways
+        a, b = cl[i][j], cl[j][i]
+        if abs(a - b) > 1e-12 * min(abs(a), abs(b)):
+            return None
+        cl[i][j] = cl[j][i] = 0.5 * (a + b)
+    return cl if clearly_pd(cl) else None

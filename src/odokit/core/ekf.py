@@ -41,15 +41,26 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
+from odokit.core import _sym
+from odokit.core._scalar import (
+    Pose,
+    Six,
+    correct_pose,
+    correct_reference,
+    matrix,
+    six_of,
+    valid_fix_floats,
+)
+from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES, motion_covariance_body
 from odokit.core.dead_reckoning import dead_reckon
-from odokit.core.engine import accumulate_covariance
+from odokit.core.engine import accumulate_covariance, history_in_chunks
 from odokit.core.error_model import WheelNoise
 from odokit.core.kinematics import integrate
 from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
-__all__ = ["FilterRun", "Fix", "PoseEKF", "run_with_fixes"]
+__all__ = ["FilterRun", "Fix", "LogFilter", "PoseEKF", "run_with_fixes"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +80,13 @@ class Fix:
         ):
             raise OdokitInputError(f"Expected the fix time `t` to be a finite number, got {t!r}")
         object.__setattr__(self, "t", float(t))
+        sym = valid_fix_floats(self.z, self.cov)  # most fixes: the checks below, on floats
+        if sym is None:
+            self._checks()
+        else:
+            object.__setattr__(self, "cov", np.array(sym))
+
+    def _checks(self) -> None:
         z = as_finite(self.z, "fix z")
         c = as_finite(self.cov, "fix cov")
         if z.shape not in ((2,), (3,)) or c.shape != (z.size, z.size):
@@ -84,29 +102,23 @@ class Fix:
         object.__setattr__(self, "cov", 0.5 * (c + c.T))
 
 
-def _correct(x: FloatArray, p: FloatArray, fix: Fix) -> tuple[FloatArray, FloatArray]:
-    m = fix.z.size
-    h = np.eye(3)[:m]
-    y = fix.z - x[:m]
-    if m == 3:
-        y[2] = math.remainder(y[2], 2 * math.pi)
-    s = h @ p @ h.T + fix.cov
-    k = p @ h.T @ np.linalg.inv(s)
-    a = np.eye(3) - k @ h
-    p_new = a @ p @ a.T + k @ fix.cov @ k.T  # Joseph form
-    return x + k @ y, _clip_rounding(0.5 * (p_new + p_new.T))
+_ZEROS = np.broadcast_to(0.0, (3, 3))  # read-only: no quantization in the filter
 
 
-def _clip_rounding(p: FloatArray) -> FloatArray:
-    """The Joseph form is PSD in exact arithmetic; rounding leaves eigenvalues of a few ulp
-    of the *prior's* norm below zero, which can be far more than ulps of the (much smaller)
-    corrected covariance, e.g. a rank-one prior corrected by a precise fix. Those are set to
-    zero (the nearest PSD matrix), so the filter never refuses a covariance it made."""
-    lam, vec = np.linalg.eigh(p)
-    if lam[0] >= 0.0:
-        return p
-    out: FloatArray = (vec * np.clip(lam, 0.0, None)) @ vec.T
-    return 0.5 * (out + out.T)
+class _Odometry(OdometryEstimator):
+    """The estimator inside :class:`PoseEKF`, with its state read and set as floats (what
+    :meth:`OdometryEstimator.reset` does, without the checks and arrays of a reset from
+    outside: the filter's own covariances are symmetric and PSD by construction)."""
+
+    def state(self) -> tuple[Pose, Six]:
+        return self._pose, self._acc
+
+    def set_state(self, pose: Pose, cov: Six) -> None:
+        self._pose, self._acc = pose, cov
+        self._cur = _ZEROS
+        self._w_prev = None
+        self._twist = (0.0, 0.0)
+        self._twist_cov = (0.0, 0.0, 0.0)
 
 
 class PoseEKF:
@@ -129,9 +141,7 @@ class PoseEKF:
         cov0: ArrayLike | None = None,
         counter_bits: int | None = None,
     ) -> None:
-        self.odo = OdometryEstimator(
-            robot, noise, counter_bits=counter_bits, pose0=pose0, cov0=cov0
-        )
+        self.odo = _Odometry(robot, noise, counter_bits=counter_bits, pose0=pose0, cov0=cov0)
         self._t: float | None = None
         self._pending: list[Fix] = []
 
@@ -151,7 +161,11 @@ class PoseEKF:
     def update(self, t: float, left_count: int, right_count: int) -> None:
         """One encoder reading (:meth:`OdometryEstimator.update`); the fixes held for times
         up to ``t`` are applied on the way, each at its own time (module docstring)."""
-        x0, p0, t0 = self.odo.pose, self.odo.cov, self._t
+        if not self._pending:  # the common case: the estimator's update, nothing else
+            self.odo.update(t, left_count, right_count)
+            self._t = float(t)
+            return
+        (x0, p0), t0 = self.odo.state(), self._t
         self.odo.update(t, left_count, right_count)  # checks; raises with nothing changed
         self._t = float(t)
         due = [f for f in self._pending if f.t <= self._t or same_time(f.t, self._t)]
@@ -164,14 +178,14 @@ class PoseEKF:
         for f in due[len(inside) :]:
             self._apply(f)
 
-    def _split(self, x0: FloatArray, p0: FloatArray, t0: float, fixes: list[Fix]) -> None:
+    def _split(self, x0: Pose, p0: Six, t0: float, fixes: list[Fix]) -> None:
         """Redo the last reading's arc in pieces ending at each fix time (proportional)."""
         dt = self._t - t0  # type: ignore[operator]
         b = self.odo.robot.wheel_base
         v, w = self.odo.twist  # over the whole reading: its wheel distances back
         ds, dth = v * dt, w * dt
         dl, dr = ds - 0.5 * b * dth, ds + 0.5 * b * dth
-        self.odo.reset(x0, p0)  # the counters' reference stays at the new reading
+        self.odo.set_state(x0, p0)  # the counters' reference stays at the new reading
         done = 0.0
         for f in fixes:
             frac = min(max((f.t - t0) / dt, done), 1.0)
@@ -202,10 +216,7 @@ class PoseEKF:
             self._pending.insert(k, fix)
 
     def _apply(self, fix: Fix) -> None:
-        with overflow_guard():
-            x, p = _correct(self.odo.pose, self.odo.cov, fix)
-        names = named("fix z", "fix cov")
-        self.odo.reset(finite_result(x, "pose", names), finite_result(p, "covariance", names))
+        self.odo.set_state(*correct_pose(*self.odo.state(), fix.z, fix.cov))
 
 
 def same_time(a: float, b: float) -> bool:
@@ -286,6 +297,124 @@ def run_with_fixes(
             covs[start + 1 : stop + 1] = sc[1:]
             x, p = sp[-1].copy(), np.array(sc[-1])
         for fix in at.get(stop, []):
-            x, p = _correct(x, p, fix)
+            x, p = correct_reference(x, p, fix.z, fix.cov)
         start = stop
     return FilterRun(poses, covs)
+
+
+class LogFilter:
+    """The EKF over a log read in chunks (what ``odokit filter`` runs), vectorized between
+    fixes: each stretch between two fixes is dead-reckoned in one call of the chunked
+    engine (:func:`odokit.core.engine.history_in_chunks`), the fix applied, and so on.
+    The same results as :class:`PoseEKF` fed row by row (to rounding, tested): a fix
+    between two rows is applied at its time (that row's arc split there in proportion to
+    the time), one within ``1e-12`` of a row's time after that row.
+
+    ``t_ref``: the time of the start pose (the first row's cycle starts there; the fixes
+    at or before it are applied to it). :meth:`run` takes each chunk
+    ``(t, d_left, d_right)`` in turn and returns ``(poses, covs, predicted_poses,
+    predicted_covs)`` at its rows, after and before the fixes at each row's time;
+    :attr:`applied` counts the fixes applied so far.
+    """
+
+    def __init__(
+        self,
+        robot: DiffDrive,
+        noise: WheelNoise,
+        fixes: Sequence[Fix],
+        t_ref: float,
+        *,
+        pose0: ArrayLike = (0.0, 0.0, 0.0),
+        cov0: ArrayLike | None = None,
+    ) -> None:
+        self._b, self._k = robot.wheel_base, (noise.k_left, noise.k_right)
+        self._fixes = sorted(fixes, key=lambda f: f.t)  # stable: equal times in order
+        x = as_pose(pose0).tolist()
+        self._x: Pose = (x[0], x[1], x[2])
+        c = as_cov(cov0)
+        self._p: Six = (c[0, 0], c[0, 1], c[0, 2], c[1, 1], c[1, 2], c[2, 2])
+        self._t = float(t_ref)
+        self.applied = 0
+        self._row, self._done, self._last = 0, 0.0, -1  # cursor; last row recorded
+        while self._due(self._t):
+            self._fix()
+
+    def _due(self, t: float) -> bool:
+        f = self._fixes[self.applied] if self.applied < len(self._fixes) else None
+        return f is not None and (f.t <= t or same_time(f.t, t))
+
+    def _fix(self) -> None:
+        f = self._fixes[self.applied]
+        self._x, self._p = correct_pose(self._x, self._p, f.z, f.cov)
+        self.applied += 1
+
+    def run(
+        self, t: FloatArray, dl: FloatArray, dr: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        n = t.shape[0]
+        out = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)))
+        self._row, self._done, self._last = 0, 0.0, -1
+        while self._due(float(t[-1])):
+            ft = self._fixes[self.applied].t
+            i = int(np.searchsorted(t, ft))  # the first row at or after the fix
+            if i > 0 and same_time(ft, float(t[i - 1])):
+                i -= 1  # just after a row's time: at it
+            if i < n and same_time(ft, float(t[i])):
+                self._advance(dl, dr, i, 1.0, out)
+                self._record(i, out)
+                self._fix()
+                out[0][i], out[1][i] = self._x, matrix(self._p)
+                continue
+            t0 = float(t[i - 1]) if i else self._t
+            done = self._done if self._row == i else 0.0
+            self._advance(dl, dr, i, min(max((ft - t0) / (float(t[i]) - t0), done), 1.0), out)
+            self._fix()
+        self._advance(dl, dr, n - 1, 1.0, out)
+        self._record(n - 1, out)
+        self._t = float(t[-1])
+        return out
+
+    def _record(self, i: int, out: tuple[FloatArray, ...]) -> None:
+        """Row ``i``'s state (before the fixes at its time), once."""
+        if self._last < i:
+            out[0][i] = out[2][i] = self._x
+            out[1][i] = out[3][i] = matrix(self._p)
+            self._last = i
+
+    def _advance(
+        self, dl: FloatArray, dr: FloatArray, r1: int, f1: float, out: tuple[FloatArray, ...]
+    ) -> None:
+        """Predict from the cursor (row, fraction done) to row ``r1``, fraction ``f1``; the
+        rows completed on the way recorded."""
+        r0, f0 = self._row, self._done
+        if f0 == 1.0:
+            if r1 == r0:
+                return
+            self._record(r0, out)
+            r0, f0 = r0 + 1, 0.0
+        self._row, self._done = r1, f1
+        if r1 == r0:
+            if f1 <= f0:
+                return
+            left, right = dl[r0 : r0 + 1] * (f1 - f0), dr[r0 : r0 + 1] * (f1 - f0)
+        else:
+            w = np.ones(r1 - r0 + 1)
+            w[0], w[-1] = 1.0 - f0, f1
+            left, right = dl[r0 : r1 + 1] * w, dr[r0 : r1 + 1] * w
+        (kl, kr), b = self._k, self._b
+
+        def body(ds: FloatArray, dth: FloatArray, le: FloatArray, ri: FloatArray) -> _sym.Sym:
+            return motion_covariance_body(ds, dth, le, ri, kl, kr, b)
+
+        with overflow_guard():
+            poses, covs = history_in_chunks(
+                left, right, b, np.array(self._x), matrix(self._p), body
+            )
+        finite_result(poses[-1], "pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")
+        finite_result(covs[-1], "covariance", named(*WHEEL_NAMES, "cov0"), COV_GROWTH)
+        done = r1 - r0  # rows r0 .. r1 - 1 completed: the first `done` samples
+        out[0][r0:r1] = out[2][r0:r1] = poses[1 : done + 1]
+        out[1][r0:r1] = out[3][r0:r1] = covs[1 : done + 1]
+        self._last = max(self._last, r1 - 1)
+        x = poses[-1].tolist()
+        self._x, self._p = (x[0], x[1], x[2]), six_of(covs[-1])
