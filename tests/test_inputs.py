@@ -17,202 +17,22 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from odokit import DiffDrive, WheelNoise, dead_reckon
-from odokit.cli import main
+from input_helpers import (
+    NOISE,
+    ROBOT,
+    cli,
+    read_all,
+    refused,
+    write_log,
+)
+from odokit import dead_reckon
 from odokit.core.counters import CounterError, counter_increments, wrap_increment
 from odokit.core.online import OdometryEstimator
 from odokit.errors import OdokitInputError
 from odokit.io.fixes import FixesFormatError, read_fixes
-from odokit.io.logs import LogColumns, iter_log_chunks
+from odokit.io.logs import LogColumns
 from odokit.io.optiodom import DataFormatError, bundled_set_dirs, read_run_csv, read_set
-from odokit.io.robot_file import NOISE_KEYS, read_robot, write_robot
-
-ROBOT = DiffDrive(0.3, 0.1, 0.102, 1000.0)
-NOISE = WheelNoise(0.002, 0.003)
-GEOMETRY = "wheel_base = 0.3\nleft_diameter = 0.1\nright_diameter = 0.102\nticks_per_rev = 1000\n"
-
-
-def cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    code = main(list(args))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def refused(capsys: pytest.CaptureFixture[str], *args: str) -> str:
-    """Exit status 2 and exactly one line on stderr, ``odokit: error: ...``; that line."""
-    code, out, err = cli(capsys, *args)
-    assert code == 2, (out, err)
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("odokit: error: "), err
-    return lines[0]
-
-
-def write_log(path: Path, rows: list[str], header: str = "t,ticks_left,ticks_right") -> Path:
-    path.write_text(header + "\n" + "".join(r + "\n" for r in rows))
-    return path
-
-
-def read_all(path: Path, columns: LogColumns | None = None, chunk_rows: int = 3) -> np.ndarray:
-    cols = LogColumns() if columns is None else columns
-    return np.concatenate(
-        [np.column_stack(c) for c in iter_log_chunks(path, cols, chunk_rows=chunk_rows)]
-    )
-
-
-# ------------------------------------------------------------ 4. robot files, [noise]
-def test_a_robot_file_without_noise_has_no_error_model(tmp_path: Path) -> None:
-    p = write_robot(tmp_path / "geometry.toml", ROBOT)  # what calibrate trajectory writes
-    rf = read_robot(p)
-    assert rf.robot == ROBOT and rf.noise is None
-    assert read_robot(write_robot(tmp_path / "n.toml", ROBOT, NOISE)).noise == NOISE
-    assert NOISE_KEYS == ("k_left", "k_right")
-
-
-@pytest.mark.parametrize(
-    ("text", "match"),
-    [
-        (
-            GEOMETRY + "wheelbase = 0.3\n",
-            r"unknown key\(s\) 'wheelbase' in the robot file \(known: ",
-        ),
-        (GEOMETRY + "[noise]\nkleft = 0.001\nk_right = 0.001\n", r"'kleft' in the \[noise\]"),
-        (
-            GEOMETRY + "[noise]\nk_left = true\nk_right = 0.001\n",
-            r"`noise.k_left` must be a finite",
-        ),
-        (GEOMETRY + "[noise]\nk_left = '0.1'\nk_right = 0.001\n", r"`noise.k_left` must be a"),
-        (GEOMETRY + "[noise]\nk_left = 0.001\n", r"\[noise\] lacks k_right; fit the noise"),
-        (GEOMETRY + "[noise]\n", r"\[noise\] lacks k_left, k_right"),
-        (GEOMETRY + "[noise]\nk_left = -0.1\nk_right = 0.0\n", r"\[noise\]: Expected `k_left`"),
-        (GEOMETRY + "noise = 3\n", r"`noise` must be a table"),
-        (GEOMETRY.replace("0.3", "true"), r"`wheel_base` must be a finite number, got True"),
-        (GEOMETRY + "[geometry]\nx = 1\n", r"unknown key\(s\) 'geometry'"),
-        (GEOMETRY.replace("1000", "nan"), r"`ticks_per_rev` must be a finite number"),
-    ],
-)
-def test_unknown_or_mistyped_robot_keys_are_errors(tmp_path: Path, text: str, match: str) -> None:
-    p = tmp_path / "robot.toml"
-    p.write_text(text)
-    with pytest.raises(OdokitInputError, match=match) as info:
-        read_robot(p)
-    assert str(p) in str(info.value)
-
-
-def test_unknown_key_names_the_known_keys(tmp_path: Path) -> None:
-    p = tmp_path / "robot.toml"
-    p.write_text(GEOMETRY + "[noise]\nkleft = 0.001\n")
-    with pytest.raises(OdokitInputError, match=r"\(known: k_left, k_right\)"):
-        read_robot(p)
-
-
-def test_robot_file_encoding(tmp_path: Path) -> None:
-    p = tmp_path / "robot.toml"
-    p.write_bytes(b"\xef\xbb\xbf" + GEOMETRY.encode())  # a byte-order mark is fine
-    assert read_robot(p).robot == ROBOT
-    p.write_bytes(GEOMETRY.encode() + b"# caf\xe9\n")  # Latin-1
-    with pytest.raises(OdokitInputError, match="not UTF-8 text"):
-        read_robot(p)
-
-
-@pytest.fixture()
-def geometry_only(tmp_path: Path) -> Path:
-    return write_robot(tmp_path / "geometry.toml", ROBOT)
-
-
-@pytest.fixture()
-def log(tmp_path: Path) -> Path:
-    rows = [f"{0.1 * i:.1f},{10 + i % 3},{11 + i % 2}" for i in range(20)]
-    return write_log(tmp_path / "log.csv", rows)
-
-
-@pytest.fixture()
-def fixes(tmp_path: Path) -> Path:
-    p = tmp_path / "fixes.csv"
-    p.write_text("t,x,y,var_x,var_y\n1.0,0.1,0.0,1e-4,1e-4\n")
-    return p
-
-
-def refusal_commands(tmp: Path, robot: Path, log: Path, fixes: Path) -> dict[str, list[str]]:
-    r = ["--robot", str(robot)]
-    return {
-        "dead-reckon": ["dead-reckon", str(log), *r, "-o", str(tmp / "o.csv")],
-        "filter": ["filter", str(log), *r, "--fixes", str(fixes), "-o", str(tmp / "f.csv")],
-        "predict": ["predict", *r, "--move", "1,1"],
-        "simulate": [
-            "simulate",
-            *r,
-            "--move",
-            "1,1",
-            "--runs",
-            "10",
-            "--partitions",
-            "2",
-            "--seed",
-            "1",
-        ],
-        "plot": ["plot", "path", str(log), *r, "-o", str(tmp / "p.png")],
-        "ros-odometry": ["ros-odometry", str(log), "-o", str(tmp / "o.bag"), *r],
-    }
-
-
-@pytest.mark.parametrize(
-    "command", ["dead-reckon", "filter", "predict", "simulate", "plot", "ros-odometry"]
-)
-def test_covariance_commands_refuse_a_robot_without_noise(
-    command: str,
-    tmp_path: Path,
-    geometry_only: Path,
-    log: Path,
-    fixes: Path,
-    capsys: pytest.CaptureFixture[str],
-) -> None:
-    args = refusal_commands(tmp_path, geometry_only, log, fixes)[command]
-    line = refused(capsys, *args)
-    assert f"{geometry_only}: the robot file has no [noise] table" in line
-    assert f"odokit {command} cannot compute the covariance" in line
-    assert "odokit calibrate noise --optiodom DIR ... --write-robot FILE" in line
-    assert "--no-noise" in line
-    assert not (tmp_path / "o.csv").exists() and not (tmp_path / "f.csv").exists()
-
-
-def test_no_noise_gives_the_covariance_without_wheel_noise(
-    tmp_path: Path, geometry_only: Path, log: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    out = tmp_path / "o.csv"
-    code, _, err = cli(
-        capsys, "dead-reckon", str(log), "--robot", str(geometry_only), "-o", str(out),
-        "--no-noise", "--no-progress",
-    )  # fmt: skip
-    assert code == 0, err
-    got = np.loadtxt(out, delimiter=",", skiprows=1)
-    ticks = read_all(log)
-    ref = dead_reckon(*ROBOT.wheel_distances(ticks[:, 1], ticks[:, 2]), ROBOT.wheel_base)
-    np.testing.assert_allclose(got[:, 1:4], ref.poses[1:], rtol=0, atol=1e-12)
-    assert np.all(got[:, 4:] == 0.0) and got[-1, 1] > 0.01
-
-
-def test_predict_with_a_robot_without_noise(
-    geometry_only: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    r = ["predict", "--robot", str(geometry_only), "--move", "3,1", "--json"]
-    code, out, _ = cli(capsys, *r, "--k-left", "0.003", "--k-right", "0.002")  # flags win
-    assert code == 0
-    assert '"cov": [[' in out
-    code, out, _ = cli(capsys, *r, "--no-noise")
-    assert code == 0 and "[0.0, 0.0, 0.0]" in out
-    assert "contradict" in refused(capsys, *r, "--no-noise", "--k-left", "0.003")
-    # only one flag: the other is not in the file
-    assert "has no [noise] table" in refused(capsys, *r, "--k-left", "0.003")
-
-
-def test_calibrate_reads_a_robot_without_noise(
-    geometry_only: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    d = str(bundled_set_dirs("square")[0])
-    code, _, err = cli(
-        capsys, "calibrate", "umbmark", "--optiodom", d, "--robot", str(geometry_only)
-    )
-    assert code == 0, err
+from odokit.io.robot_file import read_robot, write_robot
 
 
 # ------------------------------------------------------------ 7. bad log data
@@ -548,19 +368,6 @@ def test_filter_reads_logs_as_dead_reckon_does(
     args[1] = str(latin)
     line = refused(capsys, *args, "-o", str(tmp_path / "g.csv"))
     assert f"{latin}: row 1 is not UTF-8 text" in line
-
-
-def test_plot_umbmark_does_not_need_noise(
-    tmp_path: Path, geometry_only: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    pytest.importorskip("matplotlib")
-    d = str(bundled_set_dirs("square")[0])
-    out = tmp_path / "u.png"
-    code, _, err = cli(
-        capsys, "plot", "umbmark", "--optiodom", d, d, "--robot", str(geometry_only), "-o", str(out)
-    )
-    assert code == 0, err
-    assert out.stat().st_size > 1000
 
 
 def test_dead_reckon_help_example_runs(
