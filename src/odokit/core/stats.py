@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.stats import chi2
+from scipy.special import gammaincinv
 
 from odokit._validation import FloatArray
 
@@ -25,8 +25,13 @@ __all__ = [
 
 
 def chi2_quantile(p: float, dof: int) -> float:
-    """The ``p`` quantile of the chi-square distribution with ``dof`` degrees of freedom."""
-    return float(chi2.ppf(p, dof))
+    """The ``p`` quantile of the chi-square distribution with ``dof`` degrees of freedom.
+
+    ``2 P^-1(dof / 2, p)`` with ``P`` the regularized lower incomplete gamma function: the
+    same number as ``scipy.stats.chi2.ppf(p, dof)`` (to the bit for 1-3 dof at 95 %), without
+    importing scipy.stats (0.8 s) into every command that scores a covariance.
+    """
+    return float(2.0 * gammaincinv(0.5 * dof, p))
 
 
 CHI2_1DOF_95 = chi2_quantile(0.95, 1)  # 3.8415
