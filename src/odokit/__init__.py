@@ -33,7 +33,7 @@ if TYPE_CHECKING:  # what the lazy table resolves to, for type checkers
     from odokit.core.classical import classical_predict, classical_step
     from odokit.core.dead_reckoning import DeadReckoning, dead_reckon
     from odokit.core.ekf import Fix, PoseEKF, run_with_fixes
-    from odokit.core.error_model import ErrorModel, WheelNoise
+    from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
     from odokit.core.exact import ExactMoments, exact_moments
     from odokit.core.kinematics import arc_jacobians, arc_step, integrate
     from odokit.core.montecarlo import SimulationResult, simulate
@@ -54,6 +54,7 @@ __all__ = [
     "PoseCov",
     "PoseEKF",
     "SimulationResult",
+    "SlipNoise",
     "Trajectory",
     "WheelNoise",
     "__version__",
@@ -87,6 +88,7 @@ _LAZY = {
     "PoseEKF": "odokit.core.ekf",
     "run_with_fixes": "odokit.core.ekf",
     "ErrorModel": "odokit.core.error_model",
+    "SlipNoise": "odokit.core.error_model",
     "WheelNoise": "odokit.core.error_model",
     "ExactMoments": "odokit.core.exact",
     "exact_moments": "odokit.core.exact",

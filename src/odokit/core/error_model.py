@@ -30,7 +30,9 @@ __all__ = [
     "DensitySource",
     "ErrorModel",
     "ErrorSource",
+    "SlipNoise",
     "WheelNoise",
+    "robot_noise",
     "as_error_model",
     "wheel_model",
 ]
@@ -128,6 +130,70 @@ class WheelNoise(DensitySource):
 
 
 @dataclass(frozen=True)
+class SlipNoise(DensitySource):
+    """Random input errors beyond eq. 4 that real robots show: distance noise per metre and
+    distance and heading noise per radian turned (tyre scrub and slip while turning).
+
+    Over a sample that moves ``ds`` along the arc and turns ``dtheta``, the distance input
+    error has variance ``along**2 |ds| + turn_along**2 |dtheta|`` and the heading input error
+    ``turn_heading**2 |dtheta|``, independent of each other, of the wheel noise and between
+    samples, spread uniformly along the arc (a :class:`DensitySource`). On a spot turn the
+    wheel noise of eq. 4 gives heading variance ``(k_L**2 + k_R**2) |dtheta| / (2 B)`` and no
+    net distance error; ``turn_along`` and ``turn_heading`` free those two from eq. 4's shape.
+
+    Parameters
+    ----------
+    along : float
+        Distance noise per metre travelled, m^(1/2) (variance m^2 per m).
+    turn_along : float
+        Distance noise per radian turned, m rad^(-1/2) (variance m^2 per rad).
+    turn_heading : float
+        Heading noise per radian turned, rad^(1/2) (variance rad^2 per rad).
+
+    Examples
+    --------
+    >>> SlipNoise(turn_heading=0.01).parameters()["turn_heading"]
+    0.01
+    """
+
+    along: float = 0.0
+    turn_along: float = 0.0
+    turn_heading: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("along", "turn_along", "turn_heading"):
+            object.__setattr__(self, name, as_nonnegative_scalar(getattr(self, name), name))
+
+    def input_variances(
+        self, ds: ArrayLike, dtheta: ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """Variances ``(q_ss, q_tt)`` of the distance and heading input errors of arcs."""
+        ads, adt = np.abs(ds), np.abs(dtheta)
+        return (
+            self.along**2 * ads + self.turn_along**2 * adt,
+            self.turn_heading**2 * adt,
+        )
+
+    def densities(self, traj: Trajectory) -> Densities:
+        q_ss, q_tt = self.input_variances(traj.ds, traj.dtheta)
+        return q_ss, np.zeros_like(traj.ds), q_tt
+
+    def scaled(self, f: float) -> SlipNoise:
+        r = math.sqrt(f)
+        return SlipNoise(self.along * r, self.turn_along * r, self.turn_heading * r)
+
+    def parameters(self) -> dict[str, float]:
+        return {
+            "along": self.along,
+            "turn_along": self.turn_along,
+            "turn_heading": self.turn_heading,
+        }
+
+    def __bool__(self) -> bool:
+        return bool(self.along or self.turn_along or self.turn_heading)
+
+
+@dataclass(frozen=True)
 class ErrorModel:
     """A sum of independent error sources; build with ``+``.
 
@@ -159,6 +225,31 @@ class ErrorModel:
 def as_error_model(model: ErrorSource | ErrorModel) -> ErrorModel:
     """``model`` as an :class:`ErrorModel` (a single source becomes a model of one)."""
     return model if isinstance(model, ErrorModel) else ErrorModel((model,))
+
+
+def robot_noise(
+    noise: WheelNoise | SlipNoise | ErrorModel | None,
+) -> tuple[WheelNoise, SlipNoise]:
+    """A robot's noise as ``(WheelNoise, SlipNoise)``, the form every engine reads.
+
+    ``noise`` is a :class:`WheelNoise`, a :class:`SlipNoise`, a sum of at most one of each
+    (``WheelNoise(...) + SlipNoise(...)``, what :func:`odokit.io.robot_file.read_robot`
+    returns) or None (no noise). Other sources need Kelly's engine
+    (:func:`odokit.core.kelly.propagate`) and are refused here.
+    """
+    if noise is None:
+        return WheelNoise(), SlipNoise()
+    sources = as_error_model(noise).sources  # type: ignore[arg-type]
+    wheels = [s for s in sources if isinstance(s, WheelNoise)]
+    slips = [s for s in sources if isinstance(s, SlipNoise)]
+    others = [type(s).__name__ for s in sources if not isinstance(s, WheelNoise | SlipNoise)]
+    if others or len(wheels) > 1 or len(slips) > 1:
+        raise OdokitInputError(
+            "Expected `noise` to be a WheelNoise, a SlipNoise or their sum (at most one "
+            f"of each), got {', '.join(type(s).__name__ for s in sources)}; other sources "
+            "need odokit.core.kelly.propagate"
+        )
+    return (wheels[0] if wheels else WheelNoise()), (slips[0] if slips else SlipNoise())
 
 
 def wheel_model(
