@@ -219,9 +219,27 @@ def read_run_csv(path: str | Path) -> OptiOdomRun:
     return _run(f.path, (np.concatenate(parts), rows), f.path.stem, (4, 5))
 
 
-def bundled_set_dirs(kind: str | None = None) -> list[Path]:
-    """The OptiOdom sets shipped with odokit (``kind``: square, circular or ivanjko)."""
-    root = Path(str(resources.files("odokit").joinpath("data/optiodom")))
+# recording day -> the bundled folder holding its sets
+BUNDLED_DAYS = {"2020-12": "data/optiodom", "2020-06": "data/optiodom_2020_06"}
+
+
+def bundled_set_dirs(kind: str | None = None, day: str = "2020-12") -> list[Path]:
+    """The OptiOdom sets shipped with odokit.
+
+    ``kind``: square, circular or ivanjko (None: all three). ``day``: the recording day,
+    ``"2020-12"`` (the December 2020 sets: 1.7 m squares, the calibration data of the demo)
+    or ``"2020-06"`` (the June 2020 sets of the same robot: 0.75 m squares, circles, lines and
+    turns; held out for validation).
+    """
+    if day not in BUNDLED_DAYS:
+        raise DataFormatError(
+            f"Expected `day` to be one of {', '.join(BUNDLED_DAYS)}, got {day!r}"
+        )
+    if kind is not None and kind not in ("square", "circular", "ivanjko"):
+        raise DataFormatError(
+            f"Expected `kind` to be square, circular or ivanjko, got {kind!r}"
+        )
+    root = Path(str(resources.files("odokit").joinpath(BUNDLED_DAYS[day])))
     kinds = [kind] if kind else ["square", "circular", "ivanjko"]
     out: list[Path] = []
     for k in kinds:
