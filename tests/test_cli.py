@@ -458,6 +458,7 @@ def test_every_command_is_registered_and_writes_with_dash_o() -> None:
         "calibrate",
         "tables",
         "plot",
+        "validate",
         "filter",
         "demo",
         "dead-reckon",

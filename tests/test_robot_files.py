@@ -30,7 +30,7 @@ def test_a_robot_file_without_noise_has_no_error_model(tmp_path: Path) -> None:
     rf = read_robot(p)
     assert rf.robot == ROBOT and rf.noise is None
     assert read_robot(write_robot(tmp_path / "n.toml", ROBOT, NOISE)).noise == NOISE
-    assert NOISE_KEYS == ("k_left", "k_right")
+    assert NOISE_KEYS == ("k_left", "k_right", "along", "turn_along", "turn_heading")
 
 
 @pytest.mark.parametrize(
@@ -66,7 +66,8 @@ def test_unknown_or_mistyped_robot_keys_are_errors(tmp_path: Path, text: str, ma
 def test_unknown_key_names_the_known_keys(tmp_path: Path) -> None:
     p = tmp_path / "robot.toml"
     p.write_text(GEOMETRY + "[noise]\nkleft = 0.001\n")
-    with pytest.raises(OdokitInputError, match=r"\(known: k_left, k_right\)"):
+    known = r"\(known: k_left, k_right, along, turn_along, turn_heading\)"
+    with pytest.raises(OdokitInputError, match=known):
         read_robot(p)
 
 

@@ -40,6 +40,7 @@ COMMAND_HELP = {
     "calibrate": "calibrate systematic (umbmark, trajectory) or random (noise) odometry errors",
     "tables": "recompute Chong & Kleeman's Tables 1-7 (theory) beside the printed values",
     "plot": "figures: ellipses along a path, covariance over time, UMBmark, Monte Carlo",
+    "validate": "score a robot file's covariance on runs with ground truth (per kind of run)",
     "filter": "an EKF over an encoder log with absolute fixes; consistency figures",
     "demo": "the whole story on the bundled real robot: writes a report",
     "dead-reckon": "a whole encoder log to a trajectory with covariance (CSV, NPZ or TUM)",

@@ -4,7 +4,12 @@
 A robot file without a ``[noise]`` table (what ``calibrate umbmark`` and ``calibrate
 trajectory --write-robot`` write) holds no error model: a command that computes a
 covariance from it refuses it, saying how to get one, unless ``--no-noise`` says that a
-covariance without wheel noise is what is wanted. Errors here are
+covariance without wheel noise is what is wanted. A robot's error model is its wheel noise
+plus, optionally, a :class:`~odokit.core.error_model.SlipNoise` (the ``[noise]`` keys
+``along``, ``turn_along``, ``turn_heading``): :func:`robot_and_noise` returns both, and
+:func:`fill_noise` puts the file's SlipNoise in ``args.slip`` beside the ``--k-left``,
+``--k-right`` flags, for the commands to pass on (:func:`flag_noise`) or refuse
+(:func:`refuse_slip`) where the model they compute cannot carry it. Errors here are
 :class:`~odokit.errors.OdokitInputError` (one line, exit status 2); this module imports
 nothing of :mod:`odokit.cli._options`, which builds its parent parsers with it.
 """
@@ -18,11 +23,19 @@ from typing import TYPE_CHECKING, Any, TextIO
 from odokit.errors import OdokitInputError
 
 if TYPE_CHECKING:
-    from odokit.core.error_model import WheelNoise
+    from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
     from odokit.core.robot import DiffDrive
     from odokit.io.robot_file import RobotFile
 
-__all__ = ["Progress", "add_counter_bits", "add_no_noise", "fill_noise", "robot_and_noise"]
+__all__ = [
+    "Progress",
+    "add_counter_bits",
+    "add_no_noise",
+    "fill_noise",
+    "flag_noise",
+    "refuse_slip",
+    "robot_and_noise",
+]
 
 NOISE_FLAGS = ("k_left", "k_right")
 
@@ -71,9 +84,12 @@ def _refusal(robot: str, command: str, flags: bool) -> OdokitInputError:
     )
 
 
-def robot_and_noise(args: argparse.Namespace, command: str) -> tuple[DiffDrive, WheelNoise]:
-    """The robot and wheel noise of ``--robot FILE``; a file without ``[noise]`` is refused
-    (module docstring) unless ``--no-noise`` (then, and with it, the noise is zero)."""
+def robot_and_noise(
+    args: argparse.Namespace, command: str
+) -> tuple[DiffDrive, WheelNoise | ErrorModel]:
+    """The robot and error model of ``--robot FILE`` (a WheelNoise, or WheelNoise +
+    SlipNoise); a file without ``[noise]`` is refused (module docstring) unless
+    ``--no-noise`` (then, and with it, the noise is zero)."""
     from odokit.core.error_model import WheelNoise
     from odokit.io.robot_file import read_robot
 
@@ -91,26 +107,57 @@ def fill_noise(args: argparse.Namespace, rf: RobotFile | None, needs_noise: bool
     With ``--no-noise`` both are 0 (and giving one of them is an error). A robot file
     without ``[noise]`` is refused when a flag is missing, unless ``needs_noise`` is False
     (the command will not use them). Commands without the noise flags are left alone.
+    ``args.slip`` becomes the robot file's SlipNoise (zero without a file, without one in
+    the file, or with ``--no-noise``), whether or not the flags are given: the flags set
+    the wheel noise only.
     """
     if not all(hasattr(args, k) for k in NOISE_FLAGS):
         return
+    from odokit.core.error_model import SlipNoise, robot_noise
+
     given = [k for k in NOISE_FLAGS if getattr(args, k) is not None]
+    args.slip = SlipNoise()
     if getattr(args, "no_noise", False):
         if given:
             flags = " and ".join("--" + k.replace("_", "-") for k in given)
             raise OdokitInputError(f"--no-noise and {flags} contradict each other: give one")
         args.k_left = args.k_right = 0.0
         return
+    wheels = None
+    if rf is not None and rf.noise is not None:
+        wheels, args.slip = robot_noise(rf.noise)
     if rf is not None and len(given) < len(NOISE_FLAGS):
-        if rf.noise is not None:
+        if wheels is not None:
             for k in NOISE_FLAGS:
                 if getattr(args, k) is None:
-                    setattr(args, k, getattr(rf.noise, k))
+                    setattr(args, k, getattr(wheels, k))
         elif needs_noise:
             raise _refusal(args.robot, getattr(args, "command", None) or "this command", True)
     for k in NOISE_FLAGS:
         if getattr(args, k) is None:
             setattr(args, k, 0.0)
+
+
+def flag_noise(args: argparse.Namespace) -> WheelNoise | ErrorModel:
+    """The error model of the filled noise flags (:func:`fill_noise`): ``WheelNoise(--k-left,
+    --k-right)`` plus the robot file's SlipNoise when it is nonzero."""
+    from odokit.core.error_model import WheelNoise
+
+    wheels = WheelNoise(args.k_left, args.k_right)
+    slip: SlipNoise | None = getattr(args, "slip", None)
+    return wheels + slip if slip else wheels
+
+
+def refuse_slip(args: argparse.Namespace, what: str, instead: str) -> None:
+    """Refuse (one line, exit 2) a robot file's nonzero SlipNoise where ``what`` (the model
+    a command computes) cannot carry it, rather than drop it silently; ``instead``: what
+    carries it."""
+    if getattr(args, "slip", None):
+        raise OdokitInputError(
+            f"{args.robot}: the robot's [noise] has SlipNoise terms (along, turn_along, "
+            f"turn_heading) that {what} cannot carry; {instead} carries them (or use a "
+            "robot file without them)"
+        )
 
 
 class Progress:

@@ -76,9 +76,8 @@ def run(args: argparse.Namespace) -> int:
     with bar, writer:  # the output appears only if every chunk was written
         for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
             dl, dr = (left, right) if args.distances else robot.wheel_distances(left, right)
-            r = dead_reckon(
-                dl, dr, robot.wheel_base, noise.k_left, noise.k_right, pose0=pose, cov0=cov
-            )
+            # the robot's whole error model: WheelNoise, plus SlipNoise when it has one
+            r = dead_reckon(dl, dr, robot.wheel_base, pose0=pose, cov0=cov, noise=noise)
             writer.write(t, r.poses[1:], r.covs[1:])
             pose, cov = r.pose, r.cov
             n += t.shape[0]

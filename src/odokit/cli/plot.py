@@ -110,7 +110,9 @@ def _plot_log(ax: Any, args: argparse.Namespace) -> None:
     dl, dr = rf.robot.wheel_distances(
         np.concatenate([c[1] for c in chunks]), np.concatenate([c[2] for c in chunks])
     )
-    r = dead_reckon(dl, dr, rf.robot.wheel_base, args.k_left, args.k_right)
+    r = dead_reckon(
+        dl, dr, rf.robot.wheel_base, args.k_left, args.k_right, noise=getattr(args, "slip", None)
+    )
     if args.kind == "path":
         P.plot_path_ellipses(ax, r.poses, r.covs, every=max(1, t.size // 12))
     else:

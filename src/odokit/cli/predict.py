@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from odokit.cli._inputs import refuse_slip
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -47,7 +48,9 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="first-order: Chong & Kleeman's wheel-noise model (default); classical: "
         "rotation then translation with uncorrelated errors; kelly: Kelly's general "
         "solution with the sources below; exact: the wheel-noise model's exact mean and "
-        "covariance (no linearization)",
+        "covariance (no linearization). A --robot file's SlipNoise terms (along, "
+        "turn_along, turn_heading) are carried by first-order and kelly and refused by "
+        "classical and exact",
     )
     return p
 
@@ -73,14 +76,19 @@ def run(args: argparse.Namespace) -> int:
         return 0
     moves = np.array(args.move)
     wheel_args = (moves[:, 0], moves[:, 1], args.wheel_base, args.k_left, args.k_right)
+    if args.model == "first-order":  # the wheel noise of the flags, the file's SlipNoise
+        slip = getattr(args, "slip", None)
+        r = dead_reckon(*wheel_args, pose0=args.pose0, cov0=cov0_matrix(args), noise=slip)
+        print_prediction(args, r.pose, r.cov)
+        return 0
+    refuse_slip(args, f"--model {args.model}", "--model first-order or kelly")
     if args.model == "exact":
         from odokit.core.exact import exact_moments
 
         ex = exact_moments(*wheel_args, pose0=args.pose0, cov0=cov0_matrix(args))
         print_prediction(args, ex.pose, ex.cov)
         return 0
-    fn = dead_reckon if args.model == "first-order" else classical_predict
-    r = fn(*wheel_args, pose0=args.pose0, cov0=cov0_matrix(args))
+    r = classical_predict(*wheel_args, pose0=args.pose0, cov0=cov0_matrix(args))
     print_prediction(args, r.pose, r.cov)
     return 0
 
@@ -90,6 +98,7 @@ def _kelly_predict(args: argparse.Namespace) -> DeadReckoning:
 
     traj = kelly_trajectory(args)
     if (args.heading or "integrated") == "direct":
+        refuse_slip(args, "--heading direct", "--heading integrated")
         if args.gyro_density:
             raise CliError("--gyro-density applies to --heading integrated, not direct")
         return propagate_direct(
@@ -102,4 +111,6 @@ def _kelly_predict(args: argparse.Namespace) -> DeadReckoning:
         )
     if args.compass_density:
         raise CliError("--compass-density applies to --heading direct")
-    return propagate(traj, kelly_model(args), cov0_matrix(args))
+    model = kelly_model(args)
+    slip = getattr(args, "slip", None)
+    return propagate(traj, model + slip if slip else model, cov0_matrix(args))

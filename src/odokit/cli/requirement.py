@@ -27,6 +27,9 @@ UNITS = {
     "correlation": "(dimensionless)",
     "res_left": "m",
     "res_right": "m",
+    "along": "m^1/2",
+    "turn_along": "m/rad^1/2",
+    "turn_heading": "rad^1/2",
 }
 
 
@@ -35,8 +38,9 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         subparsers,
         NAME,
         help="how good must the sensors be for a required final accuracy",
-        description="Scale the noise budget (the predict flags) so the final error meets one "
-        "bound exactly: prints the variance scale and the resulting parameters.",
+        description="Scale the noise budget (the predict flags, and a --robot file's "
+        "SlipNoise terms) so the final error meets one bound exactly: prints the variance "
+        "scale and the resulting parameters.",
         epilog="example:\n  odokit requirement --wheel-base 0.4 --k-left 0.003 --k-right 0.002 "
         "--move 3,1 --max-ellipse-95 0.005 --json",
         parents=[
@@ -71,9 +75,11 @@ def run(args: argparse.Namespace) -> int:
     from odokit.core.sizing import ellipse_95_semi_major, required_scale
 
     require_wheel_base(args, NAME)
+    model = kelly_model(args)
+    slip = getattr(args, "slip", None)  # the robot file's SlipNoise, scaled with the rest
     r = required_scale(
         kelly_trajectory(args),
-        kelly_model(args),
+        model + slip if slip else model,
         cov0=cov0_matrix(args),
         max_std_x=args.max_std_x,
         max_std_y=args.max_std_y,

@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from odokit.core.dead_reckoning import dead_reckon
+    from odokit.core.error_model import robot_noise
     from odokit.core.online import twist
     from odokit.io.rosbag import read_joint_states, write_odometry
 
@@ -105,11 +106,13 @@ def run(args: argparse.Namespace) -> int:
         dl = np.diff(log.left) * robot.left_diameter / 2
         dr = np.diff(log.right) * robot.right_diameter / 2
         bar.update(1, "dead reckoning")
-        r = dead_reckon(dl, dr, robot.wheel_base, noise.k_left, noise.k_right)
+        r = dead_reckon(dl, dr, robot.wheel_base, noise=noise)  # WheelNoise + SlipNoise
         dt = np.diff(log.stamp_ns) / 1e9
         twists = np.full((log.t.size, 2), np.nan)
         tc = np.zeros((log.t.size, 2, 2))
-        twists[1:], tc[1:] = twist(dl, dr, dt, robot.wheel_base, *noise.variances(dl, dr))
+        wheels, slip = robot_noise(noise)
+        var = wheels.variances(dl, dr)
+        twists[1:], tc[1:] = twist(dl, dr, dt, robot.wheel_base, *var, slip=slip)
         bar.update(1, f"writing {out}")
         write_odometry(
             out,

@@ -26,7 +26,9 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="Monte Carlo of the wheel-noise model along a sequence of moves",
         description="Monte Carlo of Chong & Kleeman's wheel-noise model: each move split into "
         "partitions, each partition's wheel distances perturbed (variance k^2 |d|) and "
-        "integrated as an exact arc. Identical for a given seed whatever --workers.",
+        "integrated as an exact arc; a --robot file's SlipNoise terms (along, turn_along, "
+        "turn_heading) add distance and heading errors per partition. Identical for a "
+        "given seed whatever --workers.",
         epilog="example (Chong & Kleeman Table 1, column II, at the paper's size):\n"
         "  odokit simulate --wheel-base 0.4 --k-left 0.003 --k-right 0.002 --move 3,1 \\\n"
         "                  --runs 10000 --partitions 10000 --seed 1 --json",
@@ -74,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
             args.k_right,
             pose0=args.pose0,
             cov0=cov0_matrix(args),
+            noise=getattr(args, "slip", None),  # the robot file's SlipNoise, if any
             runs=args.runs,
             partitions=args.partitions,
             seed=args.seed,

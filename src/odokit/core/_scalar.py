@@ -94,20 +94,27 @@ def wheel_step(
     b: float,
     kl: float,
     kr: float,
+    slip: tuple[float, float, float] | None = None,
 ) -> Six:
     """``T(d) P T(d)^T + U`` for one wheel-noise arc (Chong & Kleeman eq. 23, Kelly eq. 9).
 
     ``theta0`` the arc's start heading, ``(dx, dy)`` its displacement; ``U`` is eq. 25 as
     Kelly's eq. 11 in the start frame (:func:`odokit.core.chong_kleeman.input_covariance_body`)
-    rotated by ``theta0``.
+    rotated by ``theta0``. ``slip``: the squared constants ``(along**2, turn_along**2,
+    turn_heading**2)`` of a :class:`~odokit.core.error_model.SlipNoise`, whose input
+    variances over the arc are added to the wheel noise's; None for none.
     """
     ds = 0.5 * (dl + dr)
-    m = arc_moments_float((dr - dl) / b)
+    dth = (dr - dl) / b
+    m = arc_moments_float(dth)
     ql = kl * kl * abs(dl)  # eq. 4
     qr = kr * kr * abs(dr)
     q_ss = 0.25 * (ql + qr)
     q_st = (qr - ql) / (2.0 * b)
     q_tt = (ql + qr) / (b * b)
+    if slip is not None:  # SlipNoise: along^2 |ds| + turn_along^2 |dth|, turn_heading^2 |dth|
+        q_ss += slip[0] * abs(ds) + slip[1] * abs(dth)
+        q_tt += slip[2] * abs(dth)
     qd = q_st * ds
     qdd = q_tt * ds * ds
     # order of MOMENT_NAMES: cc ss cs c s X Y cX cY sX sY XX YY XY (Kelly eq. 11)

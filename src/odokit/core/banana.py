@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
 from odokit._validation import FloatArray, as_cov, as_pose, as_wheel_log
+from odokit.core._noise_args import RobotNoise, wheel_only
 from odokit.core.dead_reckoning import dead_reckon
-from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.exact import exact_moments
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
@@ -133,18 +133,19 @@ def fit_banana(
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
-    noise: WheelNoise | None = None,
+    noise: RobotNoise = None,
     method: str = "exact",
     seed: int = 0,
 ) -> Banana:
     """The exponential-coordinate Gaussian of the end pose (module docstring).
 
-    ``method``: "first-order" or "exact" (matched to the exact moments).
+    ``method``: "first-order" or "exact" (matched to the exact moments). The model is
+    eq. 4's: a nonzero SlipNoise in ``noise`` is refused (``OdokitInputError``).
     """
     if method not in ("first-order", "exact"):
         raise OdokitInputError(f"Expected `method` 'first-order' or 'exact', got {method!r}")
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
+    b, kl, kr = wheel_only(wheel_base, k_left, k_right, noise, "fit_banana")
     p0, c0 = as_pose(pose0, "pose0"), as_cov(cov0, "cov0")
     fo = dead_reckon(dl, dr, b, kl, kr, pose0=p0, cov0=c0, engine="numpy")
     if not fo.cov[2, 2] >= _MIN_HEADING_VAR:

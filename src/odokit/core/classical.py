@@ -29,10 +29,10 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
+from odokit.core._noise_args import RobotNoise, wheel_only
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
 from odokit.core.dead_reckoning import DeadReckoning
 from odokit.core.engine import accumulate_covariance
-from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.robot import DiffDrive
 
 __all__ = ["classical_jacobians", "classical_predict", "classical_step"]
@@ -94,7 +94,7 @@ def classical_predict(
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
-    noise: WheelNoise | None = None,
+    noise: RobotNoise = None,
 ) -> DeadReckoning:
     """The classical model driven by the same wheel moves and wheel noise as eq. 4.
 
@@ -102,7 +102,8 @@ def classical_predict(
     variances the wheel noise gives them, their correlation dropped as the classical model
     assumes: ``var_D = (k_L^2 |L| + k_R^2 |R|) / 4``, ``var_alpha = (k_L^2 |L| + k_R^2 |R|)
     / B^2``. Moves are taken as given (a rotation then a translation), so the mean differs
-    from the exact arc unless the moves are short.
+    from the exact arc unless the moves are short. ``noise`` is a WheelNoise (or a sum
+    whose SlipNoise is zero): a nonzero SlipNoise is refused (``OdokitInputError``).
 
     Returns
     -------
@@ -110,7 +111,7 @@ def classical_predict(
         ``.poses`` (N + 1, 3), ``.covs`` (N + 1, 3, 3).
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
+    b, kl, kr = wheel_only(wheel_base, k_left, k_right, noise, "classical_predict")
     pose = as_pose(pose0, "pose0")
     cov = as_cov(cov0, "cov0")
     with overflow_guard():

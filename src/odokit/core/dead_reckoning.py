@@ -4,7 +4,9 @@ Each sample's wheel increments ``(d_left[i], d_right[i])`` are an exact arc
 (:mod:`odokit.core.kinematics`); its world-frame motion covariance ``U_i`` is Chong &
 Kleeman eq. 25 (:mod:`odokit.core.chong_kleeman`), and the covariance history is
 accumulated by :mod:`odokit.core.engine` (Kelly eq. 9 in discrete form, blocked sums or
-the compiled recursion).
+the compiled recursion). A :class:`~odokit.core.error_model.SlipNoise` adds its distance
+and heading input variances to the wheel noise's over each arc (Kelly eq. 11 with the sum
+of the two densities, :func:`odokit.core._noise_args.body_covariance`).
 """
 
 from __future__ import annotations
@@ -24,9 +26,10 @@ from odokit._validation import (
     overflow_guard,
 )
 from odokit.core import _sym
-from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES, motion_covariance_body
+from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
+from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES, wheel_densities
 from odokit.core.engine import history_in_chunks, use_kernel
-from odokit.core.error_model import WheelNoise, wheel_model
+from odokit.core.error_model import SlipNoise
 from odokit.core.kinematics import check_headings, integrate_unchecked
 from odokit.core.robot import DiffDrive
 
@@ -71,7 +74,7 @@ def dead_reckon(
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
-    noise: WheelNoise | None = None,
+    noise: RobotNoise = None,
     engine: str = "auto",
 ) -> DeadReckoning:
     """Dead-reckon a log of wheel increments, with the covariance after every sample.
@@ -84,6 +87,10 @@ def dead_reckon(
         Distance between the wheels, m (> 0), or the robot.
     k_left, k_right : float
         Wheel-noise constants, m^(1/2) (Chong & Kleeman eq. 4; >= 0).
+    noise : WheelNoise, SlipNoise or their sum, optional
+        The robot's error model instead of ``k_left, k_right`` (a SlipNoise alone may
+        also be given with them): the SlipNoise's input variances over each arc are added
+        to the wheel noise's (:class:`~odokit.core.error_model.SlipNoise`).
     pose0 : array_like, shape (3,)
         Initial pose ``[x, y, theta]``.
     cov0 : array_like, shape (3, 3), optional
@@ -92,7 +99,10 @@ def dead_reckon(
         ``"numpy"``: the vectorized blocked sums (module docstring). ``"numba"``: a
         compiled sample-by-sample recursion (optional extra ``odokit[fast]``), about four
         times faster on long logs. ``"auto"`` takes numba for long logs when it is
-        installed. Both give the same result to rounding (1e-13 relative, tested).
+        installed. Both give the same result to rounding (1e-13 relative, tested). With
+        a nonzero SlipNoise, numba's recursion runs on the arcs' combined input densities
+        (the kernel of :func:`odokit.core.kelly.propagate`) after the poses are
+        integrated by numpy.
 
     Returns
     -------
@@ -112,14 +122,22 @@ def dead_reckon(
     ((2, 3), (2, 3, 3))
     >>> np.round(np.sqrt(np.diag(r.cov)), 6).tolist()  # Table 1 (II): 3.473e-3, 6.494e-3, 0.01392
     [0.003473, 0.006494, 0.013919]
+
+    A turn on the spot by 1 rad with heading slip: eq. 28's ``(k_L^2 + k_R^2) (B / 2) / B^2``
+    plus ``turn_heading^2 * 1 rad``:
+
+    >>> from odokit.core.error_model import SlipNoise, WheelNoise
+    >>> noise = WheelNoise(0.003, 0.002) + SlipNoise(turn_heading=0.03)
+    >>> round(float(dead_reckon([-0.2], [0.2], 0.4, noise=noise).cov[2, 2]), 10)
+    0.00091625
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
+    b, kl, kr, slip = noise_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     with overflow_guard():
         check_headings((dr - dl) / b, p0[2:], named("d_left", "d_right", "wheel_base"))
-        r = _reckon(dl, dr, b, kl, kr, p0, c0, engine)
+        r = _reckon(dl, dr, b, (kl, kr, slip), p0, c0, engine)
     check_headings(np.zeros(0), r.poses[-1:, 2], named("pose0", "d_left", "d_right", "wheel_base"))
     # overflow propagates to the end (running sums of poses and of covariances), so the
     # last sample tells whether any sample overflowed: O(1), not a pass over the history
@@ -132,24 +150,27 @@ def _reckon(
     dl: FloatArray,
     dr: FloatArray,
     b: float,
-    kl: float,
-    kr: float,
+    noise: tuple[float, float, SlipNoise],
     p0: FloatArray,
     c0: FloatArray,
     engine: str,
 ) -> DeadReckoning:
+    kl, kr, slip = noise
     n = dl.shape[0]
-    if use_kernel(engine, n) and (kl or kr or np.any(c0)):
-        from odokit.core._kernels import dead_reckon_compiled
+    if use_kernel(engine, n) and (kl or kr or slip or np.any(c0)):
+        from odokit.core._kernels import covariance_history, dead_reckon_compiled
 
-        return DeadReckoning(
-            *dead_reckon_compiled(dl, dr, b, kl, kr, p0, np.array(_sym.from_matrix(c0)))
-        )
-    if kl == 0.0 and kr == 0.0 and not np.any(c0):
+        p6 = np.array(_sym.from_matrix(c0))
+        if not slip:
+            return DeadReckoning(*dead_reckon_compiled(dl, dr, b, kl, kr, p0, p6))
+        poses = integrate_unchecked(dl, dr, b, p0)
+        ds, dth = 0.5 * (dl + dr), (dr - dl) / b
+        q_ss, q_st, q_tt = wheel_densities(dl, dr, kl, kr, b)  # Chong & Kleeman eq. 4
+        s_ss, s_tt = slip.input_variances(ds, dth)
+        q = (q_ss + s_ss, q_st, q_tt + s_tt)
+        return DeadReckoning(poses, covariance_history(ds, dth, q, poses, p6))
+    if kl == 0.0 and kr == 0.0 and not slip and not np.any(c0):
         return DeadReckoning(integrate_unchecked(dl, dr, b, p0), np.zeros((n + 1, 3, 3)))
-
-    def body(ds: FloatArray, dth: FloatArray, le: FloatArray, ri: FloatArray) -> _sym.Sym:
-        return motion_covariance_body(ds, dth, le, ri, kl, kr, b)
-
     # in cache-sized chunks carrying pose and covariance (odokit.core.engine)
+    body = body_covariance(kl, kr, b, slip)
     return DeadReckoning(*history_in_chunks(dl, dr, b, p0, c0, body))

@@ -41,7 +41,7 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
-from odokit.core import _sym
+from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
 from odokit.core._scalar import (
     Pose,
     Six,
@@ -51,10 +51,9 @@ from odokit.core._scalar import (
     six_of,
     valid_fix_floats,
 )
-from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES, motion_covariance_body
+from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.engine import accumulate_covariance, history_in_chunks
-from odokit.core.error_model import WheelNoise
 from odokit.core.kinematics import integrate
 from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
@@ -123,9 +122,11 @@ class _Odometry(OdometryEstimator):
 
 class PoseEKF:
     """Online EKF: ``update`` with encoder counts (an :class:`OdometryEstimator` inside),
-    ``correct`` with fixes.
+    ``correct`` with fixes; ``noise`` a WheelNoise, a SlipNoise or their sum.
 
-    >>> f = PoseEKF(DiffDrive(0.2, 0.084, 0.084, 2796.8), WheelNoise(1e-3, 1e-3))
+    >>> from odokit.core.error_model import SlipNoise, WheelNoise
+    >>> noise = WheelNoise(1e-3, 1e-3) + SlipNoise(turn_heading=0.01)  # SlipNoise optional
+    >>> f = PoseEKF(DiffDrive(0.2, 0.084, 0.084, 2796.8), noise)
     >>> f.update(0.0, 0, 0); f.update(0.1, 500, 500)
     >>> f.correct(Fix(0.1, np.array([0.05, 0.0]), np.eye(2) * 1e-4))
     >>> f.pose.shape, f.cov.shape
@@ -135,7 +136,7 @@ class PoseEKF:
     def __init__(
         self,
         robot: DiffDrive,
-        noise: WheelNoise,
+        noise: RobotNoise,
         *,
         pose0: ArrayLike = (0, 0, 0),
         cov0: ArrayLike | None = None,
@@ -242,7 +243,7 @@ def _segment(
     robot: DiffDrive,
     x: FloatArray,
     p: FloatArray,
-    noise: WheelNoise | None,
+    noise: RobotNoise,
     constant_q: tuple[float, float] | None,
 ) -> tuple[FloatArray, FloatArray]:
     """Prediction over samples between fixes: the wheel model or a constant diagonal."""
@@ -263,7 +264,7 @@ def run_with_fixes(
     robot: DiffDrive,
     fixes: Sequence[tuple[int, Fix]],
     *,
-    noise: WheelNoise | None = None,
+    noise: RobotNoise = None,
     constant_q: tuple[float, float] | None = None,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
@@ -272,8 +273,9 @@ def run_with_fixes(
 
     ``fixes`` holds ``(k, fix)`` pairs: ``fix`` is applied after sample ``k`` (0 <= k <= N;
     0 is before the first sample). Several fixes at one sample are applied one after the
-    other, in the order given. Process noise: odokit's wheel model (``noise``) or a
-    constant diagonal ``(q_position, q_heading)`` per second (``constant_q``).
+    other, in the order given. Process noise: odokit's wheel model (``noise``: WheelNoise,
+    SlipNoise or their sum, as :func:`odokit.dead_reckon`) or a constant diagonal
+    ``(q_position, q_heading)`` per second (``constant_q``).
     """
     if (noise is None) == (constant_q is None):
         raise OdokitInputError("give exactly one of `noise` and `constant_q`")
@@ -320,14 +322,15 @@ class LogFilter:
     def __init__(
         self,
         robot: DiffDrive,
-        noise: WheelNoise,
+        noise: RobotNoise,
         fixes: Sequence[Fix],
         t_ref: float,
         *,
         pose0: ArrayLike = (0.0, 0.0, 0.0),
         cov0: ArrayLike | None = None,
     ) -> None:
-        self._b, self._k = robot.wheel_base, (noise.k_left, noise.k_right)
+        b, kl, kr, slip = noise_model(robot, 0.0, 0.0, noise)  # WheelNoise + SlipNoise
+        self._b, self._body = b, body_covariance(kl, kr, b, slip)
         self._fixes = sorted(fixes, key=lambda f: f.t)  # stable: equal times in order
         x = as_pose(pose0).tolist()
         self._x: Pose = (x[0], x[1], x[2])
@@ -401,14 +404,10 @@ class LogFilter:
             w = np.ones(r1 - r0 + 1)
             w[0], w[-1] = 1.0 - f0, f1
             left, right = dl[r0 : r1 + 1] * w, dr[r0 : r1 + 1] * w
-        (kl, kr), b = self._k, self._b
-
-        def body(ds: FloatArray, dth: FloatArray, le: FloatArray, ri: FloatArray) -> _sym.Sym:
-            return motion_covariance_body(ds, dth, le, ri, kl, kr, b)
-
+        b = self._b
         with overflow_guard():
             poses, covs = history_in_chunks(
-                left, right, b, np.array(self._x), matrix(self._p), body
+                left, right, b, np.array(self._x), matrix(self._p), self._body
             )
         finite_result(poses[-1], "pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")
         finite_result(covs[-1], "covariance", named(*WHEEL_NAMES, "cov0"), COV_GROWTH)

@@ -32,8 +32,8 @@ __all__ = [
     "ErrorSource",
     "SlipNoise",
     "WheelNoise",
-    "robot_noise",
     "as_error_model",
+    "robot_noise",
     "wheel_model",
 ]
 
@@ -164,9 +164,7 @@ class SlipNoise(DensitySource):
         for name in ("along", "turn_along", "turn_heading"):
             object.__setattr__(self, name, as_nonnegative_scalar(getattr(self, name), name))
 
-    def input_variances(
-        self, ds: ArrayLike, dtheta: ArrayLike
-    ) -> tuple[FloatArray, FloatArray]:
+    def input_variances(self, ds: ArrayLike, dtheta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Variances ``(q_ss, q_tt)`` of the distance and heading input errors of arcs."""
         ads, adt = np.abs(ds), np.abs(dtheta)
         return (
@@ -239,7 +237,7 @@ def robot_noise(
     """
     if noise is None:
         return WheelNoise(), SlipNoise()
-    sources = as_error_model(noise).sources  # type: ignore[arg-type]
+    sources = as_error_model(noise).sources
     wheels = [s for s in sources if isinstance(s, WheelNoise)]
     slips = [s for s in sources if isinstance(s, SlipNoise)]
     others = [type(s).__name__ for s in sources if not isinstance(s, WheelNoise | SlipNoise)]

@@ -48,9 +48,9 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
+from odokit.core._noise_args import RobotNoise, wheel_only
 from odokit.core._special import sinc
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
-from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
@@ -251,7 +251,7 @@ def exact_moments(
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
-    noise: WheelNoise | None = None,
+    noise: RobotNoise = None,
     levels: int | None = None,
 ) -> ExactMoments:
     """Exact mean and covariance of the end pose after the moves (module docstring).
@@ -260,7 +260,8 @@ def exact_moments(
     partitions, 18 by default (error estimate about 1e-6 relative; central moments do not
     lose digits as the partitions shrink, so more is never worse). The covariance is
     symmetric positive semi-definite; a result that overflows float64 raises
-    :class:`OdokitInputError` naming the inputs.
+    :class:`OdokitInputError` naming the inputs. The model is eq. 4's: a nonzero
+    SlipNoise in ``noise`` is refused (``OdokitInputError``).
 
     Examples
     --------
@@ -272,7 +273,7 @@ def exact_moments(
     1.0999
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
+    b, kl, kr = wheel_only(wheel_base, k_left, k_right, noise, "exact_moments")
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     if levels is not None and (

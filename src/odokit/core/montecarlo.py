@@ -7,13 +7,18 @@ distances are perturbed by independent Gaussian errors of variance ``k**2 |d_par
 (eq. 4) and integrated as one exact arc (:mod:`odokit.core.kinematics`); the initial pose is
 drawn from ``N(pose0, cov0)``. As ``partitions`` grows this converges to the continuous
 model whose first-order moments :func:`odokit.dead_reckon` gives, and whose exact moments
-differ from those by the nonlinearity (Chong & Kleeman Table 7).
+differ from those by the nonlinearity (Chong & Kleeman Table 7). A
+:class:`~odokit.core.error_model.SlipNoise` adds, per part that moves ``ds`` and turns
+``dtheta``, a distance error ``e_s`` of variance ``along**2 |ds| + turn_along**2 |dtheta|``
+and a heading error ``e_th`` of variance ``turn_heading**2 |dtheta|``, applied as the wheel
+errors ``e_L = e_s - B e_th / 2``, ``e_R = e_s + B e_th / 2``.
 
 Reproducibility
 ---------------
 Run ``r`` draws from its own stream, ``numpy.random.Generator(PCG64(SeedSequence(seed,
 spawn_key=(r,))))``: first the 3 normals of its initial pose, then, move by move,
-``partitions x 2`` normals (left, right). Every run is integrated sample by sample in a
+``partitions x 2`` normals (left, right), or with a nonzero SlipNoise ``partitions x 4``
+(left, right, ``e_s``, ``e_th``). Every run is integrated sample by sample in a
 fixed order, so the result is identical bit for bit for a given seed and engine whatever
 the number of workers, the executor or the chunk size. Memory is bounded: a chunk of runs
 holds at most ``_PART_BLOCK`` partitions at a time.
@@ -39,9 +44,9 @@ from odokit._validation import (
     as_pose,
     as_wheel_log,
 )
+from odokit.core._noise_args import RobotNoise, noise_model
 from odokit.core._special import sinc
 from odokit.core.engine import check_engine
-from odokit.core.error_model import WheelNoise, wheel_model
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
@@ -123,6 +128,7 @@ class _Task:
     cov0_sqrt: FloatArray
     partitions: int
     engine: str
+    slip: tuple[float, float, float] = (0.0, 0.0, 0.0)  # along, turn_along, turn_heading
 
 
 def _as_count(value: object, name: str) -> int:
@@ -166,7 +172,7 @@ def simulate(
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     *,
-    noise: WheelNoise | None = None,
+    noise: RobotNoise = None,
     runs: int,
     partitions: int,
     seed: int,
@@ -182,8 +188,9 @@ def simulate(
     ----------
     d_left, d_right : array_like, shape (K,)
         The moves: left and right wheel distances of each constant-curvature segment, m.
-    wheel_base, k_left, k_right, pose0, cov0
-        As in :func:`odokit.dead_reckon`.
+    wheel_base, k_left, k_right, pose0, cov0, noise
+        As in :func:`odokit.dead_reckon` (``noise``: WheelNoise, SlipNoise or their sum;
+        module docstring).
     runs : int
         Number of simulated runs M (>= 1).
     partitions : int
@@ -223,7 +230,7 @@ def simulate(
     True
     """
     dl, dr = as_wheel_log(d_left, d_right)
-    b, kl, kr = wheel_model(wheel_base, k_left, k_right, noise)
+    b, kl, kr, slip = noise_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
     m = _as_count(runs, "runs")
@@ -245,8 +252,9 @@ def simulate(
         chunk_runs = max(1, min(256, math.ceil(m / (4 * parallel))))
     moves = np.stack((dl, dr), axis=-1)
     sqrt0 = _sqrtm_psd(c0)
+    sp = (slip.along, slip.turn_along, slip.turn_heading)
     tasks = [
-        _Task(s, r0, min(r0 + chunk_runs, m), moves, b, kl, kr, p0, sqrt0, n, eng)
+        _Task(s, r0, min(r0 + chunk_runs, m), moves, b, kl, kr, p0, sqrt0, n, eng, sp)
         for r0 in range(0, m, chunk_runs)
     ]
     samples = np.empty((m, 3))
@@ -331,13 +339,15 @@ def _run_chunk(t: _Task) -> FloatArray:
     z0 = np.array([g.standard_normal(3) for g in gens]).reshape(count, 3)
     state = t.pose0 + z0 @ t.cov0_sqrt.T
     dl, dr = t.moves[:, 0] / t.partitions, t.moves[:, 1] / t.partitions
-    sl, sr = t.k_left * np.sqrt(np.abs(dl)), t.k_right * np.sqrt(np.abs(dr))
+    sl, sr = t.k_left * np.sqrt(np.abs(dl)), t.k_right * np.sqrt(np.abs(dr))  # eq. 4
+    slip = _slip_stds(t, dl, dr) if any(t.slip) else None
     if t.engine == "numba":  # normals drawn inside the compiled loop, same streams
         from odokit.core._mc_kernels import integrate_runs
 
-        integrate_runs(gens, state, dl, dr, sl, sr, t.partitions, t.wheel_base)
+        integrate_runs(gens, state, dl, dr, sl, sr, t.partitions, t.wheel_base, slip)
         return state
-    buf = np.empty((count, min(t.partitions, _PART_BLOCK), 2))
+    width = 2 if slip is None else 4
+    buf = np.empty((count, min(t.partitions, _PART_BLOCK), width))
     for k in range(dl.shape[0]):
         done = 0
         while done < t.partitions:
@@ -345,21 +355,35 @@ def _run_chunk(t: _Task) -> FloatArray:
             z = buf[:, :nb]
             for i, g in enumerate(gens):
                 g.standard_normal(out=z[i])
-            _integrate_block_numpy(state, z, dl[k], dr[k], sl[k], sr[k], t.wheel_base)
+            std = (sl[k], sr[k]) if slip is None else (sl[k], sr[k], slip[0][k], slip[1][k])
+            _integrate_block_numpy(state, z, dl[k], dr[k], std, t.wheel_base)
             done += nb
     return state
 
 
+def _slip_stds(t: _Task, dl: FloatArray, dr: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Standard deviations of a part's slip errors ``e_s``, ``e_th`` per move (SlipNoise)."""
+    along, turn_along, turn_heading = t.slip
+    ads, adt = np.abs(0.5 * (dl + dr)), np.abs((dr - dl) / t.wheel_base)
+    return np.sqrt(along**2 * ads + turn_along**2 * adt), turn_heading * np.sqrt(adt)
+
+
 def _integrate_block_numpy(
-    state: FloatArray, z: FloatArray, dl: float, dr: float, sl: float, sr: float, b: float
+    state: FloatArray, z: FloatArray, dl: float, dr: float, std: tuple[float, ...], b: float
 ) -> None:
-    """Advance ``state`` (runs, 3) through the partitions of ``z`` (runs, nb, 2), in place.
+    """Advance ``state`` (runs, 3) through the partitions of ``z`` (runs, nb, 2 or 4), in
+    place; ``std``: the standard deviations of the left and right wheel errors and, with
+    slip, of ``e_s`` and ``e_th`` (module docstring).
 
     Running sums start from the state and add in partition order, as a sample-by-sample
     composition does, so the result does not depend on how partitions are blocked.
     """
-    left = dl + sl * z[:, :, 0]
-    right = dr + sr * z[:, :, 1]
+    left = dl + std[0] * z[:, :, 0]
+    right = dr + std[1] * z[:, :, 1]
+    if len(std) == 4:  # SlipNoise: e_L = e_s - B e_th / 2, e_R = e_s + B e_th / 2
+        e_s, half = std[2] * z[:, :, 2], (0.5 * b * std[3]) * z[:, :, 3]
+        left += e_s - half
+        right += e_s + half
     ds = 0.5 * (left + right)
     a = (right - left) / b
     cnt, nb = a.shape

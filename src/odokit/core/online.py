@@ -18,7 +18,10 @@ covariance, in the units ROS expects (m^2/s^2, rad^2/s^2): with the wheel errors
 interval ``e_L, e_R`` of variances ``k^2 |d|`` (Chong & Kleeman eq. 4) plus, with
 ``quantization=True``, ``2 res^2 / 12`` each (the difference of two rounded readings),
 ``v = (d_L + d_R) / (2 dt)`` and ``omega = (d_R - d_L) / (B dt)`` have the covariance
-``J diag(var_L, var_R) J^T / dt^2`` with ``J = [[1/2, 1/2], [-1/B, 1/B]]``.
+``J diag(var_L, var_R) J^T / dt^2`` with ``J = [[1/2, 1/2], [-1/B, 1/B]]``. A
+:class:`~odokit.core.error_model.SlipNoise` in ``noise`` adds its distance and heading input
+variances over the interval (``q_ss``, ``q_tt``) to the pose's input errors, and
+``q_ss / dt^2``, ``q_tt / dt^2`` to the variances of ``v`` and ``omega``.
 
 With ``quantization=True`` the pose covariance also carries the rounding of the readings
 as :class:`odokit.core.kelly.propagation.Quantization` does (not a random walk).
@@ -33,7 +36,7 @@ from numpy.typing import ArrayLike
 
 from odokit._validation import FloatArray, as_cov, as_pose
 from odokit.core._scalar import Six, arc_step_float, wheel_step
-from odokit.core.error_model import WheelNoise
+from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
 from odokit.core.kinematics import arc_wheel_jacobians, transport
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
@@ -48,11 +51,13 @@ def twist(
     wheel_base: float,
     var_left: FloatArray,
     var_right: FloatArray,
+    slip: SlipNoise | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """``[v, omega]`` (..., 2) over intervals ``dt`` and their covariance (..., 2, 2).
 
     ``var_left``, ``var_right``: the wheel distance errors' variances over each interval.
-    ``Cov = J diag(var_L, var_R) J^T / dt^2`` with ``J = [[1/2, 1/2], [-1/B, 1/B]]``.
+    ``Cov = J diag(var_L, var_R) J^T / dt^2`` with ``J = [[1/2, 1/2], [-1/B, 1/B]]``, plus
+    a SlipNoise's distance and heading input variances over the interval ``/ dt^2``.
     """
     b = wheel_base
     out = np.stack((0.5 * (d_left + d_right) / dt, (d_right - d_left) / (b * dt)), axis=-1)
@@ -61,6 +66,10 @@ def twist(
     cov[..., 0, 0] = 0.25 * (var_left + var_right) / dt2
     cov[..., 0, 1] = cov[..., 1, 0] = 0.5 * (var_right - var_left) / b / dt2
     cov[..., 1, 1] = (var_left + var_right) / (b * b) / dt2
+    if slip:
+        s_ss, s_tt = slip.input_variances(0.5 * (d_left + d_right), (d_right - d_left) / b)
+        cov[..., 0, 0] += s_ss / dt2
+        cov[..., 1, 1] += s_tt / dt2
     return out, cov
 
 
@@ -70,7 +79,9 @@ class OdometryEstimator:
     Parameters
     ----------
     robot : DiffDrive
-    noise : WheelNoise
+    noise : WheelNoise, SlipNoise or their sum, optional
+        The robot's error model (none if omitted); :attr:`noise` holds its WheelNoise,
+        :attr:`slip` its SlipNoise.
     counter_bits : int, optional
         Width of the hardware counters (16, 32, ...); None for unbounded counts.
     max_step : int, optional
@@ -93,7 +104,7 @@ class OdometryEstimator:
     def __init__(
         self,
         robot: DiffDrive,
-        noise: WheelNoise | None = None,
+        noise: WheelNoise | SlipNoise | ErrorModel | None = None,
         *,
         counter_bits: int | None = None,
         max_step: int | None = None,
@@ -108,7 +119,9 @@ class OdometryEstimator:
         ):
             raise OdokitInputError(f"Expected `counter_bits` in 2..64, got {counter_bits!r}")
         self.robot = robot
-        self.noise = WheelNoise() if noise is None else noise
+        self.noise, self.slip = robot_noise(noise)
+        sl = self.slip  # squared, for the float update; None when zero (skipped)
+        self._slip = (sl.along**2, sl.turn_along**2, sl.turn_heading**2) if sl else None
         if max_step is not None and (
             isinstance(max_step, bool) or not isinstance(max_step, int | np.integer) or max_step < 1
         ):
@@ -255,7 +268,8 @@ class OdometryEstimator:
         x0, y0, th0 = self._pose
         x1, y1, th1 = arc_step_float(x0, y0, th0, dl, dr, b)
         dx, dy = x1 - x0, y1 - y0
-        acc = wheel_step(self._acc, th0, dx, dy, dl, dr, b, kl, kr)
+        slip = self._slip
+        acc = wheel_step(self._acc, th0, dx, dy, dl, dr, b, kl, kr, slip)
         var_l, var_r = kl * kl * abs(dl), kr * kr * abs(dr)  # Chong & Kleeman eq. 4
         if self.quantization:
             acc = self._quantize(acc, th0, dl, dr, dx, dy)
@@ -271,6 +285,11 @@ class OdometryEstimator:
             0.5 * (var_r - var_l) / b / dt2,
             (var_l + var_r) / (b * b) / dt2,
         )
+        if slip is not None:  # SlipNoise's input variances over the interval, / dt^2
+            ads, adt = 0.5 * abs(dl + dr), abs(dr - dl) / b
+            vv, vw, ww = self._twist_cov
+            s_ss, s_tt = slip[0] * ads + slip[1] * adt, slip[2] * adt
+            self._twist_cov = (vv + s_ss / dt2, vw, ww + s_tt / dt2)
 
     def _quantize(self, acc: Six, th0: float, dl: float, dr: float, dx: float, dy: float) -> Six:
         """Add one reading's rounding to the propagated covariance; keep the current one."""

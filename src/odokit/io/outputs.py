@@ -66,7 +66,12 @@ REPRODUCE_FILES = {
     "chong_kleeman_1997.csv": b"table,column,quantity,",
 }
 ROBOT_KEYS = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
-KINDS = ("trajectory", "robot", "figure", "report", "reproduce", "rosbag")
+# the per-run table of ``odokit validate -o FILE.csv``
+VALIDATION_HEADER = (
+    "run,group,kind,nees,inside_95,position_error_m,heading_error_rad,"
+    "clock_offset_s,clock_offset_se_s,clock_rate,ekf_nees_mean,ekf_inside_95,ekf_samples"
+)
+KINDS = ("trajectory", "robot", "figure", "report", "reproduce", "rosbag", "validation")
 TMP_PREFIX = ".odokit-tmp-"
 
 
@@ -200,6 +205,9 @@ def is_output_of_kind(path: str | os.PathLike[str], kind: str) -> bool:
         )
     if kind == "robot":
         return _is_robot(p)
+    if kind == "validation":
+        first = _head(p).decode("utf-8", errors="replace").split("\n", 1)[0].strip()
+        return suffix == ".csv" and first == VALIDATION_HEADER
     return _is_trajectory(p, suffix)
 
 

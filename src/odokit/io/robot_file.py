@@ -9,10 +9,14 @@
     [noise]
     k_left = 0.001            # m^1/2 (Chong & Kleeman eq. 4)
     k_right = 0.001
+    turn_heading = 0.01       # rad^1/2 (optional: SlipNoise)
 
-The ``[noise]`` table is the error model; a file without it (what ``calibrate umbmark``
-and ``calibrate trajectory`` write) describes the geometry only, and the commands that
-compute a covariance refuse it unless told ``--no-noise``. A key that is not one of
+The ``[noise]`` table is the error model: the wheel noise ``k_left, k_right`` (required)
+and, optionally, the :class:`~odokit.core.error_model.SlipNoise` terms ``along`` (m^1/2),
+``turn_along`` (m/rad^1/2) and ``turn_heading`` (rad^1/2); absent ones are 0. A file
+without ``[noise]`` (what ``calibrate umbmark`` and ``calibrate trajectory`` write)
+describes the geometry only, and the commands that compute a covariance refuse it unless
+told ``--no-noise``. A key that is not one of
 :data:`GEOMETRY_KEYS`, :data:`OPTIONAL_GEOMETRY_KEYS` or (in ``[noise]``)
 :data:`NOISE_KEYS`, or a value that is not a number, is an error naming the file and key.
 
@@ -29,7 +33,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from odokit.core.error_model import WheelNoise
+from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 from odokit.io.outputs import atomic_file, check_output
@@ -40,9 +44,19 @@ __all__ = ["RobotFile", "read_robot", "write_robot"]
 # the keys a robot file may hold, each once: geometry (required unless marked optional)
 GEOMETRY_KEYS = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
 OPTIONAL_GEOMETRY_KEYS = ("ticks_per_rev_right",)
-# the [noise] table: the error model's terms (required: both wheels' k of eq. 4)
-NOISE_KEYS = ("k_left", "k_right")
+# the [noise] table: the error model's terms (required: both wheels' k of eq. 4; the
+# SlipNoise terms optional), each with its unit as written
+WHEEL_NOISE_KEYS = ("k_left", "k_right")
+SLIP_NOISE_KEYS = ("along", "turn_along", "turn_heading")
+NOISE_KEYS = WHEEL_NOISE_KEYS + SLIP_NOISE_KEYS
 REQUIRED_NOISE_KEYS = ("k_left", "k_right")
+NOISE_UNITS = {
+    "k_left": "m^1/2",
+    "k_right": "m^1/2",
+    "along": "m^1/2",
+    "turn_along": "m/rad^1/2",
+    "turn_heading": "rad^1/2",
+}
 HOW_TO_GET_NOISE = (
     "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
     "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
@@ -52,10 +66,12 @@ HOW_TO_GET_NOISE = (
 @dataclass(frozen=True)
 class RobotFile:
     """A robot file's content: the geometry and, when the file has a ``[noise]`` table,
-    the error model (``noise`` None otherwise: no covariance can be computed from it)."""
+    the error model (``noise`` None otherwise: no covariance can be computed from it):
+    a WheelNoise when the file gives no nonzero SlipNoise term, else
+    ``WheelNoise(...) + SlipNoise(...)``."""
 
     robot: DiffDrive
-    noise: WheelNoise | None
+    noise: WheelNoise | ErrorModel | None
 
 
 def read_robot(path: str | Path) -> RobotFile:
@@ -91,9 +107,11 @@ def read_robot(path: str | Path) -> RobotFile:
     _check_keys(p, table, NOISE_KEYS, REQUIRED_NOISE_KEYS, "[noise]")
     terms = {k: _number(p, table, k, f"noise.{k}") for k in NOISE_KEYS if k in table}
     try:
-        return RobotFile(robot, WheelNoise(**terms))
+        wheels = WheelNoise(**{k: v for k, v in terms.items() if k in WHEEL_NOISE_KEYS})
+        slip = SlipNoise(**{k: v for k, v in terms.items() if k in SLIP_NOISE_KEYS})
     except OdokitInputError as exc:
         raise OdokitInputError(f"{p}: [noise]: {exc}") from exc
+    return RobotFile(robot, wheels + slip if slip else wheels)
 
 
 def _check_keys(
@@ -121,14 +139,20 @@ def _number(p: Path, table: dict[str, object], key: str, name: str) -> float:
 def write_robot(
     path: str | Path,
     robot: DiffDrive,
-    noise: WheelNoise | None = None,
+    noise: WheelNoise | SlipNoise | ErrorModel | None = None,
     *,
     force: bool = False,
     comment: str = "",
     inputs: Iterable[str | os.PathLike[str] | None] = (),
 ) -> Path:
     """Write a robot description; atomically, and with ``force`` replacing only an earlier
-    robot file (:func:`odokit.io.outputs.check_output`, kind ``robot``)."""
+    robot file (:func:`odokit.io.outputs.check_output`, kind ``robot``).
+
+    ``noise``: a WheelNoise, a SlipNoise or their sum (the ``[noise]`` table; the SlipNoise
+    terms written when nonzero), or None for a file of the geometry only.
+    """
+    if noise is not None:
+        wheels, slip = robot_noise(noise)  # checked before the output is
     p = check_output(path, kind="robot", force=force, inputs=inputs, name="robot file")
     lines = [
         "# odokit robot description" + (f": {comment}" if comment else ""),
@@ -138,11 +162,11 @@ def write_robot(
         f"ticks_per_rev = {robot.ticks_per_rev!r}",
     ]
     if noise is not None:
-        lines += [
-            "",
-            "[noise]",
-            f"k_left = {noise.k_left!r}  # m^1/2",
-            f"k_right = {noise.k_right!r}  # m^1/2",
+        terms = {**wheels.parameters(), **slip.parameters()}
+        lines += ["", "[noise]"] + [
+            f"{k} = {v!r}  # {NOISE_UNITS[k]}"
+            for k, v in terms.items()
+            if k in WHEEL_NOISE_KEYS or v != 0.0
         ]
     with atomic_file(p) as fh:
         fh.write("\n".join(lines) + "\n")

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from odokit.core.chong_kleeman import arc_covariance
-from odokit.core.error_model import WheelNoise
+from odokit.core.error_model import ErrorModel, WheelNoise, robot_noise
 from odokit.core.online import twist
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
@@ -79,7 +79,7 @@ def _positive(v: float, name: str) -> float:
 
 def diff_drive_parameters(
     robot: DiffDrive,
-    noise: WheelNoise | None,
+    noise: WheelNoise | ErrorModel | None,
     *,
     speed: float = 0.5,
     rate: float = 50.0,
@@ -91,7 +91,8 @@ def diff_drive_parameters(
     """The controller's parameters of a calibrated ``robot`` (module docstring)."""
     speed, rate = _positive(speed, "speed"), _positive(rate, "rate")
     uv = _positive(unobserved_variance, "unobserved_variance")
-    if noise is None or (noise.k_left == 0.0 and noise.k_right == 0.0):
+    wheels, slip = robot_noise(noise)
+    if noise is None or (wheels.k_left == 0.0 and wheels.k_right == 0.0):
         raise OdokitInputError(
             "`noise`: the robot has no error model (no [noise] table, or k_left = k_right "
             "= 0), so the covariances would be zero: fit the noise constants with `odokit "
@@ -104,9 +105,12 @@ def diff_drive_parameters(
     radius = (ref.left_diameter + ref.right_diameter) / 4
     b = robot.wheel_base
     d = speed / rate  # per wheel and update
-    pose = arc_covariance(d, d, b, noise.k_left, noise.k_right)  # Chong & Kleeman eq. 25
-    var_l, var_r = noise.variances(np.array([d]), np.array([d]))
-    _, tc = twist(np.array([d]), np.array([d]), np.array([1.0 / rate]), b, var_l, var_r)
+    pose = arc_covariance(d, d, b, wheels.k_left, wheels.k_right)  # Chong & Kleeman eq. 25
+    var_l, var_r = wheels.variances(np.array([d]), np.array([d]))
+    _, tc = twist(np.array([d]), np.array([d]), np.array([1.0 / rate]), b, var_l, var_r, slip)
+    # the slip terms at the nominal straight motion: only the distance noise per metre acts
+    # (no turning), a distance error of variance along^2 d per update, along x
+    pose[0, 0] += float(slip.input_variances(d, 0.0)[0])
     return DiffDriveParameters(
         (left_joint,),
         (right_joint,),
