@@ -83,3 +83,26 @@ def test_plain_csv(tmp_path: Path) -> None:
     p.write_text("t,x,y,theta,ticks_left\n0,0,0,0,0\n")
     with pytest.raises(DataFormatError, match="header lacks column"):
         read_run_csv(p)
+
+
+def test_bundled_days_hold_the_documented_runs() -> None:
+    from odokit.io.optiodom import DataFormatError, bundled_set_dirs, read_set
+
+    counts = {
+        (day, kind): sum(len(read_set(d).runs) for d in bundled_set_dirs(kind, day))
+        for day in ("2020-12", "2020-06")
+        for kind in ("square", "circular", "ivanjko")
+    }
+    assert counts == {
+        ("2020-12", "square"): 16,
+        ("2020-12", "circular"): 22,
+        ("2020-12", "ivanjko"): 24,
+        ("2020-06", "square"): 28,
+        ("2020-06", "circular"): 32,
+        ("2020-06", "ivanjko"): 42,
+    }
+    assert {read_set(d).side for d in bundled_set_dirs("square", "2020-06")} == {0.75}
+    with pytest.raises(DataFormatError, match="`day`"):
+        bundled_set_dirs("square", "2021-01")
+    with pytest.raises(DataFormatError, match="`kind`"):
+        bundled_set_dirs("squares")

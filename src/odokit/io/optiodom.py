@@ -232,13 +232,9 @@ def bundled_set_dirs(kind: str | None = None, day: str = "2020-12") -> list[Path
     turns; held out for validation).
     """
     if day not in BUNDLED_DAYS:
-        raise DataFormatError(
-            f"Expected `day` to be one of {', '.join(BUNDLED_DAYS)}, got {day!r}"
-        )
+        raise DataFormatError(f"Expected `day` to be one of {', '.join(BUNDLED_DAYS)}, got {day!r}")
     if kind is not None and kind not in ("square", "circular", "ivanjko"):
-        raise DataFormatError(
-            f"Expected `kind` to be square, circular or ivanjko, got {kind!r}"
-        )
+        raise DataFormatError(f"Expected `kind` to be square, circular or ivanjko, got {kind!r}")
     root = Path(str(resources.files("odokit").joinpath(BUNDLED_DAYS[day])))
     kinds = [kind] if kind else ["square", "circular", "ivanjko"]
     out: list[Path] = []
