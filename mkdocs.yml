@@ -8,6 +8,7 @@ nav:
   - Command line: cli.md
   - Errors, exit statuses and outputs: errors.md
   - Calibrate your robot: calibration.md
+  - "Honest on a real robot? Validation": validation.md
   - Covariance for filters and factor graphs: filters.md
   - "A ROS 2 node": ros2_node.md
   - Kelly's general solution: kelly.md

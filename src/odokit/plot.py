@@ -252,6 +252,7 @@ def plot_end_errors_with_regions(
     errors: ArrayLike,
     covs: ArrayLike,
     *,
+    inside: Sequence[bool] | None = None,
     title: str | None = None,
 ) -> None:
     """End position errors (mm) of runs, each with its own predicted 95 % region.
@@ -259,13 +260,15 @@ def plot_end_errors_with_regions(
     ``errors`` (N, >=2) and ``covs`` (N, >=2, >=2) in m; every run's ellipse is centred on
     the origin (where its error is predicted to be), drawn in the colour of its point; a
     point outside its own ellipse is an error the covariance did not expect. The 95 %
-    ellipse of a 2-D marginal is at ``chi2_2(0.95)`` (:func:`ellipse_points`).
+    ellipse of a 2-D marginal is at ``chi2_2(0.95)`` (:func:`ellipse_points`). ``inside``
+    (one flag per run, e.g. the 3-dof verdict that includes the heading) colours the runs
+    instead of the 2-D test: red for a run outside.
     """
     e = np.asarray(errors, dtype=float)[:, :2] * 1e3
     c = np.asarray(covs, dtype=float)[:, :2, :2] * 1e6
     for i in range(e.shape[0]):
-        inside = float(e[i] @ np.linalg.solve(c[i], e[i])) <= CHI2_2DOF_95
-        color = "C0" if inside else "C3"
+        ok = float(e[i] @ np.linalg.solve(c[i], e[i])) <= CHI2_2DOF_95
+        color = "C0" if (ok if inside is None else inside[i]) else "C3"
         pts = ellipse_points(np.zeros(2), c[i])
         ax.plot(pts[:, 0], pts[:, 1], color=color, lw=0.6, alpha=0.5)
         ax.plot(e[i, 0], e[i, 1], "o", color=color, ms=3)

@@ -62,9 +62,15 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     )
     src.add_argument(
         "--bundled",
-        choices=["square", "circular", "ivanjko"],
+        choices=["square", "circular", "ivanjko", "all"],
         default=None,
         help="the OptiOdom sets of that kind shipped with odokit (a real robot's runs)",
+    )
+    p.add_argument(
+        "--day",
+        choices=["2020-12", "2020-06"],
+        default="2020-12",
+        help="recording day of --bundled (default 2020-12; 2020-06 is held out for validate)",
     )
     _add_geometry(p)
     p.add_argument(
@@ -87,7 +93,28 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         default=None,
         help="write the calibrated robot description (TOML; --force overwrites it)",
     )
+    _add_noise_options(p)
     return p
+
+
+def _add_noise_options(p: argparse.ArgumentParser) -> None:
+    """The clock alignment and the noise fit's method."""
+    p.add_argument(
+        "--align-clocks",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="trajectory and noise --fit runs: remove each run's clock offset between "
+        "ground truth and encoders first, estimated from its headings and distances "
+        "(default on)",
+    )
+    p.add_argument(
+        "--fit",
+        choices=["runs", "repeats"],
+        default="runs",
+        help="noise: 'runs' (default) maximum likelihood over runs of any kind, wheel noise "
+        "plus the slip terms the runs justify, each run's clock offset removed; 'repeats' "
+        "Chong & Kleeman's k_left, k_right from the spread of repeated runs of one path",
+    )
 
 
 def _add_geometry(p: argparse.ArgumentParser) -> None:
@@ -115,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
     if args.bundled:
         from odokit.io.optiodom import bundled_set_dirs
 
-        args.optiodom = [str(d) for d in bundled_set_dirs(args.bundled)]
+        kind = None if args.bundled == "all" else args.bundled
+        args.optiodom = [str(d) for d in bundled_set_dirs(kind, args.day)]
     apply_robot_file(args)
     if args.write_robot:  # before the work: a refused output fails at once
         inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
@@ -183,7 +211,11 @@ def _fit(
     if args.method == "umbmark":
         return umbmark(runs, robot, side=side).as_dict()
     if args.method == "trajectory":
+        if args.align_clocks:
+            runs = _aligned(runs, robot)
         return calibrate_trajectory(runs, robot, window=args.window).as_dict()
+    if args.fit == "runs":
+        return _fit_runs(args, groups, robot)
     ng = []
     for g in groups:
         for sense in ("cw", "ccw"):
@@ -199,12 +231,52 @@ def _fit(
     return fit_noise(ng, gt_sigma=GROUND_TRUTH_SIGMA).as_dict()
 
 
+def _aligned(runs: list[Run], robot: DiffDrive) -> list[Run]:
+    from odokit.calibration.clock import align_run, estimate_clock
+
+    return [align_run(r, estimate_clock(r, robot)) for r in runs]  # type: ignore[misc]
+
+
+def _fit_runs(
+    args: argparse.Namespace, groups: list[list[Run]], robot: DiffDrive
+) -> dict[str, object]:
+    """``calibrate noise --fit runs``: each run clock-aligned, then the likelihood fit with
+    the pre-registered forward selection (:func:`odokit.calibration.error_fit`)."""
+    from pathlib import Path
+
+    from odokit.calibration.error_fit import fit_error_model
+    from odokit.studies.validation import run_kind
+
+    runs, kinds, names = [], [], []
+    for d, g in zip(args.optiodom or ["csv"] * len(groups), groups, strict=True):
+        parent = Path(d).parent.name  # OptiOdom sets sit in a folder named by their kind
+        set_kind = parent if parent in ("square", "circular", "ivanjko") else "run"
+        for r in g:
+            runs.append(r)
+            kinds.append(run_kind(set_kind, r))
+            names.append(Path(d).name)
+    if args.align_clocks:
+        runs = _aligned(runs, robot)
+    fit = fit_error_model(runs, robot, kinds=kinds, groups=names)
+    res = fit.as_dict()
+    params = {k: v for k, v in fit.noise.parameters().items() if k in fit.terms}
+    res.update(params)
+    for k in params:
+        ci = fit.intervals.get(k, (math.nan, math.nan))
+        res[f"{k}_ci"] = [v if math.isfinite(v) else None for v in ci]
+    res["runs"] = len(runs)
+    res["fit"] = "runs"
+    return res
+
+
 def _write_robot(args: argparse.Namespace, robot: DiffDrive, res: dict[str, object]) -> None:
-    from odokit.core.error_model import WheelNoise
+    from odokit.core.error_model import SlipNoise, WheelNoise
     from odokit.io.robot_file import write_robot
 
     if args.method == "noise":
-        noise = WheelNoise(num(res["k_left"]), num(res["k_right"]))
+        wheels = WheelNoise(num(res["k_left"]), num(res["k_right"]))
+        slip = SlipNoise(*(num(res.get(k, 0.0)) for k in ("along", "turn_along", "turn_heading")))
+        noise = wheels + slip if slip else wheels
         comment = "noise constants by odokit calibrate noise"
         write_robot(args.write_robot, robot, noise, force=args.force, comment=comment)
         return
@@ -278,13 +350,32 @@ def _trajectory_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
     ]
 
 
+NOISE_UNITS = {
+    "k_left": "m^1/2",
+    "k_right": "m^1/2",
+    "along": "m^1/2",
+    "turn_along": "m/rad^1/2",
+    "turn_heading": "rad^1/2",
+}
+
+
 def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
     rows = []
-    for side in ("left", "right"):
-        ci = res[f"k_{side}_ci"]
+    for key, unit in NOISE_UNITS.items():
+        if key not in res:
+            continue
+        ci = res.get(f"{key}_ci")
         lo, hi = ci if isinstance(ci, list) else (math.nan, math.nan)
-        rows.append((f"k_{side}", _g(res[f"k_{side}"], 3), "m^1/2"))
-        rows.append((f"k_{side} 95 % interval", f"{_g(lo, 3)} to {_g(hi, 3)}", "m^1/2"))
+        rows.append((key, _g(res[key], 3), unit))
+        ends = ["n/a" if v is None else _g(v, 3) for v in (lo, hi)]
+        rows.append((f"{key} 95 % interval", f"{ends[0]} to {ends[1]}", unit))
+    if res.get("fit") == "runs":
+        gt = res["gt_sigma"]
+        if isinstance(gt, list):
+            rows.append(("ground truth noise, position", f"{num(gt[0]) * 1e3:.3g}", "mm"))
+            rows.append(("ground truth noise, heading", f"{num(gt[1]) * 1e3:.3g}", "mrad"))
+        slip = [k for k in ("along", "turn_along", "turn_heading") if k in res]
+        rows.append(("slip terms selected", ", ".join(slip) or "none", ""))
     return [*rows, ("runs", str(res["runs"]), "(count)")]
 
 

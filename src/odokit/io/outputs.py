@@ -59,6 +59,7 @@ REPORT_FILES = {
     "umbmark.png": PNG,
     "trajectories.png": PNG,
     "noise_fit.png": PNG,
+    "held_out_day.png": PNG,
     "montecarlo.png": PNG,
 }
 REPRODUCE_FILES = {

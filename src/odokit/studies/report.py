@@ -2,8 +2,9 @@
 
 ``odokit demo`` (and ``make demo``) writes ``odokit-report/report.md`` and its figures:
 dead reckoning of a real run with its covariance; UMBmark and trajectory calibration on the
-1.7 m squares; the noise-constant fit; validation on held-out runs; and a quick
-reproduction of Chong & Kleeman's Tables 1-7.
+1.7 m squares; the noise-constant fit; validation on held-out runs; calibration on the
+December runs validated on the June recording day; and a quick reproduction of Chong &
+Kleeman's Tables 1-7.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from odokit.io.outputs import atomic_dir, check_output
 from odokit.plot import (
     FIGURE_DPI,
     plot_covariance_elements,
+    plot_end_errors_with_regions,
     plot_endpoint_errors,
     plot_held_out,
     plot_path_ellipses,
@@ -33,8 +35,10 @@ from odokit.plot import (
     pyplot,
     save_figure,
 )
+from odokit.studies.held_out import HeldOutStudy, run_held_out
 from odokit.studies.paper_tables import load_tables, theory_value
 from odokit.studies.real_robot import RealRobotStudy, run_study
+from odokit.studies.validation import Validation
 
 __all__ = ["write_report"]
 
@@ -182,8 +186,68 @@ def _noise(d: Path, study: RealRobotStudy) -> list[str]:
     ]
 
 
+def _score_rows(res: Validation) -> list[str]:
+    rows = []
+    for k in (*res.kinds, res.pooled):
+        ekf = "n/a"
+        if k.ekf_nees_mean is not None and k.ekf_inside is not None:
+            ekf = f"{k.ekf_inside:.0%} / {k.ekf_nees_mean:.2f}"
+        rows.append(
+            f"| {k.kind} | {k.runs} | {k.inside:.0%} +- {k.inside_se:.0%} | {k.nees_mean:.2f} "
+            f"| {k.rms_position * 1e3:.1f} mm | {ekf} |"
+        )
+    return rows
+
+
+def _held_out_day(d: Path, held: HeldOutStudy) -> list[str]:
+    """Section 5: calibrated in December, validated on the June recording day."""
+    plt = pyplot()
+    res = held.held_out
+    fig, axes = plt.subplots(1, len(res.kinds), figsize=(3.6 * len(res.kinds), 3.8))
+    for ax, k in zip(np.atleast_1d(axes), res.kinds, strict=True):
+        sel = [r for r in res.runs if r.kind == k.kind]
+        plot_end_errors_with_regions(
+            ax,
+            [r.error for r in sel],
+            [r.cov for r in sel],
+            inside=[r.inside for r in sel],
+            title=f"{k.kind} ({k.runs}): {k.inside:.0%} inside",
+        )
+    fig.tight_layout()
+    _save(fig, d / "held_out_day.png")
+    fit = held.fit
+    terms = ", ".join(f"{n} = {v:.3g}" for n, v in fit.noise.parameters().items() if v)
+    head = "| kind | runs | inside 95 % | mean NEES | RMS end error | EKF, fixes every 10 s |"
+    return [
+        "## 5. Honest on another day? Calibrated in December, validated in June",
+        "",
+        "Geometry and error model fitted on all 62 December runs (each run's clock offset "
+        f"removed; forward selection on the calibration runs): {terms} (SI units). Scored on "
+        f"the {res.pooled.runs} June runs of the same robot, which no fit saw (`odokit "
+        "validate`); an honest covariance puts ~95 % of runs inside with mean NEES ~3.",
+        "",
+        head,
+        "|---|---|---|---|---|---|",
+        *_score_rows(res),
+        "",
+        "Today's two-constant model (the December squares only), for comparison:",
+        "",
+        head,
+        "|---|---|---|---|---|---|",
+        *_score_rows(held.held_out_today),
+        "",
+        "Each June run's end position error with its own predicted 95 % region (x, y); red: "
+        "the run is outside its 95 % region in x, y and heading together. The turns on the "
+        "spot are not honest: their positions are, but their headings scatter about 2.5 "
+        "times more than the December runs predict (docs/validation.md).",
+        "",
+        "![held-out day](held_out_day.png)",
+        "",
+    ]
+
+
 def _tables(d: Path, study: RealRobotStudy) -> list[str]:
-    """Section 5: the paper's tables and a quick Monte Carlo."""
+    """Section 6: the paper's tables and a quick Monte Carlo."""
     plt = pyplot()
     cells = load_tables()
     ok = [c for c in cells if c.status == "ok"]
@@ -196,7 +260,7 @@ def _tables(d: Path, study: RealRobotStudy) -> list[str]:
     _save(fig, d / "montecarlo.png")
     z = (np.sqrt(np.diag(sim.cov)) - np.sqrt(np.diag(th.cov))) / sim.standard_errors()["std"]
     return [
-        "## 5. Chong & Kleeman's tables",
+        "## 6. Chong & Kleeman's tables",
         "",
         f"All {len(ok)} cleanly printed 'Theory' cells of Tables 1-7 recomputed: worst "
         f"difference {worst:.2f} of a unit in the last printed digit. A quick Monte "
@@ -233,16 +297,21 @@ def write_report(
     ]
     say("calibrating on the real squares")
     study = run_study()
+    say("calibrating on December, validating on June (about a minute)")
+    held = run_held_out()
     with atomic_dir(target) as d:
         for title, section in (
             ("dead reckoning", _dead_reckoning),
             ("UMBmark figures", _umbmark),
             ("trajectory calibration", _trajectory),
             ("noise fit", _noise),
-            ("Chong & Kleeman tables", _tables),
         ):
             say(title)
             lines += section(d, study)
+        say("held-out day")
+        lines += _held_out_day(d, held)
+        say("Chong & Kleeman tables")
+        lines += _tables(d, study)
         lines += [f"_Computed in {time.perf_counter() - t0:.0f} s._", ""]
         (d / "report.md").write_text("\n".join(lines))
     return target / "report.md"

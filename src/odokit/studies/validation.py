@@ -17,6 +17,14 @@ own data do not determine its offset gets the rms of the offsets determined in t
 or 0.1 s if none was). An honest
 covariance gives NEES ~ chi2(3): mean 3, 95 % of runs inside ``chi2_3(0.95)``.
 
+The GT tracks a marker, not the axle centre: a marker at ``l`` (robot frame) adds
+``(R(theta_end) - I) l`` to the end position error, felt only by runs that end turned from
+their start heading (a turn on the spot: ``-2 l`` after half a turn). Like the clock, it is a
+property of the GT rig, not of the robot, and changes when the markers are moved; it is
+estimated from the scored runs themselves (one marker setup per call; GLS, 2 numbers),
+removed, and its estimation error added to each run's covariance (``lever_arm=False`` to
+leave it in).
+
 With ``fix_every`` the same runs go through the EKF (:func:`odokit.core.ekf.run_with_fixes`)
 with GT pose fixes every ``fix_every`` seconds, noise of ``fix_sigma`` added (seeded) and
 declared; the NEES of every sample from the first fix on is scored against the filter's
@@ -44,7 +52,15 @@ from odokit.core.robot import DiffDrive
 from odokit.core.stats import CHI2_3DOF_95, nees, wrap_angle
 from odokit.errors import OdokitInputError
 
-__all__ = ["KindScore", "RunScore", "Validation", "run_kind", "validate"]
+__all__ = [
+    "KindScore",
+    "RunScore",
+    "Validation",
+    "lever_arm_gls",
+    "lever_columns",
+    "run_kind",
+    "validate",
+]
 
 FIX_SIGMA = (0.01, 0.01, 0.02)  # m, m, rad: the fixes' noise of issue 12
 START_WINDOW = 2  # samples over which the GT start velocity m_0 is measured (0.1 s here)
@@ -130,7 +146,7 @@ def _end_score(
     noise: WheelNoise | ErrorModel,
     gt_sigma: np.ndarray,
     offset_se: float,
-) -> tuple[float, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray]:
     dl, dr = wheel_distances(run, robot)
     r = dead_reckon(dl, dr, robot.wheel_base, noise=noise)
     poses = r.poses
@@ -139,7 +155,33 @@ def _end_score(
     phi = transition_matrix(poses[-1], poses[0])
     g = phi @ _start_velocity(run)
     c = r.covs[-1] + _gt_cov(poses[-1], poses[0], gt_sigma) + offset_se**2 * np.outer(g, g)
-    return float(nees(e[None], c[None])[0]), e, c
+    return e, c
+
+
+def lever_columns(heading: float) -> np.ndarray:
+    """``d e / d l`` (3, 2): a marker at ``l`` (robot frame, m) from the axle centre adds
+    ``(R(theta) - I) l`` to the position error of a pose at ``theta`` relative to the start."""
+    c, s = math.cos(heading), math.sin(heading)
+    return np.array([[c - 1.0, -s], [s, c - 1.0], [0.0, 0.0]])
+
+
+def lever_arm_gls(
+    errors: Sequence[np.ndarray], covs: Sequence[np.ndarray], columns: Sequence[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """GLS estimate of one marker lever arm from end errors, and its covariance (2, 2).
+
+    Runs that end facing their start heading carry no information on it (their columns
+    vanish); with none that turned, the estimate is 0 with zero covariance.
+    """
+    a, b = np.zeros((2, 2)), np.zeros(2)
+    for e, c, x in zip(errors, covs, columns, strict=True):
+        w = np.linalg.solve(c, x)
+        a += x.T @ w
+        b += w.T @ e
+    if np.linalg.cond(a) > 1e12:
+        return np.zeros(2), np.zeros((2, 2))
+    cov = np.linalg.inv(a)
+    return cov @ b, cov
 
 
 def _ekf_score(
@@ -217,6 +259,9 @@ def validate(
     gt_sigma: tuple[float, float] | None = None,
     fix_every: float | None = None,
     fix_sigma: tuple[float, float, float] = FIX_SIGMA,
+    start_clock_sd: float | None = None,
+    lever_arm: bool = True,
+    clocks: Sequence[ClockFit] | None = None,
     seed: int = 12,
 ) -> Validation:
     """Score ``robot`` with ``noise`` on ``runs`` (module docstring): per run and per kind.
@@ -238,47 +283,110 @@ def validate(
         Also score the EKF with GT fixes every ``fix_every`` seconds.
     fix_sigma : (float, float, float)
         The fixes' noise (m, m, rad), added and declared.
+    start_clock_sd : float, optional
+        The start-clock uncertainty ``s_tau`` (s) after alignment, the same for every run
+        whose offset was determined (e.g. the residual start-clock spread ``tau`` a
+        :func:`~odokit.calibration.error_fit.fit_error_model` estimated on calibration
+        runs); default each run's own alignment standard error.
+    lever_arm : bool
+        Estimate the GT marker's lever arm from the axle centre (one for all ``runs``: one
+        marker setup) by GLS and remove it, its estimation error added to each covariance
+        (:func:`lever_arm_gls`); a property of the GT rig, not of the robot, like the clock.
+        Only runs that end turned from their start heading (turns on the spot) feel it.
+    clocks : sequence of ClockFit, optional
+        The runs' clocks, if already estimated (:func:`~odokit.calibration.clock.
+        estimate_clock` with this ``robot``); default estimated here.
     seed : int
         Seed of the fixes' noise.
     """
     _check(runs, kinds, groups)
-    sg = np.asarray(gt_sigma if gt_sigma is not None else GROUND_TRUTH_SIGMA[1:], dtype=float)
-    fs = np.asarray(fix_sigma, dtype=float)
-    rng = np.random.default_rng(seed)
-    scores: list[RunScore] = []
-    ekf: list[np.ndarray] = []
-    clocks = [estimate_clock(run, robot) for run in runs]
-    fallback = _undetermined_se(clocks)
-    for run, kind, group, clock in zip(runs, kinds, groups, clocks, strict=True):
-        aligned = align_run(run, clock)
-        se = clock.offset_se if math.isfinite(clock.offset_se) else fallback
-        v, e, c = _end_score(aligned, robot, noise, sg, se)
-        ev = np.zeros(0)
-        if fix_every is not None:
-            ev = _ekf_score(aligned, robot, noise, sg, fix_every, fs, rng)
-        ekf.append(ev)
-        scores.append(
-            RunScore(
-                str(getattr(run, "name", "")),
-                group,
-                kind,
-                v,
-                bool(v <= CHI2_3DOF_95),
-                float(math.hypot(e[0], e[1])),
-                float(e[2]),
-                clock.offset,
-                clock.offset_se,
-                clock.rate,
-                float(ev.mean()) if ev.size else None,
-                float(np.mean(ev <= CHI2_3DOF_95)) if ev.size else None,
-                int(ev.size),
-                tuple(float(x) for x in e),
-                tuple(tuple(float(x) for x in row) for row in c),
-            )
+    if clocks is not None and len(clocks) != len(runs):
+        raise OdokitInputError(
+            f"Expected `clocks` to have one entry per run ({len(runs)}), got {len(clocks)}"
         )
-    order = [k for k in ("square", "circular", "line", "turn") if k in kinds]
+    sg = np.asarray(gt_sigma if gt_sigma is not None else GROUND_TRUTH_SIGMA[1:], dtype=float)
+    if start_clock_sd is not None and not (math.isfinite(start_clock_sd) and start_clock_sd >= 0.0):
+        raise OdokitInputError(
+            f"Expected `start_clock_sd` to be a finite number >= 0 s, got {start_clock_sd!r}"
+        )
+    fs = np.asarray(fix_sigma, dtype=float)
+    if clocks is None:
+        clocks = [estimate_clock(run, robot) for run in runs]
+    fallback = _undetermined_se(clocks)
+    aligned, errors, covs = [], [], []
+    for run, clock in zip(runs, clocks, strict=True):
+        aligned.append(align_run(run, clock))
+        se = clock.offset_se if start_clock_sd is None else start_clock_sd
+        e, c = _end_score(
+            aligned[-1], robot, noise, sg, se if math.isfinite(clock.offset_se) else fallback
+        )
+        errors.append(e)
+        covs.append(c)
+    lever, lever_cov = np.zeros(2), np.zeros((2, 2))
+    if lever_arm:
+        cols = [lever_columns(float(a.gt[-1, 2])) for a in aligned]
+        lever, lever_cov = lever_arm_gls(errors, covs, cols)
+        errors = [e - x @ lever for e, x in zip(errors, cols, strict=True)]
+        covs = [c + x @ lever_cov @ x.T for c, x in zip(covs, cols, strict=True)]
+    rng = np.random.default_rng(seed)
+    ekf = [
+        _ekf_score(a, robot, noise, sg, fix_every, fs, rng) if fix_every else np.zeros(0)
+        for a in aligned
+    ]
+    scores = [
+        _run_score(r, k, g, clock, e, c, ev)
+        for r, k, g, clock, e, c, ev in zip(
+            runs, kinds, groups, clocks, errors, covs, ekf, strict=True
+        )
+    ]
+    settings: dict[str, object] = {
+        "gt_sigma": sg.tolist(),
+        "fix_every": fix_every,
+        "fix_sigma": fs.tolist(),
+        "seed": seed,
+        "start_clock_sd": start_clock_sd,
+        "lever_arm": lever.tolist() if lever_arm else None,
+        "lever_arm_sd": np.sqrt(np.diag(lever_cov)).tolist() if lever_arm else None,
+        "noise": noise.parameters(),
+        "wheel_base": robot.wheel_base,
+    }
+    return Validation(tuple(scores), _per_kind(scores, ekf), _pool("all", scores, ekf), settings)
+
+
+def _run_score(
+    run: RunWithTruth,
+    kind: str,
+    group: str,
+    clock: ClockFit,
+    e: np.ndarray,
+    c: np.ndarray,
+    ev: np.ndarray,
+) -> RunScore:
+    v = float(nees(e[None], c[None])[0])
+    return RunScore(
+        str(getattr(run, "name", "")),
+        group,
+        kind,
+        v,
+        bool(v <= CHI2_3DOF_95),
+        float(math.hypot(e[0], e[1])),
+        float(e[2]),
+        clock.offset,
+        clock.offset_se,
+        clock.rate,
+        float(ev.mean()) if ev.size else None,
+        float(np.mean(ev <= CHI2_3DOF_95)) if ev.size else None,
+        int(ev.size),
+        tuple(float(x) for x in e),
+        tuple(tuple(float(x) for x in row) for row in c),
+    )
+
+
+def _per_kind(scores: Sequence[RunScore], ekf: Sequence[np.ndarray]) -> tuple[KindScore, ...]:
+    kinds = [s.kind for s in scores]
+    order: list[str] = [k for k in ("square", "circular", "line", "turn") if k in kinds]
     order += sorted(set(kinds) - set(order))
-    per_kind = tuple(
+    return tuple(
         _pool(
             k,
             [s for s in scores if s.kind == k],
@@ -286,12 +394,3 @@ def validate(
         )
         for k in order
     )
-    settings: dict[str, object] = {
-        "gt_sigma": sg.tolist(),
-        "fix_every": fix_every,
-        "fix_sigma": fs.tolist(),
-        "seed": seed,
-        "noise": noise.parameters(),
-        "wheel_base": robot.wheel_base,
-    }
-    return Validation(tuple(scores), per_kind, _pool("all", scores, ekf), settings)

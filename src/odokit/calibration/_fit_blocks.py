@@ -1,0 +1,261 @@
+"""Per-run blocks of the standstill likelihood (:mod:`odokit.calibration.error_fit`).
+
+Notation. Pose ``p = (x, y, theta)``; the error is ground truth (GT) minus odometry, heading
+wrapped to ``(-pi, pi]``. ``Phi(t, s) = [[1, 0, -(y_t - y_s)], [0, 1, x_t - x_s], [0, 0, 1]]``
+(Kelly's transition matrix, from the odometry's positions). Relative systematic parameters
+``delta = (dD_L / D_L, dD_R / D_R, dB / B)``.
+
+While the robot stands still (both wheels' ticks zero for ``MIN_STANDSTILL_SAMPLES``
+samples or more and the GT not moving) its pose is constant, so the error there does not
+depend on how the GT and encoder clocks are aligned. The error at the midpoint of every
+standstill interval is observed; a run without one falls back to its last pose.
+
+Derivations
+-----------
+1. Cross-covariance of the errors at two points ``s <= t``. To first order
+   ``e(t) = Phi(t, s) e(s) + w(s, t)``, ``w(s, t) = sum_{s < i <= t} Phi(t, i) G_i u_i``
+   made of the input errors after ``s``. For independent per-sample input errors (every
+   density source: eq. 4 wheel noise, :class:`~odokit.core.error_model.SlipNoise`),
+   ``w(s, t)`` is independent of ``e(s)``, so ``Cov(e(t), e(s)) = Phi(t, s) P(s)`` with
+   ``P(s)`` the covariance history of :func:`odokit.core.kelly.propagate` (zero start).
+   Kelly's eq. 9 is linear in the input densities: each source is propagated once per run
+   at unit scale and the joint covariance of the ``3K`` stacked errors is ``sum_j v_j U_j``.
+2. GT noise. The GT is relative to its first sample, so white GT noise ``n_k ~ N(0, N)``
+   enters as ``n_k - Phi(t_k, 0) n_0``: ``Cov = delta_kl N + Phi(t_k, 0) N Phi(t_l, 0)^T``,
+   ``N = diag(s_xy^2, s_xy^2, s_th^2)``; the second term correlates all points of a run.
+3. Start clock. If the GT's first sample is taken at encoder time ``tau_0`` while the robot
+   moves with velocity ``m_0`` (GT over its first ``START_VELOCITY_SAMPLES`` samples), the
+   GT is relative to ``P_0 ~ m_0 tau_0`` and ``e_k`` gains ``-Phi(t_k, 0) m_0 tau_0``. With
+   ``tau_0 ~ N(mu_tau, s_tau^2)`` per run: the mean is a fixed effect (column ``-g_k``),
+   the variance a rank-one term ``s_tau^2 g_k g_l^T``, ``g_k = Phi(t_k, 0) m_0``.
+4. Marker lever arm ``l`` (robot frame): the marker's pose relative to its start is the
+   axle's plus ``(R(theta_k) - I) l``: fixed-effect columns ``R(theta_k) - I``.
+5. Systematic parameters. A remaining parameter error ``delta`` moves every point by
+   ``J(t_k) delta`` (:func:`odokit.core.systematic.sensitivities`, relative parameters);
+   a calibration covariance ``Sigma_cal`` adds ``J_i Sigma_cal J_j^T`` for all pairs of
+   points of all runs.
+7. GT noise is identified by the GT scatter inside the standstill intervals: white GT
+   noise of variance ``s_c^2`` makes each coordinate's sum of squares about the interval
+   mean ``s_c^2 chi2(n_i - 1)``, independent of the mean (the midpoint sample's share
+   neglected). With one standstill per run, the standstill errors alone confound the GT
+   noise with every per-run constant error.
+
+(Derivation 6, the likelihood, is in :mod:`odokit.calibration._fit_likelihood`.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from odokit._validation import FloatArray
+from odokit.calibration.runs import RunWithTruth, wheel_distances
+from odokit.core.error_model import ErrorSource, SlipNoise, WheelNoise
+from odokit.core.kelly import Trajectory, propagate
+from odokit.core.robot import DiffDrive
+from odokit.core.systematic import sensitivities
+
+__all__ = [
+    "FIXED_EFFECTS",
+    "MIN_STANDSTILL_SAMPLES",
+    "ROBOT_TERMS",
+    "STANDSTILL_MAX_SPEED",
+    "STANDSTILL_MAX_TURN_RATE",
+    "START_VELOCITY_SAMPLES",
+    "VARIANCE_TERMS",
+    "Block",
+    "build_block",
+    "joint_from_history",
+    "phi",
+    "standstill_intervals",
+    "start_velocity",
+    "unit_sources",
+    "wrap",
+]
+
+# A standstill: both wheels' tick increments zero for at least this many samples ...
+MIN_STANDSTILL_SAMPLES = 5
+# ... and the GT's net motion over the interval below these rates times its duration (the
+# net motion, as the sample-to-sample GT speed is dominated by its ~1 mm noise): m/s, rad/s.
+STANDSTILL_MAX_SPEED = 0.01
+STANDSTILL_MAX_TURN_RATE = 0.05
+# The start velocity m_0 (derivation 3) is the GT's over its first this many samples.
+START_VELOCITY_SAMPLES = 2
+
+# variance terms (their standard deviations are the parameters) and fixed effects
+ROBOT_TERMS = ("k_left", "k_right", "along", "turn_along", "turn_heading")
+VARIANCE_TERMS = (*ROBOT_TERMS, "gt_pos", "gt_head", "tau")
+FIXED_EFFECTS = ("mu_tau", "lever_x", "lever_y")
+
+
+def unit_sources() -> dict[str, ErrorSource]:
+    """The robot's error sources at unit standard deviation, keyed by parameter name."""
+    return {
+        "k_left": WheelNoise(1.0, 0.0),
+        "k_right": WheelNoise(0.0, 1.0),
+        "along": SlipNoise(along=1.0),
+        "turn_along": SlipNoise(turn_along=1.0),
+        "turn_heading": SlipNoise(turn_heading=1.0),
+    }
+
+
+def wrap(a: FloatArray | float) -> FloatArray:
+    """Angle(s) wrapped to (-pi, pi]."""
+    out: FloatArray = -((-np.asarray(a, dtype=float) + math.pi) % (2 * math.pi) - math.pi)
+    return out
+
+
+def phi(pt: FloatArray, ps: FloatArray) -> FloatArray:
+    """Kelly's ``Phi(t, s)`` from the two poses (positions only matter)."""
+    return np.array([[1.0, 0.0, -(pt[1] - ps[1])], [0.0, 1.0, pt[0] - ps[0]], [0.0, 0.0, 1.0]])
+
+
+def joint_from_history(p: FloatArray, poses: FloatArray) -> FloatArray:
+    """Joint covariance of the errors at K points from their marginal covariances.
+
+    Parameters
+    ----------
+    p : ndarray, shape (K, 3, 3)
+        Covariance history at the points, in time order.
+    poses : ndarray, shape (K, 3)
+        Odometry poses at the points.
+
+    Returns
+    -------
+    ndarray, shape (3K, 3K)
+        Blocks ``P(s) Phi(t, s)^T`` for ``s <= t`` (derivation 1).
+    """
+    k = p.shape[0]
+    out = np.zeros((3 * k, 3 * k))
+    for a in range(k):
+        out[3 * a : 3 * a + 3, 3 * a : 3 * a + 3] = p[a]
+        for b in range(a + 1, k):
+            c = p[a] @ phi(poses[b], poses[a]).T  # derivation 1
+            out[3 * a : 3 * a + 3, 3 * b : 3 * b + 3] = c
+            out[3 * b : 3 * b + 3, 3 * a : 3 * a + 3] = c.T
+    return 0.5 * (out + out.T)
+
+
+def standstill_intervals(run: RunWithTruth) -> list[tuple[int, int]]:
+    """The run's standstill intervals ``(a, b)``: poses ``a..b`` equal in the odometry.
+
+    Both wheels' tick increments zero for ``>= MIN_STANDSTILL_SAMPLES`` consecutive samples
+    ``a..b-1`` (tick sample ``i`` is the cycle ending at pose ``i + 1``), and the GT's net
+    displacement over the interval below ``STANDSTILL_MAX_SPEED`` and
+    ``STANDSTILL_MAX_TURN_RATE`` times its duration. Intervals whose midpoint is the origin
+    are left out (the errors there are zero by construction).
+    """
+    t, gt = np.asarray(run.t, float), np.asarray(run.gt, float)
+    z = (np.asarray(run.ticks_left) == 0) & (np.asarray(run.ticks_right) == 0)
+    d = np.diff(np.r_[0, z.astype(int), 0])
+    out = []
+    for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
+        if b - a < MIN_STANDSTILL_SAMPLES or (a + b) // 2 == 0:
+            continue
+        dur = t[b] - t[a]
+        g = gt[b] - gt[a]
+        if (
+            math.hypot(g[0], g[1]) < STANDSTILL_MAX_SPEED * dur
+            and abs(g[2]) < STANDSTILL_MAX_TURN_RATE * dur
+        ):
+            out.append((int(a), int(b)))
+    return out
+
+
+def standstill_scatter(gt: FloatArray, intervals: list[tuple[int, int]]) -> tuple[FloatArray, int]:
+    """GT scatter at rest (derivation 7): per coordinate the sum of squared deviations of
+    the GT samples strictly inside each interval from their interval mean, and its degrees
+    of freedom (samples - 1, summed over the intervals)."""
+    ss, dof = np.zeros(3), 0
+    for a, b in intervals:
+        g = gt[a + 1 : b]  # poses a..b are equal; keep the inner ones
+        if g.shape[0] >= 2:
+            ss += ((g - g.mean(axis=0)) ** 2).sum(axis=0)
+            dof += g.shape[0] - 1
+    return ss, dof
+
+
+def start_velocity(run: RunWithTruth) -> FloatArray:
+    """GT's velocity over its first ``START_VELOCITY_SAMPLES`` samples, (3,), m/s and rad/s
+    (world = GT start frame); zero for a run shorter than that."""
+    t, gt = np.asarray(run.t, float), np.asarray(run.gt, float)
+    j = min(START_VELOCITY_SAMPLES, t.size - 1)
+    dt = t[j] - t[0]
+    if dt <= 0:
+        return np.zeros(3)
+    out: FloatArray = (gt[j] - gt[0]) / dt
+    return out
+
+
+@dataclass(frozen=True)
+class Block:
+    """Everything the likelihood needs from one run, at unit scale.
+
+    Attributes
+    ----------
+    idx : ndarray, shape (K,)
+        Pose indices of the observed points (standstill midpoints, or the last pose).
+    y : ndarray, shape (3K,)
+        Errors GT - odometry at the points (heading wrapped).
+    units : dict
+        Term name -> (3K, 3K) unit covariance of a variance term (derivations 1-3).
+    jsys : ndarray, shape (3K, 3)
+        Sensitivity to the relative systematic parameters (derivation 5).
+    x : ndarray, shape (3K, 3)
+        Fixed-effect columns: start-clock mean (s), lever arm x, y (m) (derivations 3, 4).
+    ss : ndarray, shape (3,)
+        GT sums of squares at rest per coordinate, with ``dof`` degrees of freedom each.
+    """
+
+    idx: np.ndarray
+    y: FloatArray
+    units: dict[str, FloatArray]
+    jsys: FloatArray
+    x: FloatArray
+    ss: FloatArray
+    dof: int
+
+    @property
+    def size(self) -> int:
+        return int(self.y.size)
+
+
+def build_block(run: RunWithTruth, robot: DiffDrive, *, at_end: bool = False) -> Block:
+    """The block of one run (derivations 1-5, 7); ``at_end``: at its last pose only."""
+    dl, dr = wheel_distances(run, robot)
+    traj = Trajectory.from_wheels(dl, dr, robot.wheel_base)
+    odo, gt = traj.poses, np.asarray(run.gt, dtype=float)
+    intervals = [] if at_end else standstill_intervals(run)
+    idx = np.array([(a + b) // 2 for a, b in intervals], dtype=np.int64)
+    if idx.size == 0:  # fall back to the last pose (the robot is at rest there)
+        idx = np.array([odo.shape[0] - 1], dtype=np.int64)
+    k = idx.size
+    e = gt[idx] - odo[idx]
+    e[:, 2] = wrap(e[:, 2])
+    units = {
+        name: joint_from_history(np.asarray(propagate(traj, src).covs)[idx], odo[idx])
+        for name, src in unit_sources().items()
+    }  # derivation 1
+    ph0 = np.concatenate([phi(odo[i], odo[0]) for i in idx])  # (3K, 3)
+    for name, dg in (("gt_pos", np.diag([1.0, 1.0, 0.0])), ("gt_head", np.diag([0.0, 0.0, 1.0]))):
+        units[name] = np.kron(np.eye(k), dg) + ph0 @ dg @ ph0.T  # derivation 2
+    g = ph0 @ start_velocity(run)
+    units["tau"] = np.outer(g, g)  # derivation 3
+    x = np.zeros((3 * k, 3))
+    x[:, 0] = -g  # derivation 3
+    for a, th in enumerate(gt[idx, 2]):
+        c, s = math.cos(th), math.sin(th)
+        x[3 * a : 3 * a + 2, 1:] = [[c - 1, -s], [s, c - 1]]  # derivation 4
+    sens = sensitivities(traj, ("left_scale", "right_scale", "wheel_base"))
+    jsys = np.stack(
+        [
+            sens["left_scale"][idx],
+            sens["right_scale"][idx],
+            sens["wheel_base"][idx] * robot.wheel_base,
+        ],
+        axis=-1,
+    ).reshape(3 * k, 3)  # derivation 5, relative parameters
+    ss, dof = standstill_scatter(gt, intervals)
+    return Block(idx, e.ravel(), units, jsys, x, ss, dof)
