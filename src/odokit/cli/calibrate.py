@@ -350,16 +350,9 @@ def _trajectory_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
     ]
 
 
-NOISE_UNITS = {
-    "k_left": "m^1/2",
-    "k_right": "m^1/2",
-    "along": "m^1/2",
-    "turn_along": "m/rad^1/2",
-    "turn_heading": "rad^1/2",
-}
-
-
 def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
+    from odokit.io.robot_file import NOISE_UNITS
+
     rows = []
     for key, unit in NOISE_UNITS.items():
         if key not in res:
