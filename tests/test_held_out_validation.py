@@ -185,6 +185,7 @@ def test_cli_validate_refusals(tmp_path, capsys) -> None:
         ["validate", "--bundled", "turn", "--robot", robot],
         ["validate", "--bundled", "ivanjko", "--robot", robot, "--fix-every", "0"],
         ["validate", "--bundled", "ivanjko", "--robot", robot, "--gt-sigma", "0", "0.002"],
+        ["validate", "--bundled", "ivanjko", "--robot", robot, "--start-clock-sd", "-0.01"],
         ["validate", "--bundled", "ivanjko", "--robot", robot, "-o", str(other), "--force"],
         ["validate", "--bundled", "ivanjko", "--robot", _robot_file(tmp_path / "..", noise=False)],
     ]

@@ -369,6 +369,9 @@ def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
             rows.append(("ground truth noise, heading", f"{num(gt[1]) * 1e3:.3g}", "mrad"))
         slip = [k for k in ("along", "turn_along", "turn_heading") if k in res]
         rows.append(("slip terms selected", ", ".join(slip) or "none", ""))
+        clock = res["start_clock"]
+        if isinstance(clock, list):
+            rows.append(("start clock sd after alignment", f"{num(clock[1]) * 1e3:.3g}", "ms"))
     return [*rows, ("runs", str(res["runs"]), "(count)")]
 
 

@@ -83,6 +83,14 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="the fixes' noise, m m rad (default 0.01 0.01 0.02)",
     )
     p.add_argument(
+        "--start-clock-sd",
+        type=finite,
+        default=None,
+        metavar="S",
+        help="the start clock's uncertainty after alignment, s (default each run's own "
+        "alignment standard error; `calibrate noise` reports the fitted residual, tau)",
+    )
+    p.add_argument(
         "--gt-sigma",
         type=finite,
         nargs=2,
@@ -128,6 +136,8 @@ def _check(args: argparse.Namespace) -> None:
     for flag, v in (("--fix-sigma", args.fix_sigma), ("--gt-sigma", args.gt_sigma)):
         if v is not None and min(v) <= 0:
             raise CliError(f"{flag} must be > 0, got {' '.join(f'{x:g}' for x in v)}")
+    if args.start_clock_sd is not None and args.start_clock_sd < 0:
+        raise CliError(f"--start-clock-sd must be >= 0 s, got {args.start_clock_sd:g}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -153,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
             noise,
             gt_sigma=tuple(args.gt_sigma) if args.gt_sigma else None,
             fix_every=args.fix_every,
+            start_clock_sd=args.start_clock_sd,
             fix_sigma=tuple(args.fix_sigma) if args.fix_sigma else FIX_SIGMA,
         )
         bar.update(1)
