@@ -11,7 +11,8 @@ bytecode: the children write and reuse their ``.pyc`` files under a temporary
 ``PYTHONPYCACHEPREFIX`` (warmed up once, so the checkout
 stays clean), even where ``PYTHONDONTWRITEBYTECODE`` is set, which would otherwise make
 every start-up compile every module it imports.
-Targets: ``odokit --help`` <= 60 ms; commands import only what they need.
+Targets: ``odokit --help`` <= 60 ms (the last line says whether the run met it, with the
+ratio to the floor of the same run); commands import only what they need.
 
     python benchmarks/bench_startup.py [--repeat 20] [--json]
 """
@@ -49,6 +50,8 @@ COMMANDS = {
     ],
 }
 HEAVY = ("numpy", "scipy", "numba", "matplotlib")
+TARGET = "odokit --help"
+TARGET_MS = 60.0
 
 
 def child_env(cache: str) -> dict[str, str]:
@@ -90,6 +93,9 @@ def main() -> None:
         }
         for name, v in times.items()
     }
+    target = res[TARGET]
+    target["target_ms"] = TARGET_MS
+    target["met"] = target["median_ms"] <= TARGET_MS and not target["imports"]
     if a.json:
         print(json.dumps(res))
         return
@@ -97,10 +103,15 @@ def main() -> None:
     for name, r in res.items():
         names = ", ".join(r["imports"]) or "-"
         print(
-            f"  {name:28s} {r['median_ms']:6.0f} ms  {r['over_bare_python']:4.1f}x bare python"
+            f"  {name:28s} {r['median_ms']:6.1f} ms  {r['over_bare_python']:4.2f}x bare python"
             f"  imports: {names}"
         )
-    print("target: odokit --help <= 60 ms, without numpy")
+    verdict = "met" if target["met"] else "NOT met"
+    print(
+        f"target: {TARGET} <= {TARGET_MS:.0f} ms, without numpy: {verdict} "
+        f"({target['median_ms']:.1f} ms, {target['over_bare_python']:.2f}x the "
+        f"{floor * 1e3:.1f} ms of python -c pass measured beside it)"
+    )
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@
 * the compiled engine vs the numpy engine;
 * the vectorized classical model vs the move-by-move loop it replaced (kept below);
 * the table behind ``n_terms`` vs the direct rule it replaces;
-* lazy ``import odokit``: the same names, and no numpy for ``--help``.
+* lazy ``import odokit``: the same names; no numpy nor typing for ``--help``.
 """
 
 from __future__ import annotations
@@ -189,10 +189,12 @@ def test_lazy_package_names() -> None:
 
 @pytest.mark.parametrize("run", ["import odokit", "from odokit.cli import main; main(['--help'])"])
 def test_help_does_not_import_numpy(run: str) -> None:
+    """Nor typing nor the shared options (the target: <= 60 ms)."""
+    slow = ("numpy", "typing", "odokit.cli._options")
     code = f"import sys\ntry:\n    {run}\nexcept SystemExit:\n    pass\n"
-    code += "print('numpy' in sys.modules, file=sys.stderr)\n"
+    code += f"print([m for m in {slow} if m in sys.modules], file=sys.stderr)\n"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stderr.strip() == "False"
+    assert out.stderr.strip() == "[]"
 
 
 # ----------------------------------------------------------------- EKF (issue 15)

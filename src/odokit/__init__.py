@@ -16,12 +16,11 @@ The public names below are imported on first use (:data:`_LAZY`, PEP 562), so th
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING
-
-from odokit._deprecated import forward
 from odokit.errors import OdokitInputError
 
+# not ``from typing import TYPE_CHECKING``: importing typing (with re, contextlib, ...) is
+# a quarter of ``odokit --help``; type checkers read any ``TYPE_CHECKING`` as true
+TYPE_CHECKING = False
 if TYPE_CHECKING:  # what the lazy table resolves to, for type checkers
     from odokit.core.chong_kleeman import (
         PoseCov,
@@ -103,13 +102,17 @@ _LAZY = {
 }
 
 # 0.1's odokit.propagate (one arc) is propagate_arc; kelly.propagate runs a whole log.
-_forward = forward(__name__, {"propagate": "odokit.core.chong_kleeman:propagate_arc"})
+_MOVED = {"propagate": "odokit.core.chong_kleeman:propagate_arc"}
 
 
 def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
-    if module is None:
-        return _forward(name)  # the old names (with their warning), else AttributeError
+    if module is None:  # the old names (with their warning), else AttributeError
+        from odokit._deprecated import forward  # imported here: importlib, warnings
+
+        return forward(__name__, _MOVED)(name)
+    import importlib
+
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value  # later look-ups skip this function
     return value

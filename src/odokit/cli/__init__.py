@@ -5,7 +5,8 @@ One module per command, each with ``NAME``, ``add_parser(subparsers, parents)`` 
 order of ``odokit --help``, and only the command run is imported and gets its parser.
 Options shared by commands are the parent parsers of :mod:`odokit.cli._options`, so the
 same flag means the same thing everywhere; heavy imports happen inside ``run``, so
-``--help`` is fast.
+``--help`` is fast: it imports argparse and this module, not typing nor
+:mod:`odokit.cli._options`.
 
 Errors in what the user gave end the command with exit status 2 and one line on stderr,
 ``odokit: error: ...``; nothing else is printed to stderr and no traceback is shown.
@@ -17,14 +18,14 @@ import argparse
 import re
 import signal
 import sys
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
-from odokit.cli._options import CliError, Parser, build_parents
 from odokit.errors import OdokitInputError
 
+TYPE_CHECKING = False  # typing itself is not imported: see odokit/__init__.py
 if TYPE_CHECKING:
+    from collections.abc import Sequence
     from types import ModuleType
+    from typing import NoReturn
 
 __all__ = ["COMMANDS", "COMMAND_HELP", "build_parser", "main"]
 
@@ -48,6 +49,17 @@ COMMAND_HELP = {
     "export": "a calibrated robot to other software's configuration (ros2-control)",
     "example-data": "write a small example (log, fixes, robot file, ROS 2 bag) from a real run",
 }
+
+
+class CliError(Exception):
+    """A usage error: reported as one line, exit status 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors raise :class:`CliError` (one line, exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise CliError(f"{self.prog}: {message}")
 
 
 def command_module(name: str) -> ModuleType:
@@ -81,12 +93,16 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     chosen = next((a for a in argv if not a.startswith("-")), None) if argv is not None else None
-    parents = build_parents() if argv is None or chosen in COMMAND_HELP else None
+    parents = None
+    if argv is None or chosen in COMMAND_HELP:
+        from odokit.cli._options import build_parents
+
+        parents = build_parents()
     for name, help in COMMAND_HELP.items():
         if parents is not None and (argv is None or name == chosen):
             command = command_module(name)
             command.add_parser(sub, parents).set_defaults(func=command.run)
-        else:
+        else:  # only listed (the command run has its own parser)
             sub.add_parser(name, help=help)
     return parser
 

@@ -10,8 +10,11 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from typing import TYPE_CHECKING, NamedTuple, NoReturn, TypeAlias
+from typing import TYPE_CHECKING, NamedTuple, TypeAlias
 
+# defined in odokit.cli, where ``odokit --help`` finds them without importing this module
+from odokit.cli import CliError as CliError
+from odokit.cli import Parser as Parser
 from odokit.cli._inputs import add_no_noise, fill_noise
 
 if TYPE_CHECKING:  # json, pathlib, dataclasses: kept off --help's path
@@ -23,17 +26,6 @@ if TYPE_CHECKING:  # json, pathlib, dataclasses: kept off --help's path
     from odokit.core.trajectory import Trajectory
 
 Subparsers: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
-
-
-class CliError(Exception):
-    """A usage error: reported as one line, exit status 2."""
-
-
-class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors raise :class:`CliError` (one line, exit status 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        raise CliError(f"{self.prog}: {message}")
 
 
 # ----------------------------------------------------------------- argument types

@@ -67,6 +67,12 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         default="2020-12",
         help="recording day of --bundled (default 2020-12; 2020-06 is the held-out day)",
     )
+    _add_scoring_options(p)
+    return p
+
+
+def _add_scoring_options(p: argparse.ArgumentParser) -> None:
+    """The EKF's fixes and the ground truth's and the clock's noise."""
     p.add_argument(
         "--fix-every",
         type=finite,
@@ -98,7 +104,6 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         metavar=("SXY", "STH"),
         help="the ground truth's noise, m rad (default 0.001 0.002)",
     )
-    return p
 
 
 def _load(args: argparse.Namespace, bar: Progress) -> tuple[list[object], list[str], list[str]]:

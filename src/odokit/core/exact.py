@@ -26,12 +26,16 @@ initial pose is ``N(pose0, cov0)``, whose moments are exact (Gaussian integratio
 parts: ``E[d g(T)] = Cov(Z, T) E[g'(T)]``).
 
 World-frame covariance; ``theta`` accumulated (its mean is exact: the heading is Gaussian).
+With numba installed (``odokit[fast]``) the same moments can be computed by a compiled
+loop (:mod:`odokit.core._exact_kernels`, ``engine``), which agrees with this module's numpy
+path to rounding; the Richardson step, the projection and the error estimate are shared.
 """
 
 from __future__ import annotations
 
 import cmath
 import math
+import sys
 import warnings
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -51,6 +55,7 @@ from odokit._validation import (
 from odokit.core._noise_args import RobotNoise, wheel_only
 from odokit.core._special import sinc
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
+from odokit.core.engine import check_engine
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
@@ -58,8 +63,19 @@ __all__ = ["ExactMoments", "exact_moments"]
 
 _GH_X, _GH_W = np.polynomial.hermite_e.hermegauss(9)  # probabilists' Hermite, weight e^-x^2/2
 _GH_W = _GH_W / np.sqrt(2 * np.pi)
+_GH_W2 = np.outer(_GH_W, _GH_W)  # the product rule's weights
 _GL_S, _GL_W = np.polynomial.legendre.leggauss(12)  # on [0, 1]: chords' deviations
 _GL_S, _GL_W = 0.5 * (_GL_S + 1.0), 0.5 * _GL_W
+
+# engine="auto" (numba installed): compiled once its module is loaded, else for paths of at
+# least _COMPILED_WARM moves once numba is imported, or _COMPILED_ALWAYS moves in any case.
+# Measured (benchmarks/bench_exact.py, 2 shared cores): the numpy path costs 0.65-1.4 ms a
+# move, the compiled one about 20 us; numba's import costs about 0.2 s and the kernels'
+# import and cache load 0.25-0.35 s more, repaid from 350-750 moves (200-450 with numba
+# imported already). Their first compilation (about 5 s, once per installation) is not.
+_COMPILED_ALWAYS = 500
+_COMPILED_WARM = 250
+_KERNEL_MODULE = "odokit.core._exact_kernels"
 
 
 @dataclass(frozen=True)
@@ -161,7 +177,7 @@ def _partition(ds: float, a: float, q: FloatArray) -> _Part:
     lam, vec = np.linalg.eigh(q)
     sq = vec * np.sqrt(np.clip(lam, 0.0, None))
     u, v = np.meshgrid(_GH_X, _GH_X, indexing="ij")
-    w = np.outer(_GH_W, _GH_W)
+    w = _GH_W2
     dd = sq[0, 0] * u + sq[0, 1] * v  # d - ds
     du = sq[1, 0] * u + sq[1, 1] * v  # t - a
     t = a + du
@@ -170,7 +186,9 @@ def _partition(ds: float, a: float, q: FloatArray) -> _Part:
     dz = dd * f + ds * g  # Z minus the nominal chord ds f(a), nothing cancels
     mdz = complex(np.sum(w * dz)) / float(np.sum(w))
     dz = dz - mdz  # deviations from the mean: the covariances are weighted Gram sums
-    e1 = np.exp(1j * t)
+    # E[d e^{+-iT}] = E[d (e^{+-iT} - e^{+-ia})] (E[d] = 0): the factor's deviation, not
+    # e^{+-iT} itself, which would leave the sum eps / sigma of its digits
+    de = np.exp(1j * a) * 2j * np.sin(0.5 * du) * np.exp(0.5j * du)  # e^{iT} - e^{ia}
     return _Part(
         mz=complex(ds * sinc(np.array(0.5 * a)) * np.exp(0.5j * a)) + mdz,
         mt=a,
@@ -178,8 +196,8 @@ def _partition(ds: float, a: float, q: FloatArray) -> _Part:
         czc=float(np.sum(w * (dz * np.conj(dz)).real)),
         czz=complex(np.sum(w * dz * dz)),
         czt=complex(np.sum(w * dz * du)),
-        a1=complex(np.sum(w * dz / e1)),
-        a2=complex(np.sum(w * dz * e1)),
+        a1=complex(np.sum(w * dz * np.conj(de))),
+        a2=complex(np.sum(w * dz * de)),
     )
 
 
@@ -253,6 +271,7 @@ def exact_moments(
     *,
     noise: RobotNoise = None,
     levels: int | None = None,
+    engine: str = "auto",
 ) -> ExactMoments:
     """Exact mean and covariance of the end pose after the moves (module docstring).
 
@@ -261,7 +280,10 @@ def exact_moments(
     lose digits as the partitions shrink, so more is never worse). The covariance is
     symmetric positive semi-definite; a result that overflows float64 raises
     :class:`OdokitInputError` naming the inputs. The model is eq. 4's: a nonzero
-    SlipNoise in ``noise`` is refused (``OdokitInputError``).
+    SlipNoise in ``noise`` is refused (``OdokitInputError``). ``engine``: ``"numpy"``,
+    ``"numba"`` (the compiled loop, needs numba; results equal to rounding) or ``"auto"``
+    (compiled for long paths, or once the compiled module is loaded; module comment), as
+    :func:`odokit.dead_reckon`'s.
 
     Examples
     --------
@@ -283,12 +305,25 @@ def exact_moments(
     ):
         raise OdokitInputError(f"Expected `levels` in 2..40, got {levels!r}")
     lv = 18 if levels is None else int(levels)
+    compiled = _use_compiled(engine, dl.shape[0])
     _check_spread(dl, dr, b, kl, kr, lv)
     with overflow_guard():
-        r = _extrapolated(dl, dr, b, kl, kr, p0, c0, lv)
+        r = _extrapolated(dl, dr, b, kl, kr, p0, c0, lv, compiled)
     finite_result(r.pose, "mean pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")
     finite_result(r.cov, "covariance", named(*WHEEL_NAMES, "cov0"), COV_GROWTH)
     return r
+
+
+def _use_compiled(engine: str, n: int) -> bool:
+    """Whether ``n`` moves run on the compiled loop (``engine``: :data:`engine.ENGINES`)."""
+    have = check_engine(engine)
+    if engine != "auto":
+        return engine == "numba"
+    if not have:
+        return False
+    if _KERNEL_MODULE in sys.modules:
+        return True
+    return n >= _COMPILED_ALWAYS or (n >= _COMPILED_WARM and "numba" in sys.modules)
 
 
 def _check_spread(
@@ -320,11 +355,18 @@ def _extrapolated(
     p0: FloatArray,
     c0: FloatArray,
     levels: int,
+    compiled: bool = False,
 ) -> ExactMoments:
     # The partition model converges as 1 / 2**levels: Richardson's extrapolation from
     # levels and levels - 1 removes that term; their difference bounds what is left.
-    mean1, cov1 = _path(dl, dr, b, kl, kr, p0, c0, levels)
-    mean2, cov2 = _path(dl, dr, b, kl, kr, p0, c0, levels - 1)
+    if compiled:
+        from odokit.core._exact_kernels import exact_paths
+
+        rules = (_GH_X, _GH_W2, _GL_S, _GL_W)
+        mean1, cov1, mean2, cov2 = exact_paths(dl, dr, b, kl, kr, p0, c0, levels, rules)
+    else:
+        mean1, cov1 = _path(dl, dr, b, kl, kr, p0, c0, levels)
+        mean2, cov2 = _path(dl, dr, b, kl, kr, p0, c0, levels - 1)
     mean, cov = 2 * mean1 - mean2, 2 * cov1 - cov2
     cov = 0.5 * (cov + cov.T)
     # 2 C1 - C2 need not be PSD where C1 and C2 are (a near-singular covariance whose
@@ -334,11 +376,11 @@ def _extrapolated(
     # the error estimate.
     psd = _psd_projection(cov)
     scale = max(float(np.abs(psd).max()), 1e-300)
-    move = float(np.abs(psd - cov).max())
+    move = 0.0 if psd is cov else float(np.abs(psd - cov).max())
     # the mean's error relative to the displacement or the spread, whichever is larger (not
     # to the distance from the origin): for a move far smaller than its own noise the
     # displacement is no scale at all
-    spread = float(np.sqrt(np.abs(np.diag(psd)).max()))
+    spread = math.sqrt(float(np.abs(psd.diagonal()).max()))
     span = max(float(np.abs(mean1[:2] - p0[:2]).max()), spread, 1e-300)
     err = max(
         float(np.abs(cov1 - cov2).max()) / scale,
@@ -350,7 +392,9 @@ def _extrapolated(
 
 def _psd_projection(c: FloatArray) -> FloatArray:
     """The nearest (Frobenius) PSD matrix: negative eigenvalues set to 0; ``c`` itself when
-    it is PSD already (bit for bit)."""
+    it is PSD already (bit for bit), and when it overflowed (``exact_moments`` refuses it)."""
+    if not np.isfinite(c).all():
+        return c
     lam, vec = np.linalg.eigh(c)
     if lam.min() >= 0.0:
         return c
