@@ -167,3 +167,167 @@ def test_unknown_engine() -> None:
 
     with pytest.raises(OdokitInputError, match="`engine` to be one of"):
         dead_reckon([1.0], [1.0], 0.4, 0.01, 0.01, engine="gpu")
+
+
+# ------------------------------------------- `odokit dead-reckon`'s compiled fast paths
+needs_numba = pytest.mark.skipif(
+    importlib.util.find_spec("numba") is None, reason="the compiled paths need numba"
+)
+
+
+def _g17_reference(table: np.ndarray, sep: str) -> str:
+    return "".join(sep.join(f"{v:.17g}" for v in row) + "\n" for row in table.tolist())
+
+
+def _awkward_table(m: int) -> np.ndarray:
+    """Every magnitude, signs, zeros, subnormals, NaN, infinities, powers of ten and their
+    neighbours, 17-digit integers and halves."""
+    rng = np.random.default_rng(3)
+    wide = rng.normal(size=6000) * 10.0 ** rng.integers(-320, 308, size=6000)
+    tens = 10.0 ** np.arange(-300, 300)
+    near = np.concatenate([np.nextafter(tens, 0), tens, np.nextafter(tens, np.inf)])
+    ints = [2.0**53, 2.0**53 + 2, 1e16 - 1, 99999999999999999.0, 12345678901234567.0]
+    special = [0.0, -0.0, 5e-324, -5e-324, np.inf, -np.inf, np.nan, 1e-280, 1e280, 1e-5]
+    x = np.concatenate([wide, near, -near, ints, np.arange(-50, 50) + 0.5, special])
+    return np.resize(x, (x.size // m + 1, m))
+
+
+@needs_numba
+@pytest.mark.parametrize(("m", "sep"), [(10, ","), (8, " "), (1, ",")])
+def test_compiled_g17_is_exactly_percent_g(m: int, sep: str) -> None:
+    """The compiled formatting writes the text of ``"%.17g" % x``, as the numpy one."""
+    from odokit.io import _format
+
+    table = _awkward_table(m)
+    ref = _g17_reference(table, sep)
+    assert bytes(_format._format_compiled(table, sep)).decode("ascii") == ref
+    assert _format._format_numpy(table, sep) == ref
+    assert _format.format_g17_bytes(table, sep) == ref.encode("ascii")
+    assert _format.format_g17(table[:0], sep) == ""
+
+
+@needs_numba
+def test_compiled_g17_on_a_trajectory() -> None:
+    """A trajectory's numbers (mostly plain), in big tables: the same text both ways."""
+    from odokit.io import _format
+
+    dl, dr = np.full(50_000, 0.02), np.full(50_000, 0.021)
+    r = dead_reckon(dl, dr, 0.3, 1e-3, 1e-3, engine="numpy")
+    table = np.column_stack((np.arange(50_001) * 0.05, r.poses, r.covs.reshape(-1, 9)))
+    text = bytes(_format._format_compiled(table, ","))
+    assert text.decode("ascii") == _format._format_numpy(table, ",")
+    assert text[:2000].decode("ascii") == _g17_reference(table[:40], ",")[:2000]
+
+
+@needs_numba
+def test_compiled_parsing_is_loadtxts() -> None:
+    """Plain cells parse to the very doubles of ``np.loadtxt``; any other cell falls back
+    (None) to ``np.loadtxt`` and its error messages."""
+    import io
+
+    import numba  # noqa: F401  (the compiled parsing runs once numba is loaded)
+
+    from odokit.io import _csv
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(60_000, 3)) * 10.0 ** rng.integers(-3, 7, size=(60_000, 3))
+    digits = rng.integers(1, 13, size=x.shape).tolist()  # within 1e-22 of a power of ten
+    cells = [
+        [f"%.{d}g" % v for v, d in zip(r, dd, strict=True)]
+        for r, dd in zip(x.tolist(), digits, strict=True)
+    ]
+    cells[0] = ["-0", "+1.5", "2.5E-3"]
+    cells[1] = ["0.050000", "17", ".5"]
+    cells[2] = ["5.", "1e22", "-3e-22"]
+    text = "\n".join(",".join(r) for r in cells)
+    chunk = _csv.Chunk(text, range(2, 2 + len(cells)))
+    got = _csv._parse_compiled(chunk, 3, [0, 1, 2])
+    ref = np.loadtxt(io.StringIO(text), delimiter=",", ndmin=2, comments=None)
+    assert got is not None
+    assert np.array_equal(got, ref) and np.array_equal(np.signbit(got), np.signbit(ref))
+    some = _csv._parse_compiled(chunk, 3, [2, 0])
+    assert some is not None and np.array_equal(some, ref[:, [2, 0]])
+    for bad in (
+        "x",
+        "",
+        " 1",
+        "1 ",
+        "1e",
+        "nan",
+        "inf",
+        "1e23",
+        "12345678901234567890",
+        "1_0",
+        "0x10",
+        "1.2.3",
+        "--1",
+        "1\r",
+    ):
+        lines = [*text.split("\n")[:20000], f"1,{bad},3"]
+        c = _csv.Chunk("\n".join(lines), range(2, 2 + len(lines)))
+        assert _csv._parse_compiled(c, 3, [0, 1, 2]) is None, bad
+
+
+@pytest.mark.parametrize("gz", [False, True])
+@pytest.mark.parametrize("end", ["\n", ""])
+def test_chunks_are_readlines_chunks(tmp_path, gz: bool, end: str) -> None:  # type: ignore[no-untyped-def]
+    """The chunks end where ``readlines(size_hint)`` ended them: the rows of each call of
+    the engine, hence the output's last bits, are as they always were."""
+    import gzip
+
+    from odokit.io._csv import CsvFile
+
+    rng = np.random.default_rng(2)
+    lines = [
+        f"{i * 0.05:.6f},{a},{b}" for i, (a, b) in enumerate(rng.integers(-99, 999, (5000, 2)))
+    ]
+    data = ("t,l,r\n" + "\n".join(lines) + end).encode()
+    path = tmp_path / "log.csv"
+    path.write_bytes(gzip.compress(data) if gz else data)
+    for hint in (1, 17, 18, 19, 100, 3200, 65536, 1 << 22):
+        with CsvFile(path) as f:
+            got = [list(c.rows) for c in f.chunks(hint)]
+        want, row = [], 2
+        with gzip.open(path) if gz else path.open("rb") as fh:
+            fh.readline()
+            while part := fh.readlines(hint):
+                want.append(list(range(row, row + len(part))))
+                row += len(part)
+        assert got == want, hint
+
+
+def test_cli_output_is_the_reference_text(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``odokit dead-reckon`` on a log long enough for the compiled formatting and parsing
+    (when numba is installed) writes the text of the numpy formatting of the numpy
+    engine's chunks: a log under 4e6 rows stays on the numpy engine, numba loaded or not."""
+    import subprocess
+    import sys
+
+    from odokit import DiffDrive, WheelNoise
+    from odokit.io._format import _format_numpy
+    from odokit.io.logs import iter_log_chunks
+    from odokit.io.outputs import CSV_HEADER
+    from odokit.io.robot_file import write_robot
+
+    rng = np.random.default_rng(4)
+    n = 230_000  # over 2**21 / 10 rows by the CLI's estimate of 24 bytes a row
+    ticks = rng.integers(5, 40, size=(n, 2)).tolist()
+    t = (np.arange(n) * 0.05).tolist()
+    log = tmp_path / "log.csv"
+    body = "".join(f"{a:.6f},{b},{c}\n" for a, (b, c) in zip(t, ticks, strict=True))
+    log.write_text("t,ticks_left,ticks_right\n" + body)
+    robot, noise = DiffDrive(0.2, 0.084, 0.084, 2796.8), WheelNoise(2e-3, 2e-3)
+    rf = write_robot(tmp_path / "robot.toml", robot, noise)
+    out = tmp_path / "out.csv"
+    argv = ["dead-reckon", str(log), "--robot", str(rf), "-o", str(out)]
+    res = subprocess.run([sys.executable, "-m", "odokit", *argv], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    ref = [CSV_HEADER + "\n"]
+    pose, cov = np.zeros(3), np.zeros((3, 3))
+    for tc, left, right in iter_log_chunks(log):
+        dl, dr = robot.wheel_distances(left, right)
+        r = dead_reckon(dl, dr, robot, pose0=pose, cov0=cov, noise=noise, engine="numpy")
+        pose, cov = r.pose, r.cov
+        table = np.column_stack((tc, r.poses[1:], r.covs[1:].reshape(-1, 9)[:, [0, 1, 2, 4, 5, 8]]))
+        ref.append(_format_numpy(table, ","))
+    assert out.read_text() == "".join(ref)

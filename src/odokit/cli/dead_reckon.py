@@ -44,6 +44,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
 
 def run(args: argparse.Namespace) -> int:
     import os
+    import sys
 
     import numpy as np
 
@@ -72,12 +73,19 @@ def run(args: argparse.Namespace) -> int:
     cov = np.zeros((3, 3))
     n = 0
     # about 24 bytes a row: a long log takes the compiled engine for every chunk
-    expect_samples(os.path.getsize(args.log) // 24 if os.path.isfile(args.log) else 0)
+    rows = os.path.getsize(args.log) // 24 if os.path.isfile(args.log) else 0
+    expect_samples(rows)
+    # the engine is chosen now, by the log's size: the compiled formatting and parsing
+    # load numba too, and must not switch a short log's chunks to the compiled engine
+    engine = "auto" if "numba" in sys.modules else "numpy"
+    writer.expect_rows(rows)  # a long log: compiled formatting (and parsing) with numba
     with bar, writer:  # the output appears only if every chunk was written
         for t, left, right in iter_log_chunks(args.log, cols, args.chunk_rows):
             dl, dr = (left, right) if args.distances else robot.wheel_distances(left, right)
             # the robot's whole error model: WheelNoise, plus SlipNoise when it has one
-            r = dead_reckon(dl, dr, robot.wheel_base, pose0=pose, cov0=cov, noise=noise)
+            r = dead_reckon(
+                dl, dr, robot.wheel_base, pose0=pose, cov0=cov, noise=noise, engine=engine
+            )
             writer.write(t, r.poses[1:], r.covs[1:])
             pose, cov = r.pose, r.cov
             n += t.shape[0]

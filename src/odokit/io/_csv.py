@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import gzip
 import io
+import sys
 import zlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -137,13 +138,31 @@ class CsvFile:
             )
         return [self.header.index(c) for c in names]
 
+    def _read(self, size: int, row: int) -> bytes:
+        try:
+            return self._fh.read(size)
+        except GZIP_ERRORS as exc:
+            raise DataFormatError(
+                f"{self.path}: corrupt or truncated gzip data after row {row - 1} ({exc})"
+            ) from None
+
     def chunks(self, size_hint: int = 1 << 22) -> Iterator[Chunk]:
-        """The data rows, about ``size_hint`` bytes at a time, each row with as many fields
-        as the header (blank rows skipped)."""
+        """The data rows, about ``size_hint`` bytes at a time (whole lines), each row with
+        as many fields as the header (blank rows skipped)."""
+        buf = b""
         while True:
-            raw = b"".join(self._readlines(size_hint, self._row))
-            if not raw:
-                return
+            # the lines ``readlines(size_hint)`` gives: up to the first to take the total
+            # over size_hint bytes (the chunks, hence the results, as they always were)
+            cut = buf.find(b"\n", size_hint) + 1
+            if cut == 0:
+                more = self._read(size_hint, self._row)
+                if more:
+                    buf += more
+                    continue
+                if not buf:
+                    return
+                cut = len(buf)
+            raw, buf = buf[:cut], buf[cut:]
             text = decode(self.path, raw, self._row).removesuffix("\n")
             chunk = self._check_fields(raw, text)
             if chunk.rows:
@@ -179,15 +198,17 @@ class CsvFile:
     def numbers(self, chunk: Chunk, columns: Sequence[str]) -> FloatArray:
         """The columns ``columns`` of a chunk as finite floats, shape (rows, columns)."""
         idx = self.column_index(columns)
+        data = _parse_compiled(chunk, len(self.header), idx)
         try:
-            data = np.loadtxt(
-                io.StringIO(chunk.text),
-                delimiter=",",
-                usecols=idx,
-                ndmin=2,
-                comments=None,
-                dtype=np.float64,
-            )
+            if data is None:
+                data = np.loadtxt(
+                    io.StringIO(chunk.text),
+                    delimiter=",",
+                    usecols=idx,
+                    ndmin=2,
+                    comments=None,
+                    dtype=np.float64,
+                )
         except ValueError:
             data = self._numbers_slowly(chunk, idx)
         bad = np.argwhere(~np.isfinite(data))
@@ -216,3 +237,91 @@ def number(path: Path, row: int, column: str, text: str) -> float:
     except ValueError:
         what = "empty" if not s else f"not a number: {s[:40]!r}"
         raise DataFormatError(f"{path}: row {row}, column {column} is {what}") from None
+
+
+# ------------------------------------------------------- compiled (numba) number parsing
+# With numba loaded already (``odokit[fast]``, e.g. by ``odokit dead-reckon`` on a long
+# log), the cells of a chunk in the plainest form, ``[+-]digits[.digits][e[+-]digits]``
+# with at most 2**53 as the digits' integer and a power of ten within 1e-22..1e22, are
+# parsed by one compiled pass: that integer times or divided by the power of ten, both
+# exact, is one correctly rounded operation (Clinger 1990), the very double ``float`` and
+# ``np.loadtxt`` give. A chunk with any other cell is parsed by ``np.loadtxt`` as before.
+_COMPILED: list[Callable[..., Any]] = []
+_POW10 = np.array([10.0**i for i in range(23)])
+
+
+def _parse_compiled(chunk: Chunk, fields: int, idx: list[int]) -> FloatArray | None:
+    """The columns ``idx`` of a chunk of rows of ``fields`` fields, or None when numba is
+    not loaded or a cell is not in the plain form (the caller parses it then)."""
+    if not _COMPILED:
+        if "numba" not in sys.modules or len(chunk.text) < 1 << 17:  # numba loaded, long
+            return None
+        from numba import njit
+
+        _COMPILED.append(njit(cache=True)(_nb_parse))
+    where = np.full(fields, -1, dtype=np.int64)
+    where[idx] = np.arange(len(idx))
+    out = np.empty((len(chunk.rows), len(idx)))
+    buf = np.frombuffer(chunk.text.encode("utf-8"), dtype=np.uint8)
+    ok: bool = _COMPILED[0](buf, where, _POW10, out)
+    return out if ok else None
+
+
+def _nb_parse(buf, where, pow10, out):  # type: ignore[no-untyped-def]
+    """Parse ``buf`` (rows joined by newlines, fields by commas) into ``out``: field ``f``
+    into column ``where[f]`` (skipped if negative); False at a cell outside the plain form."""
+    row, col, pos, n = 0, 0, 0, buf.size
+    while pos <= n:
+        if row >= out.shape[0] or col >= where.size:
+            return False
+        j = where[col]
+        if j < 0:
+            while pos < n and buf[pos] != 44 and buf[pos] != 10:
+                pos += 1
+        else:
+            neg = pos < n and buf[pos] == 45
+            if pos < n and (buf[pos] == 45 or buf[pos] == 43):
+                pos += 1
+            m, e, digits = 0, 0, 0
+            dot = False
+            while pos < n:
+                c = buf[pos]
+                if 48 <= c <= 57:
+                    m = m * 10 + (c - 48)
+                    digits += 1
+                    e -= 1 if dot else 0
+                    if m > 9007199254740992:  # 2**53
+                        return False
+                elif c == 46 and not dot:
+                    dot = True
+                else:
+                    break
+                pos += 1
+            if digits == 0:
+                return False
+            if pos < n and (buf[pos] == 101 or buf[pos] == 69):  # e, E
+                pos += 1
+                sign = -1 if pos < n and buf[pos] == 45 else 1
+                if pos < n and (buf[pos] == 45 or buf[pos] == 43):
+                    pos += 1
+                x, xd = 0, 0
+                while pos < n and 48 <= buf[pos] <= 57 and xd < 6:
+                    x, xd = x * 10 + (buf[pos] - 48), xd + 1
+                    pos += 1
+                if xd == 0:
+                    return False
+                e += sign * x
+            if m != 0 and (e > 22 or e < -22):
+                return False
+            v = 0.0 if m == 0 else float(m) * pow10[e] if e >= 0 else float(m) / pow10[-e]
+            out[row, j] = -v if neg else v
+        if pos < n and buf[pos] == 44:
+            col += 1
+        elif pos >= n or buf[pos] == 10:
+            if col != where.size - 1:
+                return False
+            row, col = row + 1, 0
+        else:
+            return False
+        pos += 1
+    return row == out.shape[0]

@@ -25,18 +25,18 @@ from typing import IO, Any
 import numpy as np
 
 from odokit._validation import FloatArray
-from odokit.io._format import format_g17
+from odokit.io._format import expect_numbers, format_g17, uses_compiled, write_g17
 from odokit.io.outputs import CSV_HEADER, atomic_file, check_output
 
 __all__ = ["TrajectoryWriter", "format_rows"]
 
-_IU = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
+_IU = [0, 1, 2, 4, 5, 8]  # xx, xy, xt, yy, yt, tt of a flattened 3 x 3 covariance
 
 
 def format_rows(table: FloatArray, sep: str) -> str:
     """The rows of a 2-D table as text, ``%.17g`` separated by ``sep``, one line each: the
     same text as ``np.savetxt(fh, table, fmt="%.17g", delimiter=sep)``, about twice as
-    fast (vectorized, :mod:`odokit.io._format`).
+    fast (vectorized, :mod:`odokit.io._format`), ten times compiled with numba.
 
     Examples
     --------
@@ -46,11 +46,13 @@ def format_rows(table: FloatArray, sep: str) -> str:
     return format_g17(table, sep)
 
 
-def _write_rows(fh: IO[Any], table: FloatArray, sep: str, block: int = 8192) -> None:
-    """:func:`format_rows` about ``block`` numbers at a time: the text in memory stays small."""
+def _write_rows(fh: IO[bytes], table: FloatArray, sep: str) -> None:
+    """:func:`format_rows` into a binary file, about 8192 numbers at a time by numpy or
+    2**18 compiled: the text in memory stays small (a few MB at most)."""
+    block = 1 << 18 if uses_compiled(table.size) else 8192
     rows = max(1, block // max(1, table.shape[1]))
     for i in range(0, table.shape[0], rows):
-        fh.write(format_rows(table[i : i + rows], sep))
+        write_g17(fh, table[i : i + rows], sep)
 
 
 @dataclass
@@ -94,14 +96,18 @@ class TrajectoryWriter:
 
     def _open(self) -> IO[Any]:
         if self._fh is None:
-            binary = self.kind == ".npz"
-            self._ctx = (
-                atomic_file(self.path, "wb") if binary else atomic_file(self.path, newline="")
-            )
+            self._ctx = atomic_file(self.path, "wb")  # the text is ASCII, written as bytes
             self._fh = self._ctx.__enter__()
             if self.kind == ".csv":
-                self._fh.write(CSV_HEADER + "\n")
+                self._fh.write((CSV_HEADER + "\n").encode("ascii"))
         return self._fh
+
+    def expect_rows(self, rows: int) -> None:
+        """Announce about ``rows`` rows to come in chunks of any size: a long CSV or TUM
+        trajectory is then formatted by the compiled path when numba is installed (loaded
+        now, :func:`odokit.io._format.expect_numbers`); the text is the same."""
+        if self.kind != ".npz":
+            expect_numbers(rows * 10)
 
     def write(self, t: FloatArray, poses: FloatArray, covs: FloatArray) -> None:
         """Append a chunk: ``t`` shape (N,), ``poses`` (N, 3), ``covs`` (N, 3, 3)."""
@@ -110,7 +116,10 @@ class TrajectoryWriter:
             return
         fh = self._open()
         if self.kind == ".csv":
-            table = np.column_stack((t, poses, covs[:, _IU[0], _IU[1]]))
+            table = np.empty((t.shape[0], 10))
+            table[:, 0] = t
+            table[:, 1:4] = poses
+            table[:, 4:] = covs.reshape(-1, 9)[:, _IU]
             _write_rows(fh, table, ",")
         else:  # TUM: quaternion of a yaw rotation
             half = 0.5 * poses[:, 2]
