@@ -224,3 +224,23 @@ class Progress:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def add_run_sources(p: argparse.ArgumentParser, csv_help: str) -> None:
+    """Where runs with ground truth come from (calibrate, validate): ``--optiodom DIR ...``,
+    ``--csv FILE ...`` or ``--bundled KIND`` (one of them), and ``--day`` of the bundled."""
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--optiodom", nargs="+", metavar="DIR", help="OptiOdom set folders")
+    src.add_argument("--csv", nargs="+", metavar="FILE", help=csv_help)
+    src.add_argument(
+        "--bundled",
+        choices=["square", "circular", "ivanjko", "all"],
+        default=None,
+        help="the OptiOdom sets of that kind shipped with odokit (a real robot's runs)",
+    )
+    p.add_argument(
+        "--day",
+        choices=["2020-12", "2020-06"],
+        default="2020-12",
+        help="recording day of --bundled (default 2020-12; 2020-06 is held out for validate)",
+    )

@@ -6,7 +6,7 @@ import argparse
 import math
 from typing import TYPE_CHECKING
 
-from odokit.cli._inputs import Progress
+from odokit.cli._inputs import Progress, add_run_sources
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -52,25 +52,8 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         parents=[parents.robot, parents.force, parents.json, parents.progress],
     )
     p.add_argument("method", choices=["umbmark", "trajectory", "noise"])
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--optiodom", nargs="+", metavar="DIR", help="OptiOdom set folders")
-    src.add_argument(
-        "--csv",
-        nargs="+",
-        metavar="FILE",
-        help="plain CSV runs (see below); for noise, repeats of one path (a group per sense)",
-    )
-    src.add_argument(
-        "--bundled",
-        choices=["square", "circular", "ivanjko", "all"],
-        default=None,
-        help="the OptiOdom sets of that kind shipped with odokit (a real robot's runs)",
-    )
-    p.add_argument(
-        "--day",
-        choices=["2020-12", "2020-06"],
-        default="2020-12",
-        help="recording day of --bundled (default 2020-12; 2020-06 is held out for validate)",
+    add_run_sources(
+        p, "plain CSV runs (see below); for noise, repeats of one path (a group per sense)"
     )
     _add_geometry(p)
     p.add_argument(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from odokit.cli._inputs import Progress, robot_and_noise
+from odokit.cli._inputs import Progress, add_run_sources, robot_and_noise
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -41,8 +41,8 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "after removing the run's clock offset between ground truth and encoders (estimated "
         "from its headings), and score the end pose error by its NEES under the predicted "
         "covariance plus the ground truth's noise: per kind of run, the share of runs inside "
-        "the 95 %% region, mean and median NEES, RMS end errors; with --fix-every, the same "
-        "for the EKF with ground-truth fixes. An honest covariance puts about 95 %% of runs "
+        "the 95 % region, mean and median NEES, RMS end errors; with --fix-every, the same "
+        "for the EKF with ground-truth fixes. An honest covariance puts about 95 % of runs "
         "inside with mean NEES about 3.",
         epilog=EPILOG,
         parents=[
@@ -52,21 +52,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
             output_options(required=False, metavar="CSV", help="per-run scores (CSV)"),
         ],
     )
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--optiodom", nargs="+", metavar="DIR", help="OptiOdom set folders")
-    src.add_argument("--csv", nargs="+", metavar="FILE", help="plain CSV runs (see below)")
-    src.add_argument(
-        "--bundled",
-        choices=["square", "circular", "ivanjko", "all"],
-        default=None,
-        help="the OptiOdom sets of that kind shipped with odokit (with --day)",
-    )
-    p.add_argument(
-        "--day",
-        choices=["2020-12", "2020-06"],
-        default="2020-12",
-        help="recording day of --bundled (default 2020-12; 2020-06 is the held-out day)",
-    )
+    add_run_sources(p, "plain CSV runs (see below)")
     _add_scoring_options(p)
     return p
 
