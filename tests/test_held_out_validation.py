@@ -83,6 +83,18 @@ def test_true_model_scores_honest(synthetic: list[Run]) -> None:
     assert abs(mean - 3.0) <= 3 * math.sqrt(6.0 / N_RUNS)  # chi2(3): sd sqrt(6)
 
 
+def test_whitened_components_near_one_for_the_true_model(synthetic: list[Run]) -> None:
+    """Each component's z**2 has mean ~1 and sd ~sqrt(2) (chi2_1; the components of one
+    run are correlated, each on its own is chi2_1), so its mean over N runs lies within
+    3 sqrt(2 / N) of 1."""
+    res = validate(
+        synthetic, ["run"] * N_RUNS, ["g"] * N_RUNS, ROBOT, WheelNoise(K, K), gt_sigma=GT
+    )
+    tol = 3 * math.sqrt(2.0 / N_RUNS)
+    for z in res.pooled.whitened_rms:
+        assert abs(z**2 - 1.0) <= tol, res.pooled.whitened_rms
+
+
 def test_overconfident_model_is_caught(synthetic: list[Run]) -> None:
     inside, mean = _scores(synthetic, K / 3)
     assert inside < 0.8

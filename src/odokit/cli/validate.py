@@ -192,7 +192,7 @@ def _row(k: KindScore) -> str:
     return (
         f"{k.kind:<9} {k.runs:>4}  {k.inside * 100:5.1f} % +- {k.inside_se * 100:4.1f}"
         f"  {k.nees_mean:6.2f}  {k.nees_median:6.2f}  {k.rms_position * 1e3:7.1f}"
-        f"  {k.rms_heading * 1e3:7.1f}{ekf}"
+        f"  {k.rms_heading * 1e3:7.1f}  {' '.join(f'{z:4.2f}' for z in k.whitened_rms)}{ekf}"
     )
 
 
@@ -202,7 +202,7 @@ def table(res: Validation) -> str:
     lines = [
         "validate: end poses against the predicted 95 % region (honest: ~95 % inside, NEES ~3)",
         f"{'kind':<9} {'runs':>4}  {'inside 95 %':>13}  {'NEES':>6}  {'median':>6}"
-        f"  {'RMS mm':>7}  {'RMS mrad':>7}{ekf}",
+        f"  {'RMS mm':>7}  {'RMS mrad':>7}  {'z rms x, y, th':<14}{ekf}",
     ]
     lines += [_row(k) for k in (*res.kinds, res.pooled)]
     offs = [r.clock_offset for r in res.runs]

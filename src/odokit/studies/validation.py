@@ -102,6 +102,9 @@ class KindScore:
     ekf_nees_mean: float | None
     ekf_inside: float | None
     ekf_samples: int
+    # rms of each end-error component over its predicted sd (x, y, heading): ~1 if honest,
+    # which says whether position or heading is at fault when the NEES is not
+    whitened_rms: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 @dataclass(frozen=True)
@@ -224,6 +227,9 @@ def _pool(kind: str, scores: Sequence[RunScore], ekf: Sequence[np.ndarray]) -> K
     pos = np.array([s.position_error for s in scores])
     head = np.array([s.heading_error for s in scores])
     allekf = np.concatenate(list(ekf)) if ekf else np.zeros(0)
+    e = np.array([s.error for s in scores])
+    sd = np.sqrt(np.array([np.diag(s.cov) for s in scores]))
+    z = np.sqrt(np.mean((e / sd) ** 2, axis=0))
     return KindScore(
         kind,
         n,
@@ -236,6 +242,7 @@ def _pool(kind: str, scores: Sequence[RunScore], ekf: Sequence[np.ndarray]) -> K
         float(allekf.mean()) if allekf.size else None,
         float(np.mean(allekf <= CHI2_3DOF_95)) if allekf.size else None,
         int(allekf.size),
+        (float(z[0]), float(z[1]), float(z[2])),
     )
 
 
