@@ -21,30 +21,35 @@ from odokit.core._special import SINC_COEFFICIENTS
 __all__ = ["integrate_runs"]
 
 
+@njit(cache=True, inline="always")
+def _arc(x, y, th, left, right, b, sinc_c):  # type: ignore[no-untyped-def]
+    """The pose after one exact arc of wheel moves ``left``, ``right`` (as
+    :func:`odokit.core.kinematics.arc_step`; ``sinc_c`` the series of sin(h)/h)."""
+    nc = sinc_c.shape[0]
+    ds = 0.5 * (left + right)
+    a = (right - left) / b
+    h = 0.5 * a
+    if abs(h) < 1.0:
+        h2 = h * h
+        sh = sinc_c[nc - 1]
+        for t in range(nc - 2, -1, -1):
+            sh = sh * h2 + sinc_c[t]
+    else:
+        sh = np.sin(h) / h
+    chord = ds * sh
+    phi = th + h
+    return x + chord * np.cos(phi), y + chord * np.sin(phi), th + a
+
+
 @njit(cache=True)
 def _run(g, state, dl, dr, sl, sr, partitions, b, sinc_c):  # type: ignore[no-untyped-def]
     """One run through every move's partitions: (left, right) normals, then the arc."""
-    nc = sinc_c.shape[0]
     x, y, th = state[0], state[1], state[2]
     for k in range(dl.shape[0]):
         for _ in range(partitions):
             left = dl[k] + sl[k] * g.standard_normal()
             right = dr[k] + sr[k] * g.standard_normal()
-            ds = 0.5 * (left + right)
-            a = (right - left) / b
-            h = 0.5 * a
-            if abs(h) < 1.0:
-                h2 = h * h
-                sh = sinc_c[nc - 1]
-                for t in range(nc - 2, -1, -1):
-                    sh = sh * h2 + sinc_c[t]
-            else:
-                sh = np.sin(h) / h
-            chord = ds * sh
-            phi = th + h
-            x += chord * np.cos(phi)
-            y += chord * np.sin(phi)
-            th += a
+            x, y, th = _arc(x, y, th, left, right, b, sinc_c)
     state[0] = x
     state[1] = y
     state[2] = th
@@ -54,7 +59,6 @@ def _run(g, state, dl, dr, sl, sr, partitions, b, sinc_c):  # type: ignore[no-un
 def _run_slip(g, state, dl, dr, sl, sr, ss, st, partitions, b, sinc_c):  # type: ignore[no-untyped-def]
     """As :func:`_run` with the slip errors: (left, right, e_s, e_th) normals per partition,
     ``e_L = e_s - B e_th / 2``, ``e_R = e_s + B e_th / 2``."""
-    nc = sinc_c.shape[0]
     x, y, th = state[0], state[1], state[2]
     for k in range(dl.shape[0]):
         for _ in range(partitions):
@@ -62,23 +66,7 @@ def _run_slip(g, state, dl, dr, sl, sr, ss, st, partitions, b, sinc_c):  # type:
             right = dr[k] + sr[k] * g.standard_normal()
             e_s = ss[k] * g.standard_normal()
             half = (0.5 * b * st[k]) * g.standard_normal()
-            left += e_s - half
-            right += e_s + half
-            ds = 0.5 * (left + right)
-            a = (right - left) / b
-            h = 0.5 * a
-            if abs(h) < 1.0:
-                h2 = h * h
-                sh = sinc_c[nc - 1]
-                for t in range(nc - 2, -1, -1):
-                    sh = sh * h2 + sinc_c[t]
-            else:
-                sh = np.sin(h) / h
-            chord = ds * sh
-            phi = th + h
-            x += chord * np.cos(phi)
-            y += chord * np.sin(phi)
-            th += a
+            x, y, th = _arc(x, y, th, left + (e_s - half), right + (e_s + half), b, sinc_c)
     state[0] = x
     state[1] = y
     state[2] = th
