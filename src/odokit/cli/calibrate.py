@@ -135,9 +135,9 @@ def run(args: argparse.Namespace) -> int:
         )
     steps = len(args.optiodom or ()) + (1 if args.csv else 0) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
-        groups, robot, side = _load(args, bar)
+        groups, labels, robot, side = _load(args, bar)
         bar.update(0, f"{args.method} fit")
-        res = _fit(args, groups, robot, side)
+        res = _fit(args, groups, labels, robot, side)
         bar.update(1)
     if args.write_robot:
         _write_robot(args, robot, res)
@@ -150,14 +150,15 @@ def run(args: argparse.Namespace) -> int:
 
 def _load(
     args: argparse.Namespace, bar: Progress
-) -> tuple[list[list[Run]], DiffDrive, float | None]:
+) -> tuple[list[list[Run]], list[tuple[str, str]], DiffDrive, float | None]:
     """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
-    path, as the noise fit needs them), the nominal robot and the UMBmark side (flag, else
-    metadata)."""
+    path, as the noise fit needs them), each group's (kind, set id), the nominal robot and
+    the UMBmark side (flag, else metadata)."""
     from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import read_run_csv, read_set
 
     groups: list[list[Run]] = []
+    labels: list[tuple[str, str]] = []
     side = args.side
     meta_robot = None
     if args.optiodom:
@@ -168,22 +169,28 @@ def _load(
             meta_robot = meta_robot or st.robot()
             side = side if side is not None else st.side
             groups.append(list(st.runs))
+            labels.append((st.kind or "run", st.set_id))
     else:
         bar.update(0, "reading the CSV runs")
         groups = [[read_run_csv(f) for f in args.csv]]
+        labels = [("run", "csv")]
         bar.update(1)
     given = {k: getattr(args, k) for k in GEOMETRY}
     if meta_robot is None:
         missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
         if missing:
             raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return groups, DiffDrive(*(float(v) for v in given.values())), side
+        return groups, labels, DiffDrive(*(float(v) for v in given.values())), side
     robot = DiffDrive(*(v if v is not None else getattr(meta_robot, k) for k, v in given.items()))
-    return groups, robot, side
+    return groups, labels, robot, side
 
 
 def _fit(
-    args: argparse.Namespace, groups: list[list[Run]], robot: DiffDrive, side: float | None
+    args: argparse.Namespace,
+    groups: list[list[Run]],
+    labels: list[tuple[str, str]],
+    robot: DiffDrive,
+    side: float | None,
 ) -> dict[str, object]:
     from odokit.calibration.noise import fit_noise, group_from_runs
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA
@@ -198,7 +205,7 @@ def _fit(
             runs = _aligned(runs, robot)
         return calibrate_trajectory(runs, robot, window=args.window).as_dict()
     if args.fit == "runs":
-        return _fit_runs(args, groups, robot)
+        return _fit_runs(args, groups, labels, robot)
     ng = []
     for g in groups:
         for sense in ("cw", "ccw"):
@@ -221,23 +228,22 @@ def _aligned(runs: list[Run], robot: DiffDrive) -> list[Run]:
 
 
 def _fit_runs(
-    args: argparse.Namespace, groups: list[list[Run]], robot: DiffDrive
+    args: argparse.Namespace,
+    groups: list[list[Run]],
+    labels: list[tuple[str, str]],
+    robot: DiffDrive,
 ) -> dict[str, object]:
     """``calibrate noise --fit runs``: each run clock-aligned, then the likelihood fit with
     the pre-registered forward selection (:func:`odokit.calibration.error_fit`)."""
-    from pathlib import Path
-
     from odokit.calibration.error_fit import fit_error_model
     from odokit.studies.validation import run_kind
 
     runs, kinds, names = [], [], []
-    for d, g in zip(args.optiodom or ["csv"] * len(groups), groups, strict=True):
-        parent = Path(d).parent.name  # OptiOdom sets sit in a folder named by their kind
-        set_kind = parent if parent in ("square", "circular", "ivanjko") else "run"
+    for (set_kind, set_id), g in zip(labels, groups, strict=True):
         for r in g:
             runs.append(r)
             kinds.append(run_kind(set_kind, r))
-            names.append(Path(d).name)
+            names.append(set_id)
     if args.align_clocks:
         runs = _aligned(runs, robot)
     fit = fit_error_model(runs, robot, kinds=kinds, groups=names)
