@@ -23,6 +23,13 @@ def cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
     return code, out, err
 
 
+def assert_one_error_line(status: int, out: str, err: str) -> None:
+    """Exit status 2, nothing on stdout, exactly one line on stderr, ``odokit: error: ...``."""
+    assert status == 2 and out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("odokit: error:"), err
+
+
 def refused(capsys: pytest.CaptureFixture[str], *args: str) -> str:
     """Exit status 2 and exactly one line on stderr, ``odokit: error: ...``; that line."""
     code, out, err = cli(capsys, *args)
