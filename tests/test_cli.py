@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -11,18 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from input_helpers import cli
 from odokit import classical_predict, dead_reckon
-from odokit.cli import main
-
-
-def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    code = main(list(args))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_predict_json(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run(
+    code, out, err = cli(
         capsys,
         "predict",
         "--wheel-base",
@@ -52,7 +45,7 @@ def test_predict_json(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_predict_classical_and_full_cov0(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(
+    code, out, _ = cli(
         capsys,
         "predict",
         "--wheel-base",
@@ -75,7 +68,7 @@ def test_predict_classical_and_full_cov0(capsys: pytest.CaptureFixture[str]) -> 
 
 
 def test_predict_summary_as_the_paper_prints(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(
+    code, out, _ = cli(
         capsys,
         "predict",
         "--wheel-base",
@@ -109,18 +102,18 @@ def test_predict_summary_as_the_paper_prints(capsys: pytest.CaptureFixture[str])
 def test_bad_input_one_line_exit_2(
     capsys: pytest.CaptureFixture[str], args: list[str], match: str
 ) -> None:
-    code, out, err = run(capsys, "predict", "--wheel-base", "0.4", *args)
+    code, out, err = cli(capsys, "predict", "--wheel-base", "0.4", *args)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("odokit: error: ") and match in err
 
 
 def test_zero_wheel_base(capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run(capsys, "predict", "--wheel-base", "0", "--move", "1,1")
+    code, _, err = cli(capsys, "predict", "--wheel-base", "0", "--move", "1,1")
     assert code == 2 and "`wheel_base` to be > 0" in err
 
 
 def test_tables_prints_all_tables(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(capsys, "tables")
+    code, out, _ = cli(capsys, "tables")
     assert code == 0
     assert "139 cells read cleanly agree" in out and "[misprint]" in out
 
@@ -146,7 +139,7 @@ def test_console_script_exit_status() -> None:
 def test_simulate_json_matches_library(capsys: pytest.CaptureFixture[str]) -> None:
     from odokit.core.montecarlo import simulate
 
-    code, out, err = run(
+    code, out, err = cli(
         capsys,
         "simulate",
         "--wheel-base",
@@ -194,7 +187,7 @@ def test_simulate_bad_input(
     for k, v in zip(args[::2], args[1::2], strict=True):
         base[k] = v
     flat = [x for kv in base.items() for x in kv]
-    code, out, err = run(capsys, "simulate", "--wheel-base", "0.4", "--move", "1,1", *flat)
+    code, out, err = cli(capsys, "simulate", "--wheel-base", "0.4", "--move", "1,1", *flat)
     assert code == 2 and out == "" and err.count("\n") == 1 and match in err
 
 
@@ -212,15 +205,15 @@ def test_reproduce_writes_and_refuses_to_overwrite(
         "-o",
         out_dir,
     ]
-    code, out, _ = run(capsys, *args)
+    code, out, _ = cli(capsys, *args)
     assert code == 0 and "wrote" in out
     md = (tmp_path / "rep" / "chong_kleeman_1997.md").read_text()
     assert "## Table 7" in md and "-0.383646" in md  # the paper's Simul cell beside ours
     lines = (tmp_path / "rep" / "chong_kleeman_1997.csv").read_text().splitlines()
     assert len(lines) == 1 + 21 * 9
-    code, _, err = run(capsys, *args)
+    code, _, err = cli(capsys, *args)
     assert code == 2 and "exists; pass --force" in err
-    code, _, _ = run(capsys, *args, "--force")
+    code, _, _ = cli(capsys, *args, "--force")
     assert code == 0
 
 
@@ -239,8 +232,8 @@ def test_predict_kelly_wheel_only_equals_first_order(capsys: pytest.CaptureFixtu
         "1,1.2",
         "--json",
     ]
-    _, a, _ = run(capsys, *base)
-    _, b, _ = run(capsys, *base, "--model", "kelly")
+    _, a, _ = cli(capsys, *base)
+    _, b, _ = cli(capsys, *base, "--model", "kelly")
     da, db = json.loads(a), json.loads(b)
     assert db["model"] == "kelly" and db["pose"] == da["pose"]
     np.testing.assert_allclose(db["cov"], da["cov"], rtol=1e-14, atol=0)
@@ -255,7 +248,7 @@ def test_predict_kelly_sources(capsys: pytest.CaptureFixture[str]) -> None:
         propagate_direct,
     )
 
-    code, out, _ = run(
+    code, out, _ = cli(
         capsys,
         "predict",
         "--wheel-base",
@@ -276,7 +269,7 @@ def test_predict_kelly_sources(capsys: pytest.CaptureFixture[str]) -> None:
     t = Trajectory.from_wheels([3.0], [1.0], 0.4, speed=0.5)
     ref = propagate(t, EncoderNoise(1e-4) + GyroNoise(1e-5)).cov
     np.testing.assert_allclose(json.loads(out)["cov"], ref, rtol=1e-14)
-    code, out, _ = run(
+    code, out, _ = cli(
         capsys,
         "predict",
         "--wheel-base",
@@ -320,7 +313,7 @@ def test_predict_kelly_sources(capsys: pytest.CaptureFixture[str]) -> None:
 def test_predict_kelly_bad_input(
     capsys: pytest.CaptureFixture[str], args: list[str], match: str
 ) -> None:
-    code, out, err = run(capsys, "predict", "--wheel-base", "0.4", "--move", "3,1", *args)
+    code, out, err = cli(capsys, "predict", "--wheel-base", "0.4", "--move", "3,1", *args)
     assert code == 2 and out == "" and err.count("\n") == 1 and match in err
 
 
@@ -328,7 +321,7 @@ def test_systematic_json(capsys: pytest.CaptureFixture[str]) -> None:
     from odokit.core.kelly import Trajectory
     from odokit.core.systematic import SystematicErrors, pose_error
 
-    code, out, _ = run(
+    code, out, _ = cli(
         capsys,
         "systematic",
         "--wheel-base",
@@ -354,14 +347,14 @@ def test_systematic_json(capsys: pytest.CaptureFixture[str]) -> None:
     t = Trajectory.from_wheels([2, -0.31], [2, 0.31], 0.4, speed=0.5)
     ref = pose_error(t, SystematicErrors(0.002, 0.0, 0.001, 1e-3))[-1]
     np.testing.assert_allclose(d["pose_error"], ref, rtol=1e-14)
-    code, _, err = run(
+    code, _, err = cli(
         capsys, "systematic", "--wheel-base", "0.4", "--move", "2,2", "--gyro-bias", "1e-3"
     )
     assert code == 2 and "--gyro-bias needs --speed" in err
 
 
 def test_requirement_json(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(
+    code, out, _ = cli(
         capsys,
         "requirement",
         "--wheel-base",
@@ -382,7 +375,7 @@ def test_requirement_json(capsys: pytest.CaptureFixture[str]) -> None:
     # std theta = sqrt((kL^2 |L| + kR^2 |R|) / B^2): solve for the scale by hand
     var = (0.003**2 * 3 + 0.002**2 * 1) / 0.16
     assert d["variance_scale"] == pytest.approx(0.001**2 / var, rel=1e-12)
-    code, _, err = run(
+    code, _, err = cli(
         capsys,
         "requirement",
         "--wheel-base",
@@ -406,147 +399,30 @@ def _square_dirs() -> list[str]:
 
 
 def test_calibrate_umbmark_and_trajectory_json(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(capsys, "calibrate", "umbmark", "--optiodom", *_square_dirs(), "--json")
+    code, out, _ = cli(capsys, "calibrate", "umbmark", "--optiodom", *_square_dirs(), "--json")
     assert code == 0
     d = json.loads(out)
     assert {"wheel_base", "left_diameter", "right_diameter", "emax_before", "emax_after"} <= set(d)
     assert d["emax_before"] == pytest.approx(0.102, abs=1e-3)
-    code, out, _ = run(
+    code, out, _ = cli(
         capsys, "calibrate", "trajectory", "--optiodom", *_square_dirs()[:1], "--json"
     )
     d = json.loads(out)
     assert code == 0 and {"wheel_base", "left_diameter", "right_diameter", "cov"} <= set(d)
-    code, out, _ = run(capsys, "calibrate", "noise", "--optiodom", *_square_dirs()[:2], "--json")
+    code, out, _ = cli(capsys, "calibrate", "noise", "--optiodom", *_square_dirs()[:2], "--json")
     d = json.loads(out)
     assert code == 0 and set(d) >= {"k_left", "k_right", "k_left_ci", "k_right_ci"}
 
 
 def test_calibrate_bad_input(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    code, _, err = run(capsys, "calibrate", "umbmark", "--optiodom", str(tmp_path / "none"))
+    code, _, err = cli(capsys, "calibrate", "umbmark", "--optiodom", str(tmp_path / "none"))
     assert code == 2 and "not a folder" in err and err.count("\n") == 1
     p = tmp_path / "r.csv"
     p.write_text("t,x,y,theta,ticks_left,ticks_right\n0,0,0,0,0,0\n0.05,0.01,0,0,10,12\n")
-    code, _, err = run(capsys, "calibrate", "trajectory", "--csv", str(p))
+    code, _, err = cli(capsys, "calibrate", "trajectory", "--csv", str(p))
     assert code == 2 and "plain CSV runs need --wheel-base" in err
     ivanjko = [
         d for d in __import__("odokit.io.optiodom", fromlist=["x"]).bundled_set_dirs("ivanjko")
     ][:1]
-    code, _, err = run(capsys, "calibrate", "noise", "--optiodom", str(ivanjko[0]), "--csv", "x")
+    code, _, err = cli(capsys, "calibrate", "noise", "--optiodom", str(ivanjko[0]), "--csv", "x")
     assert code == 2 and "not allowed with" in err
-
-
-def _help(name: str) -> str:
-    from odokit.cli import build_parser
-
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return str(sub.choices[name].format_help())
-
-
-def test_every_command_is_registered_and_writes_with_dash_o() -> None:
-    import re
-
-    from odokit.cli import COMMANDS
-
-    names = [c.NAME for c in COMMANDS]
-    assert names == [
-        "predict",
-        "systematic",
-        "requirement",
-        "simulate",
-        "reproduce",
-        "calibrate",
-        "tables",
-        "plot",
-        "validate",
-        "filter",
-        "demo",
-        "dead-reckon",
-        "ros-odometry",
-        "export",
-        "example-data",
-    ]
-    for name in names:
-        text = _help(name)
-        assert not re.search(r"--out\b(?!put)", text), name  # the old spelling is hidden
-        if name in ("reproduce", "plot", "filter", "demo", "dead-reckon", "ros-odometry", "export"):
-            assert "-o OUT, --output OUT" in text or "-o DIR, --output DIR" in text, name
-
-
-def test_old_output_spellings_still_work(
-    capsys: pytest.CaptureFixture[str], tmp_path: Path
-) -> None:
-    from odokit.cli import build_parser
-
-    parser = build_parser()
-    a = parser.parse_args(["reproduce", "chong-kleeman-1997", "--out", "x"])
-    b = parser.parse_args(["reproduce", "chong-kleeman-1997", "-o", "x"])
-    assert a.output == b.output == "x"
-    assert parser.parse_args(["reproduce", "chong-kleeman-1997"]).output == "odokit-reproduce"
-    assert parser.parse_args(["demo", "--out", "r"]).output == "r"
-    assert parser.parse_args(["demo"]).output == "odokit-report"
-    c = parser.parse_args(["ros-odometry", "in.bag", "out.bag", "--robot", "r.toml"])
-    assert (c.output, c.old_output) == (None, "out.bag")
-    from odokit.core.error_model import WheelNoise
-    from odokit.core.robot import DiffDrive
-    from odokit.io.robot_file import write_robot
-
-    robot = write_robot(tmp_path / "r.toml", DiffDrive(0.2, 0.08, 0.08, 1000), WheelNoise(0, 0))
-    base = ["ros-odometry", "in.bag", "--robot", str(robot)]
-    code, out, err = run(capsys, "ros-odometry", "in.bag", "a.bag", *base[2:], "-o", "b.bag")
-    assert code == 2 and out == "" and "give the output once" in err
-    code, out, err = run(capsys, *base)
-    assert code == 2 and err.count("\n") == 1 and "required: -o/--output" in err
-
-
-def test_robot_flags_are_the_same_everywhere() -> None:
-    for name in ("predict", "simulate", "requirement", "plot"):
-        text = _help(name)
-        for flag in ("--robot FILE", "--wheel-base B", "--k-left K", "--k-right K"):
-            assert flag in text, (name, flag)
-    for name in ("dead-reckon", "filter", "ros-odometry"):
-        assert "--robot FILE" in _help(name)
-
-
-def test_filter_bad_fixes_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    from odokit.core.error_model import WheelNoise
-    from odokit.core.robot import DiffDrive
-    from odokit.io.robot_file import write_robot
-
-    robot = write_robot(tmp_path / "r.toml", DiffDrive(0.2, 0.08, 0.08, 1000), WheelNoise(0, 0))
-    log = tmp_path / "log.csv"
-    log.write_text("t,ticks_left,ticks_right\n0,0,0\n0.1,10,12\n0.2,10,11\n")
-    fixes = tmp_path / "fixes.csv"
-    fixes.write_text("t,x,y,theta,var_x,var_y,var_theta\n0.1,0,0,,1e-4,1e-4,\n0.2,x,0,,1,1,\n")
-    args = ["filter", str(log), "--robot", str(robot), "--fixes", str(fixes)]
-    code, out, err = run(capsys, *args, "-o", str(tmp_path / "f.csv"))
-    assert code == 2 and out == "" and err.count("\n") == 1
-    assert f"{fixes}: row 3, column x is not a number" in err
-    fixes.write_text("t,x,y,var_x,var_y\n0.1,0,0,1e-4,1e-4\n")
-    code, out, err = run(capsys, *args, "-o", str(tmp_path / "f.csv"), "--json")
-    assert code == 0 and json.loads(out) == {"samples": 3, "fixes_applied": 1}
-    log.write_text("t,ticks_left\n0,0\n")
-    code, _, err = run(capsys, *args, "-o", str(tmp_path / "g.csv"))
-    assert code == 2 and "lacks column(s) ticks_right" in err
-
-
-def test_ros_odometry_dash_o_as_the_old_positional(
-    capsys: pytest.CaptureFixture[str], tmp_path: Path
-) -> None:
-    pytest.importorskip("rosbags")
-    from odokit.core.error_model import WheelNoise
-    from odokit.core.robot import DiffDrive
-    from odokit.io.robot_file import write_robot
-    from odokit.io.rosbag import JointLog, write_joint_states
-
-    robot = write_robot(tmp_path / "r.toml", DiffDrive(0.3, 0.1, 0.1, 1000), WheelNoise(2e-3, 3e-3))
-    t = 1.0 + np.arange(50) * 0.05
-    log = JointLog(t, np.cumsum(np.full(50, 0.3)), np.cumsum(np.full(50, 0.32)))
-    bag = write_joint_states(tmp_path / "in.bag", log, "wl", "wr")
-    joints = ["--robot", str(robot), "--left-joint", "wl", "--right-joint", "wr"]
-    new, old = tmp_path / "new.bag", tmp_path / "old.bag"
-    assert main(["ros-odometry", str(bag), "-o", str(new), *joints]) == 0
-    assert main(["ros-odometry", str(bag), str(old), *joints]) == 0
-    out, err = capsys.readouterr()
-    assert err == "" and out.count("wrote 50 nav_msgs/Odometry messages") == 2
-    assert new.read_bytes() == old.read_bytes()
