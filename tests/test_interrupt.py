@@ -82,3 +82,48 @@ def test_signal_mid_run_leaves_no_partial_output(
     assert res.returncode == status, res.stderr
     assert res.stderr == f"odokit: {word}\n"
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+# A stand-in for numba loading a kernel: Python code of a module named numba..., as in
+# llvmlite's ctypes callback where an exception raised by a signal handler is lost and the
+# process then dies of a segmentation fault (CI saw exit status -11 instead of 130).
+_IN_COMPILER = """
+import os, signal, sys, threading, time
+from odokit.cli._signals import install, in_compiler
+restore = install()
+fake = {"__name__": "llvmlite.binding.executionengine"}
+exec(
+    "import sys, time\\n"
+    "def load(seconds):\\n"
+    "    end = time.monotonic() + seconds\\n"
+    "    while time.monotonic() < end:\\n"
+    "        pass\\n"
+    "    return sys._getframe()\\n",
+    fake,
+)
+threading.Timer(0.05, os.kill, (os.getpid(), signal.SIG{sig})).start()
+frame = fake["load"](0.5)
+print("compiler frame recognised:", in_compiler(frame), in_compiler(sys._getframe()))
+try:
+    time.sleep(5)
+except KeyboardInterrupt as exc:
+    print("raised after the compiler returned:", type(exc).__name__)
+    sys.exit(0)
+print("never raised")
+"""
+
+
+@pytest.mark.parametrize(("sig", "raised"), [("INT", "KeyboardInterrupt"), ("TERM", "Terminated")])
+def test_signal_inside_numba_waits_until_numba_returns(sig: str, raised: str) -> None:
+    res = subprocess.run(
+        [sys.executable, "-c", _IN_COMPILER.replace("{sig}", sig)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stderr == ""
+    assert res.stdout.splitlines() == [
+        "compiler frame recognised: True False",
+        f"raised after the compiler returned: {raised}",
+    ]

@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import argparse
 import re
-import signal
 import sys
 
+from odokit.cli._signals import Terminated
+from odokit.cli._signals import install as install_signal_handlers
 from odokit.errors import OdokitInputError
 
 TYPE_CHECKING = False  # typing itself is not imported: see odokit/__init__.py
@@ -124,30 +125,17 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is, so that it unwinds like Ctrl-C: every
-    ``atomic_file``/``atomic_dir`` removes its temporary and no partial output is left."""
-
-
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise Terminated
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``odokit`` console script; returns the exit status.
 
     0 on success; 2 for bad input or a refused output (one line ``odokit: error: ...`` on
     stderr); 1 when a simulation or the system fails (one line); 130 on Ctrl-C and 143 on
     SIGTERM (one line), after the outputs in progress are removed."""
-    try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread: leave signals alone
-        previous = None
+    restore = install_signal_handlers()
     try:
         return _main(argv)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        restore()
 
 
 def _error(msg: object) -> None:
