@@ -8,7 +8,10 @@ wrapped to ``(-pi, pi]``. ``Phi(t, s) = [[1, 0, -(y_t - y_s)], [0, 1, x_t - x_s]
 While the robot stands still (both wheels' ticks zero for ``MIN_STANDSTILL_SAMPLES``
 samples or more and the GT not moving) its pose is constant, so the error there does not
 depend on how the GT and encoder clocks are aligned. The error at the midpoint of every
-standstill interval is observed; a run without one falls back to its last pose.
+standstill interval is observed; a run without one falls back to its last pose. With
+``every`` (seconds), points along the motion are observed too: one every ``every`` seconds
+of encoder time and the last pose (none inside a standstill interval), each made
+clock-sensitive by derivation 3b.
 
 Derivations
 -----------
@@ -28,6 +31,13 @@ Derivations
    GT is relative to ``P_0 ~ m_0 tau_0`` and ``e_k`` gains ``-Phi(t_k, 0) m_0 tau_0``. With
    ``tau_0 ~ N(mu_tau, s_tau^2)`` per run: the mean is a fixed effect (column ``-g_k``),
    the variance a rank-one term ``s_tau^2 g_k g_l^T``, ``g_k = Phi(t_k, 0) m_0``.
+3b. Clock while moving. The clocks are aligned before the fit (offset and rate,
+   :mod:`odokit.calibration.clock`); a residual offset ``tau_0`` then moves every GT sample,
+   not only the first: the GT at point ``k`` is the pose at encoder time ``t_k + tau_0``,
+   ``p(t_k) + v_k tau_0`` with ``v_k`` the velocity there (the odometry's, central
+   differences over ``VELOCITY_HALF_WIDTH`` samples each side), relative to ``P_0``.
+   So ``g_k = Phi(t_k, 0) m_0 - v_k`` in derivation 3 (``v_k = 0`` at a standstill). The
+   residual rate is neglected.
 4. Marker lever arm ``l`` (robot frame): the marker's pose relative to its start is the
    axle's plus ``(R(theta_k) - I) l``: fixed-effect columns ``R(theta_k) - I``.
 5. Systematic parameters. A remaining parameter error ``delta`` moves every point by
@@ -65,9 +75,11 @@ __all__ = [
     "STANDSTILL_MAX_TURN_RATE",
     "START_VELOCITY_SAMPLES",
     "VARIANCE_TERMS",
+    "VELOCITY_HALF_WIDTH",
     "Block",
     "build_block",
     "joint_from_history",
+    "observed_points",
     "phi",
     "standstill_intervals",
     "start_velocity",
@@ -83,6 +95,10 @@ STANDSTILL_MAX_SPEED = 0.01
 STANDSTILL_MAX_TURN_RATE = 0.05
 # The start velocity m_0 (derivation 3) is the GT's over its first this many samples.
 START_VELOCITY_SAMPLES = 2
+
+# derivation 3b: the odometry's velocity by central differences over this many samples
+# each side
+VELOCITY_HALF_WIDTH = 2
 
 # variance terms (their standard deviations are the parameters) and fixed effects
 ROBOT_TERMS = ("k_left", "k_right", "along", "turn_along", "turn_heading")
@@ -135,7 +151,8 @@ def joint_from_history(p: FloatArray, poses: FloatArray) -> FloatArray:
             c = p[a] @ phi(poses[b], poses[a]).T  # derivation 1
             out[3 * a : 3 * a + 3, 3 * b : 3 * b + 3] = c
             out[3 * b : 3 * b + 3, 3 * a : 3 * a + 3] = c.T
-    return 0.5 * (out + out.T)
+    res: FloatArray = 0.5 * (out + out.T)
+    return res
 
 
 def standstill_intervals(run: RunWithTruth) -> list[tuple[int, int]]:
@@ -161,6 +178,37 @@ def standstill_intervals(run: RunWithTruth) -> list[tuple[int, int]]:
             and abs(g[2]) < STANDSTILL_MAX_TURN_RATE * dur
         ):
             out.append((int(a), int(b)))
+    return out
+
+
+def observed_points(
+    t: FloatArray, intervals: list[tuple[int, int]], every: float | None
+) -> np.ndarray:
+    """Pose indices of the observed points: the standstill midpoints; with ``every``, also
+    the samples nearest to every ``every`` seconds of encoder time after the start and the
+    last pose, leaving out those inside a standstill interval (its midpoint stands for it);
+    the last pose alone when nothing else is left."""
+    idx = {(a + b) // 2 for a, b in intervals}
+    if every is not None:
+        grid = np.searchsorted(t, t[0] + every * np.arange(1, int((t[-1] - t[0]) / every) + 1))
+        rest = np.zeros(t.size, dtype=bool)
+        for a, b in intervals:
+            rest[a : b + 1] = True
+        idx |= {int(i) for i in np.r_[grid, t.size - 1] if 0 < i < t.size and not rest[i]}
+    if not idx:  # fall back to the last pose (the robot is at rest there)
+        idx = {t.size - 1}
+    return np.array(sorted(idx), dtype=np.int64)
+
+
+def odometry_velocity(t: FloatArray, poses: FloatArray, idx: np.ndarray) -> FloatArray:
+    """The odometry's velocity at the samples ``idx`` (derivation 3b), (K, 3), m/s and rad/s:
+    central differences over ``VELOCITY_HALF_WIDTH`` samples each side (one-sided at the
+    ends); zero where the samples coincide in time."""
+    lo = np.maximum(idx - VELOCITY_HALF_WIDTH, 0)
+    hi = np.minimum(idx + VELOCITY_HALF_WIDTH, t.size - 1)
+    dt = (t[hi] - t[lo])[:, None]
+    dp = poses[hi] - poses[lo]
+    out: FloatArray = np.divide(dp, dt, out=np.zeros_like(dp), where=dt > 0)
     return out
 
 
@@ -222,15 +270,17 @@ class Block:
         return int(self.y.size)
 
 
-def build_block(run: RunWithTruth, robot: DiffDrive, *, at_end: bool = False) -> Block:
-    """The block of one run (derivations 1-5, 7); ``at_end``: at its last pose only."""
+def build_block(
+    run: RunWithTruth, robot: DiffDrive, *, at_end: bool = False, every: float | None = None
+) -> Block:
+    """The block of one run (derivations 1-5, 7); ``at_end``: at its last pose only;
+    ``every``: points along the motion too, one every ``every`` seconds (derivation 3b)."""
     dl, dr = wheel_distances(run, robot)
     traj = Trajectory.from_wheels(dl, dr, robot.wheel_base)
     odo, gt = traj.poses, np.asarray(run.gt, dtype=float)
+    t = np.asarray(run.t, dtype=float)
     intervals = [] if at_end else standstill_intervals(run)
-    idx = np.array([(a + b) // 2 for a, b in intervals], dtype=np.int64)
-    if idx.size == 0:  # fall back to the last pose (the robot is at rest there)
-        idx = np.array([odo.shape[0] - 1], dtype=np.int64)
+    idx = observed_points(t, intervals, None if at_end else every)
     k = idx.size
     e = gt[idx] - odo[idx]
     e[:, 2] = wrap(e[:, 2])
@@ -241,7 +291,7 @@ def build_block(run: RunWithTruth, robot: DiffDrive, *, at_end: bool = False) ->
     ph0 = np.concatenate([phi(odo[i], odo[0]) for i in idx])  # (3K, 3)
     for name, dg in (("gt_pos", np.diag([1.0, 1.0, 0.0])), ("gt_head", np.diag([0.0, 0.0, 1.0]))):
         units[name] = np.kron(np.eye(k), dg) + ph0 @ dg @ ph0.T  # derivation 2
-    g = ph0 @ start_velocity(run)
+    g = ph0 @ start_velocity(run) - odometry_velocity(t, odo, idx).ravel()  # derivation 3b
     units["tau"] = np.outer(g, g)  # derivation 3
     x = np.zeros((3 * k, 3))
     x[:, 0] = -g  # derivation 3

@@ -210,7 +210,7 @@ def deviance(
         dz = [a - b @ t for a, b in zip(dz, dl, strict=True)]
         h = [b @ cinv @ b.transpose(0, 2, 1) for b in dl]  # D^-1 L C^-1 L^T D^-1 (6f)
     # dz = V^-1 [y, X]; the Gram matrix [y, X]^T V^-1 [y, X]
-    gram = sum(np.einsum("gic,gid->cd", a, b) for a, b in zip(z, dz, strict=True))
+    gram = np.asarray(sum(np.einsum("gic,gid->cd", a, b) for a, b in zip(z, dz, strict=True)))
     p = len(model.fixed)
     beta, bcov = np.zeros(p), np.zeros((p, p))
     quad = float(gram[0, 0])

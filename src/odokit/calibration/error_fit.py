@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray, as_cov
+from odokit._validation import FloatArray, as_cov, as_positive_scalar
 from odokit.calibration._fit_blocks import (
     FIXED_EFFECTS,
     ROBOT_TERMS,
@@ -43,6 +43,7 @@ from odokit.calibration._fit_blocks import (
 from odokit.calibration._fit_likelihood import Fit, stack
 from odokit.calibration._fit_profile import profile_interval
 from odokit.calibration._fit_select import TERMS, SelectionStep, Selector, json_number
+from odokit.calibration._fit_windows import windowed
 from odokit.calibration.runs import RunWithTruth, check_robot, check_runs, wheel_distances
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.kinematics import integrate
@@ -182,6 +183,7 @@ def fit_error_model(
     select: bool = True,
     calibration_cov: FloatArray | None = None,
     alpha: float = 0.05,
+    every: float | None = None,
 ) -> ErrorModelFit:
     """Fit the random error model to runs with ground truth (module docstring).
 
@@ -203,6 +205,11 @@ def fit_error_model(
         dB / B)``, entering as ``J Sigma J^T`` across all points (derivation 5).
     alpha : float
         Level of the selection tests, and ``1 - alpha`` of the intervals.
+    every : float, optional
+        Observe the whole motion: windows of ``every`` seconds of encoder time (cut at the
+        standstills too), each as the relative pose of its end seen from its start
+        (:mod:`odokit.calibration._fit_windows`; clock-sensitive, derivation 3b of
+        :mod:`odokit.calibration._fit_blocks`); default: the errors at the standstills.
 
     Returns
     -------
@@ -224,7 +231,10 @@ def fit_error_model(
         raise OdokitInputError(f"Expected `select` to be True or False, got {select!r}")
     cal = None if calibration_cov is None else as_cov(calibration_cov, "calibration_cov")
     a = _check_alpha(alpha)
-    blocks = [build_block(r, rb) for r in checked]
+    step = None if every is None else as_positive_scalar(every, "every")
+    blocks = [build_block(r, rb, every=step) for r in checked]
+    if step is not None:  # the points along the motion as windows (derivation 12)
+        blocks = [windowed(b, r, rb) for b, r in zip(blocks, checked, strict=True)]
     data = stack(blocks, cal)
     sel = Selector(data, a)
     chosen = sel.run(terms_t) if select else list(terms_t)

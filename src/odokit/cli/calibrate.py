@@ -98,6 +98,15 @@ def _add_noise_options(p: argparse.ArgumentParser) -> None:
         "plus the slip terms the runs justify, each run's clock offset removed; 'repeats' "
         "Chong & Kleeman's k_left, k_right from the spread of repeated runs of one path",
     )
+    p.add_argument(
+        "--every",
+        type=finite,
+        default=None,
+        metavar="S",
+        help="noise --fit runs: observe the errors along the motion too, a point every S "
+        "seconds (default: at the standstills only; on the bundled robot the points along "
+        "the motion show errors the model lacks, docs/validation.md)",
+    )
 
 
 def _add_geometry(p: argparse.ArgumentParser) -> None:
@@ -128,6 +137,10 @@ def run(args: argparse.Namespace) -> int:
         kind = None if args.bundled == "all" else args.bundled
         args.optiodom = [str(d) for d in bundled_set_dirs(kind, args.day)]
     apply_robot_file(args)
+    if args.every is not None and (args.method != "noise" or args.fit != "runs"):
+        raise CliError("--every applies to calibrate noise --fit runs only")
+    if args.every is not None and not args.every > 0:
+        raise CliError(f"--every must be a positive number of seconds, got {args.every!r}")
     if args.write_robot:  # before the work: a refused output fails at once
         inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
         check_output(
@@ -246,7 +259,7 @@ def _fit_runs(
             names.append(set_id)
     if args.align_clocks:
         runs = _aligned(runs, robot)
-    fit = fit_error_model(runs, robot, kinds=kinds, groups=names)
+    fit = fit_error_model(runs, robot, kinds=kinds, groups=names, every=args.every)
     res = fit.as_dict()
     params = {k: v for k, v in fit.noise.parameters().items() if k in fit.terms}
     res.update(params)

@@ -151,9 +151,11 @@ def _chord_deviation(a: float, du: FloatArray, f: FloatArray) -> FloatArray:
     directly where ``|t| < 1/2`` (then ``|du| > 1/2``: nothing to lose)."""
     if abs(a) <= 1.0:
         sl = _GL_S[:, None, None]
-        out: FloatArray = np.tensordot(
-            _GL_W, np.exp(1j * (a + 0.5 * du) * sl) * 2j * np.sin(0.5 * du * sl), axes=1
-        )
+        out: FloatArray = np.asarray(
+            np.tensordot(
+                _GL_W, np.exp(1j * (a + 0.5 * du) * sl) * 2j * np.sin(0.5 * du * sl), axes=1
+            )
+        )  # complex, as the other branches (FloatArray: the module's one array alias)
         return out
     fa = complex(sinc(np.array(0.5 * a)) * np.exp(0.5j * a))
     t = a + du
