@@ -7,7 +7,10 @@ Prints, per parameter, the truth, the mean and sd of the estimates, the mean's b
 standard errors of the mean for the standard deviation (``z(sd)``) and for the variance
 (``z(var)``), and the interval coverage with its binomial standard error.
 
-    python benchmarks/study_error_fit_coverage.py [--sets 200] [--reps 6] [--seed 7]
+    python benchmarks/study_error_fit_coverage.py [--sets 200] [--reps 6] [--seed 7] [--every S]
+
+``--every S`` fits windows of S seconds along the whole motion instead of the end points
+(``fit_error_model(every=S)``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ def main() -> None:
     ap.add_argument("--sets", type=int, default=200)
     ap.add_argument("--reps", type=int, default=6, help="runs per path and data set")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--every", type=float, default=None, help="windows of S seconds")
     args = ap.parse_args()
     for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(v, "1")  # before numpy loads: BLAS threads only cost here
@@ -32,8 +36,12 @@ def main() -> None:
     study = importlib.import_module("test_error_fit_coverage")
     for label, truth in (("test noise", study.COVERAGE_TRUTH), ("1.43 x noise", study.TRUTH)):
         t0 = time.perf_counter()
-        rows = study.coverage_study(args.sets, args.reps, seed=args.seed, truth=truth)
-        print(f"\n{label}: {args.sets} synthetic data sets of {4 * args.reps} runs, truth {truth}")
+        rows = study.coverage_study(
+            args.sets, args.reps, seed=args.seed, truth=truth, every=args.every
+        )
+        what = "end points" if args.every is None else f"windows of {args.every} s"
+        print(f"\n{label}, {what}: {args.sets} synthetic data sets of {4 * args.reps} runs,")
+        print(f"truth {truth}")
         print(study.table(rows))
         print(f"({time.perf_counter() - t0:.0f} s)", flush=True)
 

@@ -60,13 +60,15 @@ def coverage_study(
     seed: int,
     truth: dict[str, float] = COVERAGE_TRUTH,
     size: float = 1.0,
+    every: float | None = None,
 ) -> list[Coverage]:
-    """Fit ``n_sets`` synthetic data sets of ``reps`` runs per path (module docstring)."""
+    """Fit ``n_sets`` synthetic data sets of ``reps`` runs per path (module docstring); with
+    ``every``, over windows of that many seconds (``fit_error_model(every=...)``)."""
     est = {k: [] for k in TERMS}  # type: dict[str, list[float]]
     hit = {k: [] for k in TERMS}  # type: dict[str, list[bool]]
     for s in range(n_sets):
         runs = synthetic_runs(truth, reps, seed=seed + s, size=size)
-        fit = fit_error_model(runs, ROBOT, terms=TERMS, select=False)
+        fit = fit_error_model(runs, ROBOT, terms=TERMS, select=False, every=every)
         for k in TERMS:
             lo, hi = fit.intervals[k]
             est[k].append(fit.parameters[k])
