@@ -88,26 +88,28 @@ def test_signal_mid_run_leaves_no_partial_output(
 # llvmlite's ctypes callback where an exception raised by a signal handler is lost and the
 # process then dies of a segmentation fault (CI saw exit status -11 instead of 130).
 _IN_COMPILER = """
-import os, signal, sys, threading, time
+import os, signal, sys, time
 from odokit.cli._signals import install, in_compiler
 restore = install()
 fake = {"__name__": "llvmlite.binding.executionengine"}
 exec(
-    "import sys, time\\n"
-    "def load(seconds):\\n"
+    "import os, signal, sys, time\\n"
+    "def load(signum, seconds):\\n"
+    "    os.kill(os.getpid(), signum)\\n"
     "    end = time.monotonic() + seconds\\n"
     "    while time.monotonic() < end:\\n"
     "        pass\\n"
     "    return sys._getframe()\\n",
     fake,
 )
-threading.Timer(0.05, os.kill, (os.getpid(), signal.SIG{sig})).start()
-frame = fake["load"](0.5)
-print("compiler frame recognised:", in_compiler(frame), in_compiler(sys._getframe()))
+frame = None
 try:
+    frame = fake["load"](signal.SIG{sig}, 0.3)  # the signal arrives inside the compiler
     time.sleep(5)
 except KeyboardInterrupt as exc:
-    print("raised after the compiler returned:", type(exc).__name__)
+    where = "inside" if frame is None else "after"
+    print(f"raised {where} the compiler:", type(exc).__name__)
+    print("compiler frame recognised:", in_compiler(frame), in_compiler(sys._getframe()))
     sys.exit(0)
 print("never raised")
 """
@@ -124,6 +126,6 @@ def test_signal_inside_numba_waits_until_numba_returns(sig: str, raised: str) ->
     assert res.returncode == 0, res.stderr
     assert res.stderr == ""
     assert res.stdout.splitlines() == [
+        f"raised after the compiler: {raised}",
         "compiler frame recognised: True False",
-        f"raised after the compiler returned: {raised}",
     ]

@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from odokit._validation import FloatArray, as_cov, as_positive_scalar
 from odokit.calibration._fit_blocks import (
@@ -232,6 +233,22 @@ def fit_error_model(
     cal = None if calibration_cov is None else as_cov(calibration_cov, "calibration_cov")
     a = _check_alpha(alpha)
     step = None if every is None else as_positive_scalar(every, "every")
+    with threadpool_limits(limits=1, user_api="blas"):  # many small matrices: one BLAS
+        # thread is 20 times faster than several on a loaded two-core machine
+        return _fit(checked, rb, kind_l, group_l, terms_t, select, cal, a, step)
+
+
+def _fit(
+    checked: list[RunWithTruth],
+    rb: DiffDrive,
+    kind_l: list[str],
+    group_l: list[str],
+    terms_t: tuple[str, ...],
+    select: bool,
+    cal: FloatArray | None,
+    a: float,
+    step: float | None,
+) -> ErrorModelFit:
     blocks = [build_block(r, rb, every=step) for r in checked]
     if step is not None:  # the points along the motion as windows (derivation 12)
         blocks = [windowed(b, r, rb) for b, r in zip(blocks, checked, strict=True)]

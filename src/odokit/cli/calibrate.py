@@ -103,9 +103,9 @@ def _add_noise_options(p: argparse.ArgumentParser) -> None:
         type=finite,
         default=None,
         metavar="S",
-        help="noise --fit runs: observe the errors along the motion too, a point every S "
-        "seconds (default: at the standstills only; on the bundled robot the points along "
-        "the motion show errors the model lacks, docs/validation.md)",
+        help="noise --fit runs: fit the whole motion, as windows of S (s) each seen from its "
+        "start (default: the errors at the standstills; see docs/validation.md for what "
+        "windows show on the bundled robot)",
     )
 
 
