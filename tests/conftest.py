@@ -1,5 +1,25 @@
-"""Shared test settings: hypothesis runs derandomized so CI is reproducible."""
+"""Shared test settings: hypothesis runs derandomized so CI is reproducible.
 
+The few long computations of independent tests (:data:`EARLY`) start with the session in
+a background process (the ``early`` fixture), so that on two cores they run beside the
+rest of the suite; each of those tests then asserts on its computation's outcome as it did
+when it computed it itself. The background process turns warnings into errors, as the
+``filterwarnings = ["error"]`` of pyproject.toml does in the tests themselves.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import multiprocessing
+import warnings
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(
@@ -10,3 +30,71 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("odokit")
+
+
+def strictly(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)`` with every warning an error and its printout dropped."""
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("error")
+        with contextlib.redirect_stderr(io.StringIO()):
+            return fn(*args, **kwargs)
+
+
+def _demo(folder: Path) -> tuple[Path, int]:
+    from odokit.cli import main
+
+    out = folder / "report"
+    return out, strictly(main, ["demo", "--out", str(out)])
+
+
+def _consistency(folder: Path) -> object:
+    from odokit.studies.consistency import measure
+
+    return strictly(measure, fix_every=5.0)
+
+
+def _document(doc: str, folder: Path) -> list[str]:
+    from test_readme_commands import commands_env, run_commands
+
+    return strictly(run_commands, doc, folder, commands_env())
+
+
+# name -> (the test that uses it, the job, given a fresh empty folder of its own), in the
+# order the suite reaches them
+EARLY: dict[str, tuple[str, Callable[[Path], object]]] = {
+    "demo": ("test_ecosystem.py::test_demo_report", _demo),
+    "consistency": ("test_online.py::test_consistency_on_the_real_robot", _consistency),
+    **{
+        doc: (
+            f"test_readme_commands.py::test_commands_run_as_written[{doc}]",
+            partial(_document, doc),
+        )
+        for doc in ("README.md", "docs/cli.md")
+    },
+}
+
+
+@pytest.fixture(scope="session", autouse=True)
+def early(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[dict[str, Future[Any]]]:
+    """The jobs of :data:`EARLY` whose tests are selected, handed at once to a background
+    process that runs them one after the other (two processes, side by side, when no test
+    of another module is selected: there is nothing else to run beside them)."""
+    ids = [item.nodeid.removeprefix("tests/") for item in request.session.items]
+    names = [name for name, (test, _) in EARLY.items() if test in ids]
+    if not names:
+        yield {}
+        return
+    modules = {EARLY[name][0].split("::")[0] for name in names}
+    alone = all(i.split("::")[0] in modules for i in ids)  # no other module to run beside
+    workers = 2 if alone else 1
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads
+    pool = ProcessPoolExecutor(workers, mp_context=ctx)
+    try:
+        yield {
+            name: pool.submit(EARLY[name][1], tmp_path_factory.mktemp(name.replace("/", "_")))
+            for name in names
+        }
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from concurrent.futures import Future
 from pathlib import Path
 
 import numpy as np
@@ -193,10 +194,14 @@ def test_calibrate_write_robot(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "exists; pass --force" in capsys.readouterr().err
 
 
-def test_demo_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_demo_report(
+    early: dict[str, Future[tuple[Path, int]]], capsys: pytest.CaptureFixture[str]
+) -> None:
     pytest.importorskip("matplotlib")
-    out = tmp_path / "report"
-    assert main(["demo", "--out", str(out)]) == 0
+    # started with the session (conftest.py): out = a fresh folder / "report" and
+    # status = main(["demo", "--out", str(out)])
+    out, status = early["demo"].result()
+    assert status == 0
     md = (out / "report.md").read_text()
     for fig in ("dead_reckoning", "umbmark", "trajectories", "noise_fit", "montecarlo"):
         assert (out / f"{fig}.png").stat().st_size > 5000 and f"({fig}.png)" in md

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from concurrent.futures import Future
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -14,6 +16,9 @@ from odokit.core.ekf import Fix, PoseEKF, run_with_fixes
 from odokit.core.kelly import Quantization, Trajectory, propagate
 from odokit.core.online import OdometryEstimator
 from references import relerr
+
+if TYPE_CHECKING:
+    from odokit.studies.consistency import ConsistencyResult
 
 ROBOT = DiffDrive(0.2, 0.084, 0.085, 2796.8)
 NOISE = WheelNoise(1e-3, 2e-3)
@@ -233,11 +238,11 @@ def test_filter_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert np.loadtxt(out, delimiter=",", skiprows=1).shape == (run.t.size, 10)
 
 
-def test_consistency_on_the_real_robot() -> None:
+def test_consistency_on_the_real_robot(early: dict[str, Future[list[ConsistencyResult]]]) -> None:
     """The figures of the issue note: fixes every 5 s (pose, 1 cm / 0.02 rad)."""
-    from odokit.studies.consistency import measure
-
-    ours, const = measure(fix_every=5.0)
+    # measure(fix_every=5.0) of odokit.studies.consistency, started with the session
+    # (conftest.py)
+    ours, const = early["consistency"].result()
     assert ours.samples == const.samples == 45_360
     assert ours.nees_mean == pytest.approx(2.958, abs=0.01)
     assert ours.inside_95 == pytest.approx(0.937, abs=0.002)

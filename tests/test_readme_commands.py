@@ -8,6 +8,9 @@ with this virtual environment's ``odokit`` first on the PATH; each must exit wit
 output and must match. A command with a trailing ``# not run`` comment is skipped; the
 skipped ones are listed in :data:`NOT_RUN` with the reason, so none is skipped silently.
 No command may hide outside a fenced block (an indented block would escape this test).
+
+Each document's commands start with the session, in the background beside the rest of the
+suite (the ``early`` fixture of ``conftest.py``); this test then asserts their outcome.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import os
 import re
 import subprocess
 import sys
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -100,24 +104,24 @@ def test_extract() -> None:
     assert cmds[2].expected == ["out 1", "out 2"]
 
 
-@pytest.mark.parametrize("doc", DOCS)
-def test_commands_run_as_written(doc: str, tmp_path: Path) -> None:
-    cmds = extract((ROOT / doc).read_text())
-    assert cmds and cmds[0].text.startswith("odokit example-data example"), (
-        f"{doc}: its first command should write the example files the others read"
-    )
-    assert {_strip_comment(c.text) for c in cmds if c.not_run} == NOT_RUN[doc]
+def commands_env() -> dict[str, str]:
+    """The environment of the commands: this virtual environment's ``odokit`` first."""
     env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
     env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def run_commands(doc: str, folder: Path, env: dict[str, str]) -> list[str]:
+    """Run the commands of ``doc`` one after the other in ``folder``; their failures."""
     failures = []
-    for c in cmds:
+    for c in extract((ROOT / doc).read_text()):
         if c.not_run:
             continue
         r = subprocess.run(
             c.text,
             shell=True,
             executable="/bin/bash",
-            cwd=tmp_path,
+            cwd=folder,
             env=env,
             capture_output=True,
             text=True,
@@ -129,4 +133,15 @@ def test_commands_run_as_written(doc: str, tmp_path: Path) -> None:
             got = [ln.rstrip() for ln in r.stdout.rstrip("\n").splitlines()]
             if got != [ln for ln in c.expected if ln] and got != c.expected:
                 failures.append(f"{doc}:{c.line}: {c.text}\n  printed {got}, shown {c.expected}")
+    return failures
+
+
+@pytest.mark.parametrize("doc", DOCS)
+def test_commands_run_as_written(doc: str, early: dict[str, Future[list[str]]]) -> None:
+    cmds = extract((ROOT / doc).read_text())
+    assert cmds and cmds[0].text.startswith("odokit example-data example"), (
+        f"{doc}: its first command should write the example files the others read"
+    )
+    assert {_strip_comment(c.text) for c in cmds if c.not_run} == NOT_RUN[doc]
+    failures = early[doc].result()  # run_commands(doc, a fresh empty folder, ...)
     assert not failures, "\n".join(failures)

@@ -88,14 +88,19 @@ def calibrate_on(data: Labelled, nominal: DiffDrive) -> tuple[TrajectoryCalibrat
     return geometry, fit
 
 
-def run_held_out(fix_every: float | None = 10.0) -> HeldOutStudy:
-    """The whole protocol on the bundled data (about a minute on two cores)."""
+def run_held_out(
+    fix_every: float | None = 10.0, today: RealRobotStudy | None = None
+) -> HeldOutStudy:
+    """The whole protocol on the bundled data (about a minute on two cores).
+
+    ``today``: :func:`~odokit.studies.real_robot.run_study`'s result if the caller has it
+    already (it is computed otherwise)."""
     cal = load_day(CALIBRATION_DAY)
     nominal = read_set(bundled_set_dirs("square", CALIBRATION_DAY)[0]).robot()
     geometry, fit = calibrate_on(cal, nominal)
     robot = geometry.robot
     held = load_day(HELD_OUT_DAY)
-    today = run_study()
+    today = run_study() if today is None else today
     clocks = [estimate_clock(r, robot) for r in held.runs]
     scores = validate(
         held.runs, held.kinds, held.groups, robot, fit.noise, gt_sigma=fit.gt_sigma,

@@ -298,7 +298,7 @@ def write_report(
     say("calibrating on the real squares")
     study = run_study()
     say("calibrating on December, validating on June (about a minute)")
-    held = run_held_out()
+    held = run_held_out(today=study)  # the same study, not computed twice
     with atomic_dir(target) as d:
         for title, section in (
             ("dead reckoning", _dead_reckoning),
