@@ -158,13 +158,13 @@ LOW = 0.95 - 3 * math.sqrt(0.95 * 0.05 / N_SETS)
 def test_window_intervals_cover_where_the_end_point_intervals_do_not() -> None:
     """50 seeded sets of 16 runs at the noise ``TRUTH`` (end heading sd 0.09-0.17 rad,
     where the end-point fit's wheel constants cover 84-93 %, tests/test_error_fit_coverage):
-    with windows of 1 s every parameter's 95 % interval covers the truth in at least 85.8 %
+    with windows of 2 s every parameter's 95 % interval covers the truth in at least 85.8 %
     of the sets, and the mean variance estimate is within 3 standard errors of the truth."""
     est = {k: [] for k in TERMS}  # type: dict[str, list[float]]
     hit = {k: [] for k in TERMS}  # type: dict[str, list[bool]]
     for s in range(N_SETS):
         runs = synthetic_runs(TRUTH, 4, seed=20261221 + s)
-        fit = fit_error_model(runs, ROBOT, terms=TERMS, select=False, every=1.0)
+        fit = fit_error_model(runs, ROBOT, terms=TERMS, select=False, every=2.0)
         for k in TERMS:
             lo, hi = fit.intervals[k]
             est[k].append(fit.parameters[k])
