@@ -96,6 +96,7 @@ def test_points_along_the_motion_narrow_the_intervals_around_the_truth() -> None
     ends = fit_error_model(runs, ROBOT, terms=TERMS, select=False)
     along = fit_error_model(runs, ROBOT, terms=TERMS, select=False, every=1.0)
     assert along.n_obs > 10 * ends.n_obs
+    assert (along.every, ends.every) == (1.0, None) and along.as_dict()["every"] == 1.0
     assert [r["points"] for r in along.runs][:6] == [8] * 6  # the 1.5 m line: 7.5 s + end
     for k in ("k_left", "k_right", "turn_heading"):
         lo, hi = along.intervals[k]
@@ -193,7 +194,7 @@ def test_cli_every_fits_the_windows_and_refuses_what_it_does_not_apply_to(
     status, out, err = cli(capsys, *base, "--every", "2", "--no-progress")
     assert status == 0, err
     res = json.loads(out)
-    assert res["runs"] == 24
+    assert res["runs"] == 24 and res["every"] == 2.0
     ends = json.loads(cli(capsys, *base, "--no-progress")[1])
     assert res["n_obs"] > 4 * ends["n_obs"]  # runs of about 10 s: 4-5 windows each
     from odokit.calibration.clock import align_run, estimate_clock

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -98,6 +98,8 @@ class ErrorModelFit:
         The ``calibration_cov`` the fit used.
     runs : tuple of dict
         Per run: ``kind``, ``group``, ``points`` (observed points).
+    every : float or None
+        The windows' length (s) of a whole-motion fit; None for the standstill errors.
     """
 
     noise: WheelNoise | ErrorModel
@@ -113,6 +115,7 @@ class ErrorModelFit:
     fixed_cov: tuple[tuple[float, ...], ...]
     calibration_cov: tuple[tuple[float, ...], ...] | None
     runs: tuple[dict[str, object], ...]
+    every: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         """JSON-friendly form (infinite interval ends as None)."""
@@ -134,6 +137,7 @@ class ErrorModelFit:
             if self.calibration_cov is None
             else [list(r) for r in self.calibration_cov],
             "runs": [dict(r) for r in self.runs],
+            "every": self.every,
         }
 
 
@@ -269,7 +273,7 @@ def _fit(
         {"kind": k, "group": g, "points": int(b.idx.size)}
         for k, g, b in zip(kind_l, group_l, blocks, strict=True)
     )
-    return _result(best, intervals, tuple(sel.rows), data.n, cal, per_run)
+    return replace(_result(best, intervals, tuple(sel.rows), data.n, cal, per_run), every=step)
 
 
 def _result(
