@@ -131,7 +131,7 @@ def test_windows_match_monte_carlo_where_world_frame_errors_are_biased() -> None
     ticks = dl / ROBOT.left_distance_per_tick, dr / ROBOT.right_distance_per_tick
     run = SyntheticRun(t, odo, *ticks)
     world = blocks.build_block(run, ROBOT, every=1.0)
-    win = windowed(world, run, ROBOT)
+    win = windowed(world)
     idx, start = win.idx, np.r_[0, win.idx[:-1]]
     reps = 4000
     tl, tr = true_wheels(dl, dr, truth, reps, np.random.default_rng(3))

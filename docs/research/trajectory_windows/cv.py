@@ -31,7 +31,7 @@ def selected_fit(runs, robot, every):
     """The forward selection's model (no intervals: they do not enter the prediction)."""
     blocks = [build_block(r, robot, every=every) for r in runs]
     if every is not None:
-        blocks = [windowed(b, r, robot) for b, r in zip(blocks, runs, strict=True)]
+        blocks = [windowed(b) for b in blocks]
     data = stack(blocks, None)
     sel = Selector(data, 0.05)
     best = sel.get(sel.run(TERMS))

@@ -49,7 +49,7 @@ def main() -> None:
     p = fits["windows 2 s"].parameters
     rows, pairs, heads = [], [], []
     for r, kind in zip(runs, cal.kinds, strict=True):
-        b = windowed(build_block(r, robot, every=2.0), r, robot)
+        b = windowed(build_block(r, robot, every=2.0))
         h = b.y.reshape(-1, 3)[:, 2]
         heads.append(h)
         pairs.append(np.stack([h[:-1], h[1:]], axis=-1))

@@ -255,6 +255,8 @@ class Block:
         Fixed-effect columns: start-clock mean (s), lever arm x, y (m) (derivations 3, 4).
     ss : ndarray, shape (3,)
         GT sums of squares at rest per coordinate, with ``dof`` degrees of freedom each.
+    odo, gt : ndarray, shape (K + 1, 3)
+        Odometry and GT poses at the origin, then at the observed points.
     """
 
     idx: np.ndarray
@@ -264,6 +266,8 @@ class Block:
     x: FloatArray
     ss: FloatArray
     dof: int
+    odo: FloatArray
+    gt: FloatArray
 
     @property
     def size(self) -> int:
@@ -308,4 +312,5 @@ def build_block(
         axis=-1,
     ).reshape(3 * k, 3)  # derivation 5, relative parameters
     ss, dof = standstill_scatter(gt, intervals)
-    return Block(idx, e.ravel(), units, jsys, x, ss, dof)
+    at = np.r_[0, idx]
+    return Block(idx, e.ravel(), units, jsys, x, ss, dof, odo[at], gt[at])

@@ -28,40 +28,41 @@ import numpy as np
 
 from odokit._validation import FloatArray
 from odokit.calibration._fit_blocks import Block, phi, wrap
-from odokit.calibration.runs import RunWithTruth, wheel_distances
-from odokit.core.kinematics import integrate
 from odokit.core.relative import relative_pose
-from odokit.core.robot import DiffDrive
 
 __all__ = ["window_map", "windowed"]
 
 
-def window_map(odo: FloatArray, idx: np.ndarray) -> FloatArray:
-    """``T`` of derivation 12, (3K, 3K), from the odometry poses and the observed points."""
-    k = idx.size
+def window_map(odo: FloatArray) -> FloatArray:
+    """``T`` of derivation 12, (3K, 3K), from the odometry poses at the origin and at the K
+    observed points, (K + 1, 3)."""
+    k = odo.shape[0] - 1
     out = np.zeros((3 * k, 3 * k))
-    prev = 0
-    for j, i in enumerate(idx):
-        c, s = np.cos(odo[prev, 2]), np.sin(odo[prev, 2])
+    for j in range(k):
+        c, s = np.cos(odo[j, 2]), np.sin(odo[j, 2])
         a = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # diag(R^T, 1)
         out[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = a
         if j > 0:
-            out[3 * j : 3 * j + 3, 3 * j - 3 : 3 * j] = -a @ phi(odo[i], odo[prev])
-        prev = i
+            out[3 * j : 3 * j + 3, 3 * j - 3 : 3 * j] = -a @ phi(odo[j + 1], odo[j])
     return out
 
 
-def windowed(block: Block, run: RunWithTruth, robot: DiffDrive) -> Block:
-    """The block of ``run``'s windowed relative poses (derivation 12) from its world-frame
+def windowed(block: Block) -> Block:
+    """The block of a run's windowed relative poses (derivation 12) from its world-frame
     block at the same points (:func:`odokit.calibration._fit_blocks.build_block`)."""
-    dl, dr = wheel_distances(run, robot)
-    odo = integrate(dl, dr, robot.wheel_base)
-    gt = np.asarray(run.gt, dtype=float)
-    idx = block.idx
-    start = np.r_[0, idx[:-1]]
-    r = relative_pose(gt[start], gt[idx]) - relative_pose(odo[start], odo[idx])
+    odo, gt = block.odo, block.gt
+    r = relative_pose(gt[:-1], gt[1:]) - relative_pose(odo[:-1], odo[1:])
     r[:, 2] = wrap(r[:, 2])
-    t = window_map(odo, idx)
+    t = window_map(odo)
     units = {name: t @ u @ t.T for name, u in block.units.items()}
-    units = {name: 0.5 * (u + u.T) for name, u in units.items()}
-    return Block(idx, r.ravel(), units, t @ block.jsys, t @ block.x, block.ss, block.dof)
+    return Block(
+        block.idx,
+        r.ravel(),
+        {name: 0.5 * (u + u.T) for name, u in units.items()},
+        t @ block.jsys,
+        t @ block.x,
+        block.ss,
+        block.dof,
+        odo,
+        gt,
+    )

@@ -255,7 +255,7 @@ def _fit(
 ) -> ErrorModelFit:
     blocks = [build_block(r, rb, every=step) for r in checked]
     if step is not None:  # the points along the motion as windows (derivation 12)
-        blocks = [windowed(b, r, rb) for b, r in zip(blocks, checked, strict=True)]
+        blocks = [windowed(b) for b in blocks]
     data = stack(blocks, cal)
     sel = Selector(data, a)
     chosen = sel.run(terms_t) if select else list(terms_t)
