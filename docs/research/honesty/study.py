@@ -30,10 +30,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import model as M  # noqa: E402
 
-from odokit.studies.real_robot import run_study  # noqa: E402
 from odokit.core.dead_reckoning import dead_reckon  # noqa: E402
-from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set  # noqa: E402
 from odokit.core.kinematics import integrate  # noqa: E402
+from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set  # noqa: E402
+from odokit.studies.real_robot import run_study  # noqa: E402
 
 S_GT = np.diag([1e-3, 1e-3, 2e-3]) ** 2
 CAND = ("T", "D", "E", "G", "R")  # candidate extra terms
@@ -47,7 +47,9 @@ TERM_NAME = {
 
 
 def load() -> tuple[list[OptiOdomRun], dict[str, list[tuple[str, OptiOdomRun]]]]:
-    cal = [r for d in bundled_set_dirs("square") for r in read_set(d).runs if read_set(d).side == 1.7]
+    cal = [
+        r for d in bundled_set_dirs("square") for r in read_set(d).runs if read_set(d).side == 1.7
+    ]
     held: dict[str, list[tuple[str, OptiOdomRun]]] = {}
     for k in ("circular", "ivanjko"):
         for d in bundled_set_dirs(k):
@@ -65,7 +67,9 @@ def chibar_p(lr: float, df: int) -> float:
 
 
 def fit_windows(cal: list[OptiOdomRun], robot0, window: int, verbose: bool = True):
-    clocks = np.array([(c.tau, c.rate, c.t_mid) for c in (M.estimate_clock_offset(r, robot0) for r in cal)])
+    clocks = np.array(
+        [(c.tau, c.rate, c.t_mid) for c in (M.estimate_clock_offset(r, robot0) for r in cal)]
+    )
     win = M.build_windows(cal, robot0, clocks, window)
     for _ in range(3):  # relinearize at the updated parameters and clocks
         f = M.fit(win, M.Spec.from_terms("WN"))
@@ -87,9 +91,31 @@ def select(win: M.Windows) -> tuple[str, list[tuple], dict[str, M.Fit]]:
     rows = []
     base_sym, base = get("SN"), get("WN")
     lr = base_sym.deviance - base.deviance
-    rows.append(("k_left = k_right (SN) vs free (WN)", "SN", base_sym.deviance, base_sym.n_params, base_sym.aic, base_sym.bic, -lr, chi2.sf(max(lr, 0), 1)))
+    rows.append(
+        (
+            "k_left = k_right (SN) vs free (WN)",
+            "SN",
+            base_sym.deviance,
+            base_sym.n_params,
+            base_sym.aic,
+            base_sym.bic,
+            -lr,
+            chi2.sf(max(lr, 0), 1),
+        )
+    )
     current = "WN"
-    rows.append(("base: wheel noise + GT noise", "WN", base.deviance, base.n_params, base.aic, base.bic, 0.0, float("nan")))
+    rows.append(
+        (
+            "base: wheel noise + GT noise",
+            "WN",
+            base.deviance,
+            base.n_params,
+            base.aic,
+            base.bic,
+            0.0,
+            float("nan"),
+        )
+    )
     remaining = list(CAND)
     while remaining:
         trial = []
@@ -99,7 +125,18 @@ def select(win: M.Windows) -> tuple[str, list[tuple], dict[str, M.Fit]]:
             df = f.n_params - fits[current].n_params
             p = chibar_p(lr, df)
             trial.append((p, t, lr, f))
-            rows.append((f"{current} + {t} ({TERM_NAME[t]})", current + t, f.deviance, f.n_params, f.aic, f.bic, lr, p))
+            rows.append(
+                (
+                    f"{current} + {t} ({TERM_NAME[t]})",
+                    current + t,
+                    f.deviance,
+                    f.n_params,
+                    f.aic,
+                    f.bic,
+                    lr,
+                    p,
+                )
+            )
         p, t, lr, f = min(trial, key=lambda z: z[0])
         if p >= 0.05:
             break
@@ -143,7 +180,9 @@ def table(res, order) -> None:
         print(f"{g:<24}{n:>4}" + "".join(f"{c:>28}" for c in cells))
 
 
-def synthetic(cal, robot, sel_fit: M.Fit, win0: M.Windows, window: int, n_sets: int, seed: int) -> None:
+def synthetic(
+    cal, robot, sel_fit: M.Fit, win0: M.Windows, window: int, n_sets: int, seed: int
+) -> None:
     """Simulate the selected model on the calibration paths, refit, check interval coverage."""
     rng = np.random.default_rng(seed)
     sd = sel_fit.sd
@@ -187,11 +226,18 @@ def synthetic(cal, robot, sel_fit: M.Fit, win0: M.Windows, window: int, n_sets: 
         d = f.beta[3:5] - lever
         cl = f.beta_cov[3:5, 3:5]
         lever_hits += float(d @ np.linalg.solve(cl, d)) <= chi2.ppf(0.95, 2)
-        print(f"  set {k + 1}/{n_sets}: " + ", ".join(f"{n} {f.sd[n]:.3g} [{ci[n][0]:.3g}, {ci[n][1]:.3g}]" for n in names) + f"  ({time.time() - t0:.0f} s)", flush=True)
+        print(
+            f"  set {k + 1}/{n_sets}: "
+            + ", ".join(f"{n} {f.sd[n]:.3g} [{ci[n][0]:.3g}, {ci[n][1]:.3g}]" for n in names)
+            + f"  ({time.time() - t0:.0f} s)",
+            flush=True,
+        )
     print("\nSynthetic coverage of the 95 % profile intervals (truth = fitted values):")
     for n in names:
         p = hits[n] / n_sets
-        print(f"  {n:<12} true {sd[n]:.4g}: {hits[n]}/{n_sets} = {100 * p:.0f}% +- {100 * math.sqrt(p * (1 - p) / n_sets):.0f}")
+        print(
+            f"  {n:<12} true {sd[n]:.4g}: {hits[n]}/{n_sets} = {100 * p:.0f}% +- {100 * math.sqrt(p * (1 - p) / n_sets):.0f}"
+        )
     p = lever_hits / n_sets
     print(f"  lever arm (2-D Wald ellipse): {lever_hits}/{n_sets} = {100 * p:.0f}%")
 
@@ -208,7 +254,10 @@ def main() -> None:
     cal, held = load()
     today = run_study()
     robot0 = today.trajectory.robot
-    print(f"Calibration: {len(cal)} runs of the 1.7 m squares; held-out: " + ", ".join(f"{k} {len(v)}" for k, v in held.items()))
+    print(
+        f"Calibration: {len(cal)} runs of the 1.7 m squares; held-out: "
+        + ", ".join(f"{k} {len(v)}" for k, v in held.items())
+    )
 
     # ---------------- 1. clock offsets, all runs
     print("\n== 1. Clock offsets (gt(t) = odometry(t - tau - rate (t - t_mid)); rates x1e-3) ==")
@@ -219,16 +268,24 @@ def main() -> None:
         tau = np.array([c.tau for c in v])
         rate = np.array([c.rate for c in v]) * 1e3
         half = np.array([c.second - c.first for c in v])
-        print(f"  {kind:<9} n={len(v):2d} tau mean {tau.mean():+.3f} sd {tau.std(ddof=1):.3f} range [{tau.min():+.3f}, {tau.max():+.3f}] s; "
-              f"rate mean {rate.mean():+.2f} range [{rate.min():+.2f}, {rate.max():+.2f}]; second-first half {half.mean():+.3f} s; median se {np.median([c.se for c in v]):.3f} s")
+        print(
+            f"  {kind:<9} n={len(v):2d} tau mean {tau.mean():+.3f} sd {tau.std(ddof=1):.3f} range [{tau.min():+.3f}, {tau.max():+.3f}] s; "
+            f"rate mean {rate.mean():+.2f} range [{rate.min():+.2f}, {rate.max():+.2f}]; second-first half {half.mean():+.3f} s; median se {np.median([c.se for c in v]):.3f} s"
+        )
     print("  per run (tau s, se s, rate x1e-3, first-half, second-half):")
     for k, name, c in offs:
-        print(f"    {k:<9}{name:<22}{c.tau:+.3f} {c.se:.3f} {1e3 * c.rate:+.2f} {c.first:+.3f} {c.second:+.3f}")
+        print(
+            f"    {k:<9}{name:<22}{c.tau:+.3f} {c.se:.3f} {1e3 * c.rate:+.2f} {c.first:+.3f} {c.second:+.3f}"
+        )
 
     # ---------------- 2-3. windowed fit and selection
-    print(f"\n== 2-3. Windowed REML fit on the squares (window {args.window} samples = {args.window * M.DT:.0f} s, one skipped) ==")
+    print(
+        f"\n== 2-3. Windowed REML fit on the squares (window {args.window} samples = {args.window * M.DT:.0f} s, one skipped) =="
+    )
     win = fit_windows(cal, robot0, args.window)
-    print(f"  {win.r.shape[0]} windows, {win.r.size} residuals, {win.x.shape[2]} fixed effects (3 parameters, 2 lever arm, 2 clock per run)")
+    print(
+        f"  {win.r.shape[0]} windows, {win.r.size} residuals, {win.x.shape[2]} fixed effects (3 parameters, 2 lever arm, 2 clock per run)"
+    )
     sel, rows, fits = select(win)
     print(f"  {'model':<60}{'-2logL_R':>10}{'k':>3}{'AIC':>10}{'BIC':>10}{'LR':>8}{'p':>8}")
     for desc, _, dev, k, aic, bic, lr, p in rows:
@@ -238,22 +295,53 @@ def main() -> None:
     lever = best.beta[3:5]
     bc = best.beta_cov
     robot = M.perturbed(win.robot, np.zeros(3))
-    delta_total = np.array([robot.left_diameter / robot0.left_diameter - 1, robot.right_diameter / robot0.right_diameter - 1, robot.wheel_base / robot0.wheel_base - 1])
-    print(f"  robot: D_L {robot.left_diameter:.6f} D_R {robot.right_diameter:.6f} B {robot.wheel_base:.6f} m "
-          f"(relative to today's calibration: {np.array2string(1e3 * delta_total, precision=3)} x1e-3; residual GLS step {np.array2string(1e3 * best.beta[:3], precision=3)} x1e-3, se {np.array2string(1e3 * np.sqrt(np.diag(bc)[:3]), precision=3)})")
-    print(f"  lever arm l = ({1e3 * lever[0]:.2f} +- {1e3 * math.sqrt(bc[3, 3]):.2f}, {1e3 * lever[1]:.2f} +- {1e3 * math.sqrt(bc[4, 4]):.2f}) mm")
-    print("  refined clocks of calibration runs (tau s / rate x1e-3):", ", ".join(f"{t:+.3f}/{1e3 * rr:+.2f}" for t, rr, _ in win.taus))
+    delta_total = np.array(
+        [
+            robot.left_diameter / robot0.left_diameter - 1,
+            robot.right_diameter / robot0.right_diameter - 1,
+            robot.wheel_base / robot0.wheel_base - 1,
+        ]
+    )
+    print(
+        f"  robot: D_L {robot.left_diameter:.6f} D_R {robot.right_diameter:.6f} B {robot.wheel_base:.6f} m "
+        f"(relative to today's calibration: {np.array2string(1e3 * delta_total, precision=3)} x1e-3; residual GLS step {np.array2string(1e3 * best.beta[:3], precision=3)} x1e-3, se {np.array2string(1e3 * np.sqrt(np.diag(bc)[:3]), precision=3)})"
+    )
+    print(
+        f"  lever arm l = ({1e3 * lever[0]:.2f} +- {1e3 * math.sqrt(bc[3, 3]):.2f}, {1e3 * lever[1]:.2f} +- {1e3 * math.sqrt(bc[4, 4]):.2f}) mm"
+    )
+    print(
+        "  refined clocks of calibration runs (tau s / rate x1e-3):",
+        ", ".join(f"{t:+.3f}/{1e3 * rr:+.2f}" for t, rr, _ in win.taus),
+    )
     if not args.no_profiles:
         ci = M.profile_intervals(win, best)
         print("  fitted standard deviations with 95 % profile intervals:")
-        units = {"k_left": "m^1/2", "k_right": "m^1/2", "k_sym": "m^1/2", "gt_pos": "m", "gt_head": "rad", "turn": "rad^1/2", "turn_disp": "m/rad^1/2", "along": "m^1/2", "per_time": "rad/s^1/2", "re_diameter": "", "re_base": ""}
+        units = {
+            "k_left": "m^1/2",
+            "k_right": "m^1/2",
+            "k_sym": "m^1/2",
+            "gt_pos": "m",
+            "gt_head": "rad",
+            "turn": "rad^1/2",
+            "turn_disp": "m/rad^1/2",
+            "along": "m^1/2",
+            "per_time": "rad/s^1/2",
+            "re_diameter": "",
+            "re_base": "",
+        }
         for n in best.spec.free:
-            print(f"    {n:<12}{best.sd[n]:.3e}  [{ci[n][0]:.3e}, {ci[n][1]:.3e}] {units.get(n, '')}")
+            print(
+                f"    {n:<12}{best.sd[n]:.3e}  [{ci[n][0]:.3e}, {ci[n][1]:.3e}] {units.get(n, '')}"
+            )
     cfit = M.fit(win, M.Spec.from_terms("CN"))
-    print(f"  constant-diagonal model: q_pos {cfit.sd['cd_pos'] ** 2:.3e} m^2/s, q_head {cfit.sd['cd_head'] ** 2:.3e} rad^2/s, GT {cfit.sd['gt_pos']:.2e} m {cfit.sd['gt_head']:.2e} rad; -2logL_R {cfit.deviance:.2f} (AIC {cfit.aic:.2f})")
+    print(
+        f"  constant-diagonal model: q_pos {cfit.sd['cd_pos'] ** 2:.3e} m^2/s, q_head {cfit.sd['cd_head'] ** 2:.3e} rad^2/s, GT {cfit.sd['gt_pos']:.2e} m {cfit.sd['gt_head']:.2e} rad; -2logL_R {cfit.deviance:.2f} (AIC {cfit.aic:.2f})"
+    )
 
     # ---------------- 4. held-out
-    print("\n== 4. Held-out end poses: inside the 95 % region (chi2_3 7.815) +- binomial se, mean NEES ==")
+    print(
+        "\n== 4. Held-out end poses: inside the 95 % region (chi2_3 7.815) +- binomial se, mean NEES =="
+    )
     k_today = (today.noise.k_left, today.noise.k_right)
     bc5 = bc[:5, :5]
 
@@ -265,7 +353,9 @@ def main() -> None:
         return M.nees(e, res.cov, S_GT)
 
     def m_mine(run):
-        return M.nees(M.end_error(run, robot, lever), M.predict_end_covariance(run, robot, best.sd, bc5), S_GT)
+        return M.nees(
+            M.end_error(run, robot, lever), M.predict_end_covariance(run, robot, best.sd, bc5), S_GT
+        )
 
     def m_mine_gt(run):
         p = M.predict_end_covariance(run, robot, best.sd, bc5)
@@ -276,12 +366,20 @@ def main() -> None:
         p = tt * np.diag([cfit.sd["cd_pos"] ** 2, cfit.sd["cd_pos"] ** 2, cfit.sd["cd_head"] ** 2])
         return M.nees(M.end_error(run, robot, cfit.beta[3:5]), p, S_GT)
 
-    models = {"today (2 constants)": m_today, f"mine {sel} (S_gt brief)": m_mine, f"mine {sel} + fitted GT": m_mine_gt, "constant diagonal": m_const}
+    models = {
+        "today (2 constants)": m_today,
+        f"mine {sel} (S_gt brief)": m_mine,
+        f"mine {sel} + fitted GT": m_mine_gt,
+        "constant diagonal": m_const,
+    }
     res = score(held, models)
     table(res, list(models))
     # decomposition for the straight lines vs spot turns of ivanjko (by turn size)
     print("\n  ivanjko split by path (same columns):")
-    sub = {"ivanjko lines": [x for x in held["ivanjko"] if abs(x[1].gt[-1, 2]) < 1], "ivanjko spot turns": [x for x in held["ivanjko"] if abs(x[1].gt[-1, 2]) >= 1]}
+    sub = {
+        "ivanjko lines": [x for x in held["ivanjko"] if abs(x[1].gt[-1, 2]) < 1],
+        "ivanjko spot turns": [x for x in held["ivanjko"] if abs(x[1].gt[-1, 2]) >= 1],
+    }
     res2 = score(sub, models)
     for m in res2:
         res2[m] = {g: v for g, v in res2[m].items() if "/" not in g and g != "all"}
