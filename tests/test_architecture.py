@@ -1,16 +1,15 @@
 """The package's layers, read from its imports, so that they stay as designed.
 
 Layers, each importing only from those below it (and from its own layer where noted):
-``errors``, ``_validation``, ``_deprecated`` (the ground) <- ``core`` (numpy/scipy math)
-<- ``calibration``, ``io``, ``plot`` <- ``studies`` <- ``cli``. A name starting with ``_`` is
-private to its module; a module starting with ``_`` is private to its package. The old
-import paths of 0.1 are forwarding files (``odokit._deprecated``); nothing imports them.
+``errors`` (the ground) <- ``core`` (numpy/scipy math, its input checks in
+``core/checks.py``) <- ``calibration``, ``io``, ``plot`` <- ``studies`` <- ``cli``. A name
+starting with ``_`` is private to its module; a module starting with ``_`` is private to its
+package. The old import paths of 0.1 are gone (CHANGELOG.md, 0.3).
 """
 
 from __future__ import annotations
 
 import ast
-import warnings
 from pathlib import Path
 
 import pytest
@@ -18,7 +17,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 PKG = SRC / "odokit"
 
-GROUND = {"odokit.errors", "odokit._validation", "odokit._deprecated"}
+GROUND = {"odokit.errors"}
 # layer -> the layers it may import from (besides the ground and itself)
 ALLOWED = {
     "core": {"core"},
@@ -28,9 +27,10 @@ ALLOWED = {
     "studies": {"core", "calibration", "io", "plot", "studies"},
     "cli": {"core", "calibration", "io", "plot", "studies", "cli"},
 }
-# third-party packages the math core may use: numba for its optional kernels, tqdm for
-# simulate(progress=True), imported inside that function only
-CORE_THIRD_PARTY = {"numpy", "scipy", "numba", "tqdm"}
+# third-party packages the math core may use: numpy and scipy; numba only in its optional
+# compiled kernels (the private modules named here)
+CORE_THIRD_PARTY = {"numpy", "scipy"}
+NUMBA_KERNELS = {"odokit.core._kernels", "odokit.core._exact_kernels", "odokit.core._mc_kernels"}
 
 
 def _module_name(path: Path) -> str:
@@ -40,21 +40,7 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def _is_forwarder(path: Path) -> bool:
-    """An old path of 0.1: a file holding nothing but its forwarding ``__getattr__``."""
-    text = path.read_text()
-    lines = [
-        ln for ln in text.splitlines() if ln.startswith(("def ", "class ", "from ", "import "))
-    ]
-    return "__getattr__ = forward(" in text and lines == ["from odokit._deprecated import forward"]
-
-
-MODULES = {
-    _module_name(p): p
-    for p in sorted(PKG.rglob("*.py"))
-    if not _is_forwarder(p) and "__pycache__" not in p.parts
-}
-FORWARDERS = {_module_name(p) for p in PKG.rglob("*.py") if _is_forwarder(p)}
+MODULES = {_module_name(p): p for p in sorted(PKG.rglob("*.py")) if "__pycache__" not in p.parts}
 
 
 def _layer(module: str) -> str:
@@ -108,7 +94,8 @@ def test_the_layers_import_only_downward() -> None:
     assert not bad, "\n".join(bad)
 
 
-def test_the_core_uses_only_numpy_scipy_and_the_standard_library() -> None:
+def test_the_core_imports_only_itself_errors_numpy_scipy_and_the_standard_library() -> None:
+    """numba only in the compiled kernels; nothing of odokit but ``core`` and ``errors``."""
     import sys
 
     bad = []
@@ -117,9 +104,15 @@ def test_the_core_uses_only_numpy_scipy_and_the_standard_library() -> None:
             continue
         for target, _, line in _imports(path):
             top = target.split(".")[0]
-            if top in ("odokit", "__future__") or top in sys.stdlib_module_names:
+            if top == "__future__" or top in sys.stdlib_module_names:
                 continue
-            if top not in CORE_THIRD_PARTY:
+            if top == "odokit" and not (
+                target == "odokit.errors" or target.startswith("odokit.core")
+            ):
+                bad.append(f"{mod}:{line} imports {target}")
+            elif top == "numba" and mod in NUMBA_KERNELS:
+                continue
+            elif top != "odokit" and top not in CORE_THIRD_PARTY:
                 bad.append(f"{mod}:{line} imports {target}")
     assert not bad, "\n".join(bad)
 
@@ -170,13 +163,26 @@ def test_no_private_name_is_imported_from_another_module() -> None:
     assert not bad, "\n".join(bad)
 
 
-def test_nothing_imports_an_old_path() -> None:
-    bad = [
-        f"{mod}:{line} imports {target}"
-        for mod, target, _, line in _internal_edges()
-        if target in FORWARDERS
-    ]
-    assert not bad, "\n".join(bad)
+# the import paths of 0.1 and 0.2 that forwarded to the new ones (removed in 0.3)
+OLD_PATHS = (
+    "odokit.covariance",
+    "odokit.dead_reckoning",
+    "odokit.kinematics",
+    "odokit.montecarlo",
+    "odokit.online",
+    "odokit.filter",
+    "odokit.robot",
+    "odokit._validation",
+    "odokit._deprecated",
+)
+
+
+@pytest.mark.parametrize("old", OLD_PATHS)
+def test_old_paths_are_gone(old: str) -> None:
+    import importlib
+
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(old)
 
 
 def test_modules_stay_small() -> None:
@@ -201,21 +207,3 @@ def test_functions_stay_short() -> None:
                 if n > 60 and (mod, node.name) not in LONG_FUNCTIONS_ALLOWED:
                     bad.append(f"{mod}.{node.name}: {n} lines")
     assert not bad, "\n".join(bad)
-
-
-@pytest.mark.parametrize("old", sorted(FORWARDERS))
-def test_old_paths_forward_with_a_warning(old: str) -> None:
-    import importlib
-
-    module = importlib.import_module(old)
-    names = module.__getattr__.__closure__[0].cell_contents  # type: ignore[attr-defined]
-    assert names, old
-    for name, target in names.items():
-        with pytest.warns(DeprecationWarning, match=r"moved to `odokit\."):
-            obj = getattr(module, name)
-        new_module, _, new_name = target.partition(":")
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            assert obj is getattr(importlib.import_module(new_module), new_name or name)
-    with pytest.raises(AttributeError):
-        module.no_such_name  # noqa: B018

@@ -26,12 +26,12 @@ from input_helpers import (
     write_log,
 )
 from odokit import dead_reckon
-from odokit.core.counters import CounterError, counter_increments, wrap_increment
+from odokit.core.counters import counter_increments, wrap_increment
 from odokit.core.online import OdometryEstimator
-from odokit.errors import OdokitInputError
-from odokit.io.fixes import FixesFormatError, read_fixes
+from odokit.errors import CounterError, DataFormatError, FixesFormatError, OdokitInputError
+from odokit.io.fixes import read_fixes
 from odokit.io.logs import LogColumns
-from odokit.io.optiodom import DataFormatError, bundled_set_dirs, read_run_csv, read_set
+from odokit.io.optiodom import bundled_set_dirs, read_run_csv, read_set
 from odokit.io.robot_file import read_robot, write_robot
 
 

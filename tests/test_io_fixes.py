@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from odokit.errors import OdokitInputError
-from odokit.io.fixes import FixesFormatError, read_fixes
+from odokit.errors import FixesFormatError, OdokitInputError
+from odokit.io.fixes import read_fixes
 
 
 def write(tmp_path: Path, text: str) -> Path:

@@ -11,7 +11,8 @@ import pytest
 
 import odokit.core.montecarlo as mc
 from odokit import OdokitInputError
-from odokit.core.montecarlo import SimulationError, simulate
+from odokit.core.montecarlo import simulate
+from odokit.errors import SimulationError
 
 ENGINES = [
     "numpy",

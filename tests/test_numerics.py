@@ -22,11 +22,11 @@ import pytest
 
 from input_helpers import assert_one_error_line, cli
 from odokit import OdokitInputError, dead_reckon
-from odokit._validation import as_cov, is_psd
 from odokit.calibration.noise import fit_noise, group_from_runs
 from odokit.calibration.runs import GROUND_TRUTH_SIGMA
 from odokit.calibration.trajectory import calibrate_trajectory
 from odokit.calibration.umbmark import umbmark, umbmark_from_errors
+from odokit.core.checks import as_cov, is_psd
 from odokit.core.ekf import Fix, PoseEKF, run_with_fixes
 from odokit.core.error_model import WheelNoise
 from odokit.core.exact import exact_moments

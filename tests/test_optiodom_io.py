@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from odokit.io.optiodom import DataFormatError, bundled_set_dirs, read_run_csv, read_set
+from odokit.errors import DataFormatError
+from odokit.io.optiodom import bundled_set_dirs, read_run_csv, read_set
 
 
 def test_bundled_sets() -> None:
@@ -86,7 +87,8 @@ def test_plain_csv(tmp_path: Path) -> None:
 
 
 def test_bundled_days_hold_the_documented_runs() -> None:
-    from odokit.io.optiodom import DataFormatError, bundled_set_dirs, read_set
+    from odokit.errors import DataFormatError
+    from odokit.io.optiodom import bundled_set_dirs, read_set
 
     counts = {
         (day, kind): sum(len(read_set(d).runs) for d in bundled_set_dirs(kind, day))

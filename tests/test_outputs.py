@@ -19,14 +19,8 @@ from hypothesis import strategies as st
 
 from odokit import DiffDrive, WheelNoise
 from odokit.cli import main
-from odokit.io.outputs import (
-    CSV_HEADER,
-    OutputError,
-    atomic_dir,
-    atomic_file,
-    check_output,
-    is_output_of_kind,
-)
+from odokit.errors import OutputError
+from odokit.io.outputs import CSV_HEADER, atomic_dir, atomic_file, check_output, is_output_of_kind
 from odokit.io.robot_file import write_robot
 from odokit.io.trajectories import TrajectoryWriter, format_rows
 

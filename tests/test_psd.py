@@ -4,7 +4,7 @@ Random paths (hypothesis) with the singular points drawn on purpose (straight li
 turns on the spot, zero motion, one wheel noiseless, rank-deficient or zero start
 covariances), started near the origin and 1e6 m from it.
 
-"PSD within rounding" is :func:`odokit._validation.is_psd`: the smallest eigenvalue at
+"PSD within rounding" is :func:`odokit.core.checks.is_psd`: the smallest eigenvalue at
 least ``-rtol`` times the 2-norm. Rounding of the products and sums that make an n x n
 covariance perturbs its eigenvalues by a few ulp of its norm each; ``RTOL = 1e-13``
 (450 eps) covers a path of a few dozen of them. Symmetry is required exactly.
@@ -18,8 +18,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from odokit import OdokitInputError, arc_covariance, classical_predict, dead_reckon, propagate_arc
-from odokit._validation import is_psd
 from odokit.core.banana import fit_banana
+from odokit.core.checks import is_psd
 from odokit.core.ekf import Fix, PoseEKF
 from odokit.core.error_model import ErrorModel, WheelNoise
 from odokit.core.exact import exact_moments

@@ -16,61 +16,47 @@ The public names below are imported on first use (:data:`_LAZY`, PEP 562), so th
 
 from __future__ import annotations
 
-from odokit.errors import OdokitInputError
+from odokit.errors import CounterError as CounterError
+from odokit.errors import DataFormatError as DataFormatError
+from odokit.errors import FixesFormatError as FixesFormatError
+from odokit.errors import OdokitError as OdokitError
+from odokit.errors import OdokitInputError as OdokitInputError
+from odokit.errors import OutputError as OutputError
+from odokit.errors import SimulationError as SimulationError
 
 # not ``from typing import TYPE_CHECKING``: importing typing (with re, contextlib, ...) is
 # a quarter of ``odokit --help``; type checkers read any ``TYPE_CHECKING`` as true
 TYPE_CHECKING = False
 if TYPE_CHECKING:  # what the lazy table resolves to, for type checkers
-    from odokit.core.chong_kleeman import (
-        PoseCov,
-        arc_covariance,
-        propagate_arc,
-        spot_turn_covariance,
-        straight_line_covariance,
-    )
-    from odokit.core.classical import classical_predict, classical_step
-    from odokit.core.dead_reckoning import DeadReckoning, dead_reckon
-    from odokit.core.ekf import Fix, PoseEKF, run_with_fixes
-    from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
-    from odokit.core.exact import ExactMoments, exact_moments
-    from odokit.core.kinematics import arc_jacobians, arc_step, integrate
-    from odokit.core.montecarlo import SimulationResult, simulate
-    from odokit.core.online import OdometryEstimator
-    from odokit.core.robot import DiffDrive
-    from odokit.core.trajectory import Trajectory
+    from odokit.core.chong_kleeman import PoseCov as PoseCov
+    from odokit.core.chong_kleeman import arc_covariance as arc_covariance
+    from odokit.core.chong_kleeman import propagate_arc as propagate_arc
+    from odokit.core.chong_kleeman import spot_turn_covariance as spot_turn_covariance
+    from odokit.core.chong_kleeman import straight_line_covariance as straight_line_covariance
+    from odokit.core.classical import classical_predict as classical_predict
+    from odokit.core.classical import classical_step as classical_step
+    from odokit.core.dead_reckoning import DeadReckoning as DeadReckoning
+    from odokit.core.dead_reckoning import dead_reckon as dead_reckon
+    from odokit.core.ekf import Fix as Fix
+    from odokit.core.ekf import PoseEKF as PoseEKF
+    from odokit.core.ekf import run_with_fixes as run_with_fixes
+    from odokit.core.error_model import ErrorModel as ErrorModel
+    from odokit.core.error_model import SlipNoise as SlipNoise
+    from odokit.core.error_model import WheelNoise as WheelNoise
+    from odokit.core.exact import ExactMoments as ExactMoments
+    from odokit.core.exact import exact_moments as exact_moments
+    from odokit.core.kinematics import arc_jacobians as arc_jacobians
+    from odokit.core.kinematics import arc_step as arc_step
+    from odokit.core.kinematics import integrate as integrate
+    from odokit.core.montecarlo import SimulationResult as SimulationResult
+    from odokit.core.montecarlo import simulate as simulate
+    from odokit.core.online import OdometryEstimator as OdometryEstimator
+    from odokit.core.robot import DiffDrive as DiffDrive
+    from odokit.core.trajectory import Trajectory as Trajectory
+
 
 __version__ = "0.2.0"
 
-__all__ = [
-    "DeadReckoning",
-    "DiffDrive",
-    "ErrorModel",
-    "ExactMoments",
-    "Fix",
-    "OdokitInputError",
-    "OdometryEstimator",
-    "PoseCov",
-    "PoseEKF",
-    "SimulationResult",
-    "SlipNoise",
-    "Trajectory",
-    "WheelNoise",
-    "__version__",
-    "arc_covariance",
-    "arc_jacobians",
-    "arc_step",
-    "classical_predict",
-    "classical_step",
-    "dead_reckon",
-    "exact_moments",
-    "integrate",
-    "propagate_arc",
-    "run_with_fixes",
-    "simulate",
-    "spot_turn_covariance",
-    "straight_line_covariance",
-]
 
 # public name -> the module that defines it (imported on first access)
 _LAZY = {
@@ -101,16 +87,22 @@ _LAZY = {
     "Trajectory": "odokit.core.trajectory",
 }
 
-# 0.1's odokit.propagate (one arc) is propagate_arc; kelly.propagate runs a whole log.
-_MOVED = {"propagate": "odokit.core.chong_kleeman:propagate_arc"}
+_ERRORS = [
+    "CounterError",
+    "DataFormatError",
+    "FixesFormatError",
+    "OdokitError",
+    "OdokitInputError",
+    "OutputError",
+    "SimulationError",
+]
+__all__ = sorted([*_LAZY, *_ERRORS, "__version__"])
 
 
 def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
-    if module is None:  # the old names (with their warning), else AttributeError
-        from odokit._deprecated import forward  # imported here: importlib, warnings
-
-        return forward(__name__, _MOVED)(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     import importlib
 
     value = getattr(importlib.import_module(module), name)

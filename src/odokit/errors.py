@@ -1,14 +1,64 @@
-"""Exceptions raised by odokit.
+"""Every exception odokit raises on purpose, in one hierarchy.
 
-Every error caused by bad input is a :class:`OdokitInputError`, a subclass of
-:class:`ValueError`, whose message names the argument, says what was expected
-and what came.
+::
+
+    OdokitError                      anything odokit raises deliberately
+    ├── OdokitInputError (ValueError)  bad input: the message names the argument
+    │   ├── DataFormatError            a file that cannot be read as documented
+    │   │   └── FixesFormatError       ... a fixes CSV
+    │   ├── CounterError               a counter reading no counter can give
+    │   └── OutputError                an output odokit refuses to write
+    └── SimulationError (RuntimeError) a simulation that did not complete
+
+Every error caused by bad input is an :class:`OdokitInputError`, a :class:`ValueError`,
+whose message names the argument (or the file and row), says what was expected and what
+came. The command line turns it into exit status 2 and one line on stderr; a
+:class:`SimulationError` into exit status 1 (``docs/errors.md``).
 """
 
 from __future__ import annotations
 
-__all__ = ["OdokitInputError"]
+__all__ = [
+    "CounterError",
+    "DataFormatError",
+    "FixesFormatError",
+    "OdokitError",
+    "OdokitInputError",
+    "OutputError",
+    "SimulationError",
+]
 
 
-class OdokitInputError(ValueError):
+class OdokitError(Exception):
+    """The base of every exception odokit raises deliberately."""
+
+
+class OdokitInputError(OdokitError, ValueError):
     """Bad input to an odokit function: the message names the argument and the expectation."""
+
+
+class DataFormatError(OdokitInputError):
+    """A data file that cannot be read as documented; the message names the file (and
+    the row, counting the header as row 1)."""
+
+
+class FixesFormatError(DataFormatError):
+    """A fixes file that cannot be read as documented; the message names the file (and
+    the row, counting the header as row 1)."""
+
+
+class CounterError(OdokitInputError):
+    """A reading a counter cannot give, or a jump it cannot tell from a wrap-around;
+    ``index`` is the position of the offending reading."""
+
+    def __init__(self, message: str, index: int) -> None:
+        super().__init__(message)
+        self.index = index
+
+
+class OutputError(OdokitInputError):
+    """An output that odokit refuses to write (the message names the path and why)."""
+
+
+class SimulationError(OdokitError, RuntimeError):
+    """A simulation that did not complete (a worker or the executor failed)."""

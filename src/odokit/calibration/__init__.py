@@ -1,1 +1,93 @@
-"""Calibration of systematic (UMBmark, trajectory) and random (noise constants) errors."""
+"""Calibration of systematic (UMBmark, trajectory) and random (noise, slip) errors
+from runs with ground truth, and the clock alignment of those runs.
+
+Its public face: the names below, re-exported from the modules that define them and
+imported on first use (PEP 562).
+"""
+
+from __future__ import annotations
+
+# what the lazy table resolves to, for type checkers (``X as X``: an explicit re-export)
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from odokit.calibration.clock import AlignedRun as AlignedRun
+    from odokit.calibration.clock import ClockFit as ClockFit
+    from odokit.calibration.clock import align_run as align_run
+    from odokit.calibration.clock import estimate_clock as estimate_clock
+    from odokit.calibration.error_fit import TERMS as TERMS
+    from odokit.calibration.error_fit import ErrorModelFit as ErrorModelFit
+    from odokit.calibration.error_fit import SelectionStep as SelectionStep
+    from odokit.calibration.error_fit import end_error as end_error
+    from odokit.calibration.error_fit import end_prediction as end_prediction
+    from odokit.calibration.error_fit import fit_error_model as fit_error_model
+    from odokit.calibration.noise import NoiseFit as NoiseFit
+    from odokit.calibration.noise import NoiseGroup as NoiseGroup
+    from odokit.calibration.noise import fit_noise as fit_noise
+    from odokit.calibration.noise import group_from_runs as group_from_runs
+    from odokit.calibration.runs import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
+    from odokit.calibration.runs import RunWithTruth as RunWithTruth
+    from odokit.calibration.runs import as_gt_sigma as as_gt_sigma
+    from odokit.calibration.runs import check_robot as check_robot
+    from odokit.calibration.runs import check_runs as check_runs
+    from odokit.calibration.runs import wheel_distances as wheel_distances
+    from odokit.calibration.trajectory import NAMES as NAMES
+    from odokit.calibration.trajectory import TrajectoryCalibration as TrajectoryCalibration
+    from odokit.calibration.trajectory import calibrate_trajectory as calibrate_trajectory
+    from odokit.calibration.trajectory import window_residuals as window_residuals
+    from odokit.calibration.umbmark import UMBmarkResult as UMBmarkResult
+    from odokit.calibration.umbmark import check_square as check_square
+    from odokit.calibration.umbmark import endpoint_errors as endpoint_errors
+    from odokit.calibration.umbmark import square_moves as square_moves
+    from odokit.calibration.umbmark import umbmark as umbmark
+    from odokit.calibration.umbmark import umbmark_from_errors as umbmark_from_errors
+
+# public name -> the module that defines it (imported on first access)
+_LAZY = {
+    "AlignedRun": "odokit.calibration.clock",
+    "ClockFit": "odokit.calibration.clock",
+    "align_run": "odokit.calibration.clock",
+    "estimate_clock": "odokit.calibration.clock",
+    "ErrorModelFit": "odokit.calibration.error_fit",
+    "SelectionStep": "odokit.calibration.error_fit",
+    "TERMS": "odokit.calibration.error_fit",
+    "end_error": "odokit.calibration.error_fit",
+    "end_prediction": "odokit.calibration.error_fit",
+    "fit_error_model": "odokit.calibration.error_fit",
+    "NoiseFit": "odokit.calibration.noise",
+    "NoiseGroup": "odokit.calibration.noise",
+    "fit_noise": "odokit.calibration.noise",
+    "group_from_runs": "odokit.calibration.noise",
+    "GROUND_TRUTH_SIGMA": "odokit.calibration.runs",
+    "RunWithTruth": "odokit.calibration.runs",
+    "as_gt_sigma": "odokit.calibration.runs",
+    "check_robot": "odokit.calibration.runs",
+    "check_runs": "odokit.calibration.runs",
+    "wheel_distances": "odokit.calibration.runs",
+    "NAMES": "odokit.calibration.trajectory",
+    "TrajectoryCalibration": "odokit.calibration.trajectory",
+    "calibrate_trajectory": "odokit.calibration.trajectory",
+    "window_residuals": "odokit.calibration.trajectory",
+    "UMBmarkResult": "odokit.calibration.umbmark",
+    "check_square": "odokit.calibration.umbmark",
+    "endpoint_errors": "odokit.calibration.umbmark",
+    "square_moves": "odokit.calibration.umbmark",
+    "umbmark": "odokit.calibration.umbmark",
+    "umbmark_from_errors": "odokit.calibration.umbmark",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> object:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 __all__ = ["Channels", "fit_channels", "grid_offset", "sandwich_se"]
 

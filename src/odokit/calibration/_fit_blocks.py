@@ -60,8 +60,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray
 from odokit.calibration.runs import RunWithTruth, wheel_distances
+from odokit.core.checks import FloatArray
 from odokit.core.error_model import ErrorSource, SlipNoise, WheelNoise
 from odokit.core.kelly import Trajectory, propagate
 from odokit.core.robot import DiffDrive

@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from odokit._validation import FloatArray
 from odokit.calibration._fit_blocks import FIXED_EFFECTS, VARIANCE_TERMS, Block
+from odokit.core.checks import FloatArray
 
 __all__ = ["GT_SCATTER", "SCALE", "Data", "Fit", "Model", "deviance", "inverse_blocks", "stack"]
 

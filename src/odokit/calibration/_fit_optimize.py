@@ -21,7 +21,6 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from odokit._validation import FloatArray
 from odokit.calibration._fit_blocks import VARIANCE_TERMS
 from odokit.calibration._fit_likelihood import (
     GT_SCATTER,
@@ -32,6 +31,7 @@ from odokit.calibration._fit_likelihood import (
     deviance,
     inverse_blocks,
 )
+from odokit.core.checks import FloatArray
 
 __all__ = ["FISHER_TOLERANCE", "fit", "information", "start_values"]
 

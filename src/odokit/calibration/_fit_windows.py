@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from odokit._validation import FloatArray
 from odokit.calibration._fit_blocks import Block, phi, wrap
+from odokit.core.checks import FloatArray
 from odokit.core.relative import relative_pose
 
 __all__ = ["window_map", "windowed"]

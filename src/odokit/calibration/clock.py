@@ -89,9 +89,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_finite, as_positive_scalar
 from odokit.calibration._clock_fit import Channels, fit_channels, grid_offset, sandwich_se
 from odokit.calibration.runs import RunWithTruth, check_robot
+from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.core.relative import relative_pose
 from odokit.errors import OdokitInputError
 

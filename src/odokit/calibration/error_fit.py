@@ -33,7 +33,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from odokit._validation import FloatArray, as_cov, as_positive_scalar
 from odokit.calibration._fit_blocks import (
     FIXED_EFFECTS,
     ROBOT_TERMS,
@@ -46,6 +45,7 @@ from odokit.calibration._fit_profile import profile_interval
 from odokit.calibration._fit_select import TERMS, SelectionStep, Selector, json_number
 from odokit.calibration._fit_windows import windowed
 from odokit.calibration.runs import RunWithTruth, check_robot, check_runs, wheel_distances
+from odokit.core.checks import FloatArray, as_cov, as_positive_scalar
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize, minimize_scalar
 
-from odokit._validation import FloatArray, as_finite, as_positive_scalar, as_wheel_log
 from odokit.calibration.runs import as_gt_sigma
+from odokit.core.checks import FloatArray, as_finite, as_positive_scalar, as_wheel_log
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.error_model import WheelNoise
 from odokit.core.stats import CHI2_1DOF_95

@@ -14,7 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
-from odokit._validation import FloatArray, as_finite
+from odokit.core.checks import FloatArray, as_finite
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 

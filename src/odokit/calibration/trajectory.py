@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray, as_nonnegative_scalar, as_positive_scalar
 from odokit.calibration.runs import (
     GROUND_TRUTH_SIGMA,
     RunWithTruth,
@@ -32,6 +31,7 @@ from odokit.calibration.runs import (
     check_runs,
     wheel_distances,
 )
+from odokit.core.checks import FloatArray, as_nonnegative_scalar, as_positive_scalar
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive

@@ -37,8 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray, as_finite, as_positive_scalar
 from odokit.calibration.runs import RunWithTruth, check_robot, check_runs, wheel_distances
+from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive

@@ -152,7 +152,7 @@ def _main(argv: Sequence[str] | None) -> int:
         _error(exc)
         return 2
     except RuntimeError as exc:  # SimulationError, imported here: it needs numpy
-        from odokit.core.montecarlo import SimulationError
+        from odokit.errors import SimulationError
 
         if not isinstance(exc, SimulationError):
             raise

@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING, Any, TextIO
 from odokit.errors import OdokitInputError
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
     from odokit.core.robot import DiffDrive
     from odokit.io.robot_file import RobotFile
@@ -218,6 +220,17 @@ class Progress:
         self._stop.set()
         self._ticker.join()
         self.bar.close()
+
+    def advance_to(self) -> Callable[[int, int], None]:
+        """A ``progress(done, total)`` callable for the library (``simulate``) that moves
+        this bar to ``done``."""
+        last = [0]
+
+        def advance(done: int, total: int) -> None:
+            self.update(done - last[0])
+            last[0] = done
+
+        return advance
 
     def __enter__(self) -> Progress:
         return self

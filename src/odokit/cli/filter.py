@@ -185,7 +185,7 @@ def _progress_bar(args: argparse.Namespace) -> Any:
 
     from tqdm import tqdm
 
-    from odokit.io.optiodom import DataFormatError
+    from odokit.errors import DataFormatError
 
     try:
         size = os.path.getsize(args.log)

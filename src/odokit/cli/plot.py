@@ -180,14 +180,12 @@ def _plot_montecarlo(ax: Any, args: argparse.Namespace) -> None:
     m = np.array(args.move)
     wheels = (m[:, 0], m[:, 1], args.wheel_base, args.k_left, args.k_right)
     th = dead_reckon(*wheels)
-    last = [0]  # runs done at the last report
     with Progress(show_progress(args), args.runs, unit="run", desc="plot montecarlo") as bar:
-
-        def advance(done: int, total: int) -> None:
-            bar.update(done - last[0])
-            last[0] = done
-
         sim = simulate(
-            *wheels, runs=args.runs, partitions=args.partitions, seed=args.seed, progress=advance
+            *wheels,
+            runs=args.runs,
+            partitions=args.partitions,
+            seed=args.seed,
+            progress=bar.advance_to(),
         )
     P.plot_simulated_endpoints(ax, sim.samples, th.pose, th.cov)

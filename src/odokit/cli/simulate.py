@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from odokit.cli._inputs import Progress
 from odokit.cli._options import (
     Parents,
     Subparsers,
@@ -62,12 +63,13 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from odokit._validation import finite_result, overflow_guard  # numpy: not at import
+    from odokit.core.checks import finite_result, overflow_guard  # numpy: not at import
     from odokit.core.montecarlo import simulate
 
     require_wheel_base(args, NAME)
     moves = np.array(args.move)
-    with overflow_guard():  # checked below
+    bar = Progress(show_progress(args), args.runs, unit="run", desc=NAME)
+    with overflow_guard(), bar:  # checked below
         r = simulate(
             moves[:, 0],
             moves[:, 1],
@@ -81,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
             partitions=args.partitions,
             seed=args.seed,
             workers=args.workers,
-            progress=show_progress(args),
+            progress=bar.advance_to(),
         )
     # sums of 1e300-sized end points overflow: one clear error, never NaN in the output
     finite_result(r.pose, "mean", "`--move`, `--wheel-base` and `--pose0`")

@@ -24,8 +24,8 @@ import math
 import numpy as np
 from numba import njit
 
-from odokit._validation import FloatArray
 from odokit.core._special import SINC_COEFFICIENTS
+from odokit.core.checks import FloatArray
 
 __all__ = ["exact_paths"]
 

@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from odokit._validation import FloatArray
 from odokit.core._moments import CLOSED_TERMS, MOMENT_NAMES, NUMERATORS, SERIES, n_terms
 from odokit.core._special import SINC_COEFFICIENTS
+from odokit.core.checks import FloatArray
 
 __all__ = ["covariance_history", "dead_reckon_compiled"]
 

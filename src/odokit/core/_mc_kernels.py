@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from odokit._validation import FloatArray
 from odokit.core._special import SINC_COEFFICIENTS
+from odokit.core.checks import FloatArray
 
 __all__ = ["integrate_runs"]
 

@@ -24,7 +24,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 __all__ = ["MOMENT_NAMES", "NUMERATORS", "arc_moments", "series_coefficients"]
 

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray
 from odokit.core import _sym
+from odokit.core.checks import FloatArray
 from odokit.core.chong_kleeman import (
     input_covariance_body,
     motion_covariance_body,

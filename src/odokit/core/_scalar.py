@@ -19,9 +19,9 @@ import math
 
 import numpy as np
 
-from odokit._validation import FloatArray, finite_result, named, overflow_guard
 from odokit.core._moments import MOMENT_NAMES, SERIES, arc_moments, n_terms
 from odokit.core._special import SINC_COEFFICIENTS
+from odokit.core.checks import FloatArray, finite_result, named, overflow_guard
 
 __all__ = [
     "arc_moments_float",

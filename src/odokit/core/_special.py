@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 __all__ = ["dsinc", "sinc"]
 

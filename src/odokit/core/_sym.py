@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 Sym = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
 

@@ -27,8 +27,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
-from odokit._validation import FloatArray, as_cov, as_pose, as_wheel_log
 from odokit.core._noise_args import RobotNoise, wheel_only
+from odokit.core.checks import FloatArray, as_cov, as_pose, as_wheel_log
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.exact import exact_moments
 from odokit.core.robot import DiffDrive

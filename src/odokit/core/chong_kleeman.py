@@ -32,7 +32,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
+from odokit.core import _sym
+from odokit.core._moments import arc_moments
+from odokit.core.checks import (
     FloatArray,
     as_cov,
     as_finite,
@@ -43,8 +45,6 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
-from odokit.core import _sym
-from odokit.core._moments import arc_moments
 from odokit.core.kinematics import arc_step
 from odokit.errors import OdokitInputError
 

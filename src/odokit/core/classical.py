@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
+from odokit.core._noise_args import RobotNoise, wheel_only
+from odokit.core.checks import (
     FloatArray,
     as_cov,
     as_finite,
@@ -29,7 +30,6 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
-from odokit.core._noise_args import RobotNoise, wheel_only
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
 from odokit.core.dead_reckoning import DeadReckoning
 from odokit.core.engine import accumulate_covariance

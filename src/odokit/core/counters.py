@@ -18,11 +18,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from odokit.errors import OdokitInputError
+from odokit.errors import CounterError, OdokitInputError
 
 __all__ = [
     "WRAP_SUSPECT_TICKS",
-    "CounterError",
     "check_counter_bits",
     "counter_increments",
     "first_suspect_jump",
@@ -33,15 +32,6 @@ IntArray = NDArray[np.int64]
 
 # half the range of a 16-bit counter: a larger jump between two readings of unknown width
 WRAP_SUSPECT_TICKS = 2**15
-
-
-class CounterError(OdokitInputError):
-    """A reading a counter cannot give, or a jump it cannot tell from a wrap-around;
-    ``index`` is the position of the offending reading."""
-
-    def __init__(self, message: str, index: int) -> None:
-        super().__init__(message)
-        self.index = index
 
 
 def check_counter_bits(bits: object, name: str = "counter_bits") -> int:

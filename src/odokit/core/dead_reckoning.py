@@ -16,7 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
+from odokit.core import _sym
+from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
+from odokit.core.checks import (
     FloatArray,
     as_cov,
     as_pose,
@@ -25,8 +27,6 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
-from odokit.core import _sym
-from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES, wheel_densities
 from odokit.core.engine import history_in_chunks, use_kernel
 from odokit.core.error_model import SlipNoise

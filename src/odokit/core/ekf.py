@@ -32,15 +32,6 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
-    FloatArray,
-    as_cov,
-    as_finite,
-    as_pose,
-    finite_result,
-    named,
-    overflow_guard,
-)
 from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
 from odokit.core._scalar import (
     Pose,
@@ -50,6 +41,15 @@ from odokit.core._scalar import (
     matrix,
     six_of,
     valid_fix_floats,
+)
+from odokit.core.checks import (
+    FloatArray,
+    as_cov,
+    as_finite,
+    as_pose,
+    finite_result,
+    named,
+    overflow_guard,
 )
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
 from odokit.core.dead_reckoning import dead_reckon

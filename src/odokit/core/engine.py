@@ -35,8 +35,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from odokit._validation import FloatArray
 from odokit.core import _sym
+from odokit.core.checks import FloatArray
 from odokit.core.kinematics import integrate_unchecked
 from odokit.errors import OdokitInputError
 

@@ -19,8 +19,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_nonnegative_scalar, as_wheel_model
 from odokit.core import _sym
+from odokit.core.checks import FloatArray, as_nonnegative_scalar, as_wheel_model
 from odokit.core.chong_kleeman import input_covariance_body, wheel_densities, wheel_variances
 from odokit.core.robot import DiffDrive
 from odokit.core.trajectory import Trajectory

@@ -36,14 +36,15 @@ from __future__ import annotations
 import cmath
 import math
 import sys
-import warnings
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
+from odokit.core._noise_args import RobotNoise, wheel_only
+from odokit.core._special import sinc
+from odokit.core.checks import (
     FloatArray,
     as_cov,
     as_pose,
@@ -52,8 +53,6 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
-from odokit.core._noise_args import RobotNoise, wheel_only
-from odokit.core._special import sinc
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
 from odokit.core.engine import check_engine
 from odokit.core.robot import DiffDrive
@@ -88,14 +87,6 @@ class ExactMoments:
     pose: FloatArray
     cov: FloatArray
     error: float  # max |difference| to the result with half the partitions, relative
-
-    @property
-    def mean(self) -> FloatArray:
-        """Deprecated name of :attr:`pose` (one name per concept: ``pose`` and ``cov``)."""
-        warnings.warn(
-            "`.mean` is now `.pose`; `.mean` goes in odokit 0.3", DeprecationWarning, stacklevel=2
-        )
-        return self.pose
 
 
 class _Part(NamedTuple):

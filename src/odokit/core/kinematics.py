@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
+from odokit.core._special import dsinc, sinc
+from odokit.core.checks import (
     FloatArray,
     as_finite,
     as_pose,
@@ -23,7 +24,6 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
-from odokit.core._special import dsinc, sinc
 from odokit.errors import OdokitInputError
 
 __all__ = [

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 import os
-import warnings
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -38,26 +37,22 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
+from odokit.core._noise_args import RobotNoise, noise_model
+from odokit.core._special import sinc
+from odokit.core.checks import (
     FloatArray,
     as_cov,
     as_pose,
     as_wheel_log,
 )
-from odokit.core._noise_args import RobotNoise, noise_model
-from odokit.core._special import sinc
 from odokit.core.engine import check_engine
 from odokit.core.robot import DiffDrive
-from odokit.errors import OdokitInputError
+from odokit.errors import OdokitInputError, SimulationError
 
-__all__ = ["SimulationError", "SimulationResult", "simulate"]
+__all__ = ["SimulationResult", "simulate"]
 
 _PART_BLOCK = 4096  # partitions integrated per block of a chunk
 _INLINE_WORK = 2_000_000  # runs x partitions below which the default is no process pool
-
-
-class SimulationError(RuntimeError):
-    """A simulation that did not complete (a worker or the executor failed)."""
 
 
 @dataclass(frozen=True)
@@ -84,14 +79,6 @@ class SimulationResult:
     partitions: int
     seed: int
     engine: str
-
-    @property
-    def mean(self) -> FloatArray:
-        """Deprecated name of :attr:`pose` (one name per concept: ``pose`` and ``cov``)."""
-        warnings.warn(
-            "`.mean` is now `.pose`; `.mean` goes in odokit 0.3", DeprecationWarning, stacklevel=2
-        )
-        return self.pose
 
     def standard_errors(self) -> dict[str, FloatArray]:
         """Sampling standard errors of the moments (Gaussian approximations).
@@ -206,7 +193,7 @@ def simulate(
     chunk_runs : int, optional
         Runs per task (default: enough tasks for four per worker, at most 256 runs each).
     progress : bool or callable
-        ``True`` for a progress bar on stderr (tqdm), or ``f(done_runs, total_runs)``.
+        ``True`` for a progress line on stderr, or ``f(done_runs, total_runs)``.
     engine : {"auto", "numpy", "numba"}
         The integrator; "auto" takes numba when it is installed.
 
@@ -316,15 +303,22 @@ def _progress(progress: bool | Callable[[int, int], None], total: int) -> Callab
         return call
     if not progress:
         return lambda k: None
-    from tqdm import tqdm
+    # a plain line on stderr, redrawn at most once a second: the math core imports no
+    # progress-bar library (the command line passes a tqdm bar as the callable form)
+    import sys
+    import time
 
-    bar = tqdm(total=total, unit="run", desc="simulate", leave=False)
+    state = {"done": 0, "shown": 0.0}
 
     def update(k: int) -> None:
-        if k < 0:
-            bar.close()
-        else:
-            bar.update(k)
+        now = time.monotonic()
+        if k > 0:
+            state["done"] += k
+        if k < 0 or now - state["shown"] >= 1.0:
+            end = "\n" if k < 0 else ""
+            sys.stderr.write(f"\rsimulate: {int(state['done'])}/{total} runs{end}")
+            sys.stderr.flush()
+            state["shown"] = now
 
     return update
 

@@ -34,8 +34,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_cov, as_pose
 from odokit.core._scalar import Six, arc_step_float, wheel_step
+from odokit.core.checks import FloatArray, as_cov, as_pose
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
 from odokit.core.kinematics import arc_wheel_jacobians, transport
 from odokit.core.robot import DiffDrive
@@ -241,7 +241,7 @@ class OdometryEstimator:
         for name, d in (("d_left", d_left), ("d_right", d_right)):
             if isinstance(d, bool | np.bool_) or not math.isfinite(d):
                 raise OdokitInputError(f"Expected `{name}` to be a finite number, got {d!r}")
-        from odokit._validation import finite_result, named, overflow_guard
+        from odokit.core.checks import finite_result, named, overflow_guard
         from odokit.core.kinematics import MAX_HEADING, check_headings
 
         saved = dict(vars(self))  # _step rebinds the state; on a refusal restore it

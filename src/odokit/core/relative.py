@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 __all__ = [
     "between_factor_covariance",

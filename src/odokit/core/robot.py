@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_finite, as_positive_scalar
+from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.errors import OdokitInputError
 
 __all__ = ["DiffDrive"]

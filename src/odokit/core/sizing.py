@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_positive_scalar, finite_result, named, overflow_guard
+from odokit.core.checks import FloatArray, as_positive_scalar, finite_result, named, overflow_guard
 from odokit.core.kelly import ErrorModel, ErrorSource, Trajectory, propagate
 from odokit.core.stats import CHI2_2DOF_95
 from odokit.errors import OdokitInputError

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import gammaincinv
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 __all__ = [
     "CHI2_1DOF_95",

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit._validation import FloatArray, as_finite, finite_result, named, overflow_guard
+from odokit.core.checks import FloatArray, as_finite, finite_result, named, overflow_guard
 from odokit.core.engine import accumulate_covariance
 from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import arc_input_jacobians

@@ -22,20 +22,15 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from odokit._validation import FloatArray
-from odokit.errors import OdokitInputError
+from odokit.core.checks import FloatArray
+from odokit.errors import DataFormatError
 
-__all__ = ["Chunk", "CsvFile", "DataFormatError", "decode"]
+__all__ = ["Chunk", "CsvFile", "decode"]
 
 GZIP_MAGIC = b"\x1f\x8b"
 BOM = "\ufeff"
 # what a damaged gzip stream raises while it is read
 GZIP_ERRORS = (EOFError, zlib.error, gzip.BadGzipFile)
-
-
-class DataFormatError(OdokitInputError):
-    """A data file that cannot be read as documented; the message names the file (and
-    the row, counting the header as row 1)."""
 
 
 def decode(path: Path, raw: bytes, first_row: int = 1) -> str:

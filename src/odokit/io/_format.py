@@ -24,7 +24,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 __all__ = ["expect_numbers", "format_g17", "format_g17_bytes", "uses_compiled", "write_g17"]
 

@@ -28,8 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from odokit.core.error_model import WheelNoise
+from odokit.errors import OutputError
 from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
-from odokit.io.outputs import OutputError, atomic_dir
+from odokit.io.outputs import atomic_dir
 from odokit.io.robot_file import write_robot
 
 __all__ = ["EPOCH_NS", "FILES", "ExampleFiles", "write_example"]

@@ -20,18 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from odokit.core.ekf import Fix
-from odokit.errors import OdokitInputError
-from odokit.io._csv import CsvFile, DataFormatError, number
+from odokit.errors import DataFormatError, FixesFormatError, OdokitInputError
+from odokit.io._csv import CsvFile, number
 
-__all__ = ["FIX_COLUMNS", "FixesFormatError", "read_fixes"]
+__all__ = ["FIX_COLUMNS", "read_fixes"]
 
 FIX_COLUMNS = ("t", "x", "y", "theta", "var_x", "var_y", "var_theta")
 _REQUIRED = ("t", "x", "y", "var_x", "var_y")
-
-
-class FixesFormatError(DataFormatError):
-    """A fixes file that cannot be read as documented; the message names the file (and
-    the row, counting the header as row 1)."""
 
 
 def read_fixes(path: str | Path) -> list[Fix]:

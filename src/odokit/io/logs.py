@@ -25,17 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-from odokit._deprecated import forward
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 from odokit.core.counters import (
     WRAP_SUSPECT_TICKS,
-    CounterError,
     check_counter_bits,
     counter_increments,
     first_suspect_jump,
 )
-from odokit.errors import OdokitInputError
-from odokit.io._csv import Chunk, CsvFile, DataFormatError
+from odokit.errors import CounterError, DataFormatError, OdokitInputError
+from odokit.io._csv import Chunk, CsvFile
 
 __all__ = ["LogColumns", "iter_log_chunks", "log_header", "read_columns"]
 
@@ -160,7 +158,3 @@ def _increments(
                 )
         out.append(inc)
     return out[0], out[1]
-
-
-# 0.1 had the writer here
-__getattr__ = forward(__name__, {"TrajectoryWriter": "odokit.io.trajectories"})

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 from odokit.core.robot import DiffDrive
-from odokit.io._csv import BOM, CsvFile, DataFormatError, decode, read_bytes
+from odokit.errors import DataFormatError
+from odokit.io._csv import BOM, CsvFile, decode, read_bytes
 
 __all__ = [
-    "DataFormatError",
     "OptiOdomRun",
     "OptiOdomSet",
     "bundled_set_dirs",

@@ -28,13 +28,12 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from odokit.errors import OdokitInputError
+from odokit.errors import OutputError
 
 __all__ = [
     "CSV_HEADER",
     "FIGURE_FORMATS",
     "KINDS",
-    "OutputError",
     "atomic_dir",
     "atomic_file",
     "check_output",
@@ -74,10 +73,6 @@ VALIDATION_HEADER = (
 )
 KINDS = ("trajectory", "robot", "figure", "report", "reproduce", "rosbag", "validation")
 TMP_PREFIX = ".odokit-tmp-"
-
-
-class OutputError(OdokitInputError):
-    """An output that odokit refuses to write (the message names the path and why)."""
 
 
 def check_output(

@@ -39,8 +39,8 @@ from odokit.core.chong_kleeman import arc_covariance
 from odokit.core.error_model import ErrorModel, WheelNoise, robot_noise
 from odokit.core.online import twist
 from odokit.core.robot import DiffDrive
-from odokit.errors import OdokitInputError
-from odokit.io.outputs import OutputError, atomic_file
+from odokit.errors import OdokitInputError, OutputError
+from odokit.io.outputs import atomic_file
 
 __all__ = [
     "HEADER",

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 from odokit.errors import OdokitInputError
 
 __all__ = [

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 from odokit.errors import OdokitInputError
 from odokit.io.outputs import atomic_dir, check_output
 from odokit.io.ros_messages import (

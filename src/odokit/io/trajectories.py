@@ -24,7 +24,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 from odokit.io._format import expect_numbers, format_g17, uses_compiled, write_g17
 from odokit.io.outputs import CSV_HEADER, atomic_file, check_output
 

@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize
 
-from odokit._validation import FloatArray
 from odokit.calibration.runs import GROUND_TRUTH_SIGMA
+from odokit.core.checks import FloatArray
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.error_model import WheelNoise
 from odokit.core.relative import (

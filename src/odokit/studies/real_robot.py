@@ -10,7 +10,6 @@ figures and the demo report.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,11 +33,6 @@ class RealRobotStudy:
     heldout_rms: dict[str, float]  # nominal / umbmark / trajectory, m
     heldout_runs: int
     calibration_runs: int
-
-    def summary(self) -> dict[str, object]:
-        """Deprecated name of :meth:`as_dict` (goes in odokit 0.3)."""
-        warnings.warn("`summary()` is now `as_dict()`", DeprecationWarning, stacklevel=2)
-        return self.as_dict()
 
     def as_dict(self) -> dict[str, object]:
         t, u = self.heldout_rms["trajectory"], self.heldout_rms["umbmark"]

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from odokit._validation import FloatArray
+from odokit.core.checks import FloatArray
 
 __all__ = [
     "TABLE2_ERRATA",

@@ -33,7 +33,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import (
+from odokit.core import _sym
+from odokit.core.checks import (
     FloatArray,
     as_cov,
     as_finite,
@@ -42,7 +43,6 @@ from odokit._validation import (
     named,
     overflow_guard,
 )
-from odokit.core import _sym
 from odokit.core.chong_kleeman import input_covariance_body
 from odokit.core.dead_reckoning import DeadReckoning
 from odokit.core.engine import accumulate_covariance, use_kernel

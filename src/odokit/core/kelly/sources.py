@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_finite, as_nonnegative_scalar
 from odokit.core import _sym
+from odokit.core.checks import FloatArray, as_finite, as_nonnegative_scalar
 from odokit.core.error_model import Densities, DensitySource, ErrorModel, ErrorSource
 from odokit.core.kinematics import arc_wheel_jacobians, transport
 from odokit.core.trajectory import Trajectory

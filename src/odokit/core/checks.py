@@ -1,4 +1,4 @@
-"""Validation at the boundary of the public API.
+"""Input checks at the boundary of the public API (one place for every argument).
 
 Each function checks one argument once and returns it in the canonical form
 (float64 numpy array); the math inside trusts its inputs.
