@@ -16,8 +16,8 @@ demo: $(STAMP)
 	$(BIN)/odokit demo --force
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks tools examples
-	$(BIN)/ruff format --check src tests benchmarks tools examples
+	$(BIN)/ruff check src tests benchmarks tools examples research
+	$(BIN)/ruff format --check src tests benchmarks tools examples research
 
 typecheck: $(STAMP)
 	$(BIN)/mypy

@@ -5,7 +5,7 @@ on 14 sets with ``window=40`` and with ``window=None`` (whole runs), score the R
 error of the left-out set's runs, pooled per kind. The window with the smaller cross-validated
 RMS is the pick; the June RMS of both is printed after it, for information only.
 
-    .venv/bin/python docs/research/held_out_day/window_cv.py   # ~5 min -> window_cv.txt
+    .venv/bin/python research/held_out_day/window_cv.py   # ~5 min -> window_cv.txt
 """
 
 from __future__ import annotations
@@ -44,8 +44,11 @@ def main() -> None:
     for name in WINDOWS:
         per = {k: rms(v) * 1e3 for k, v in cv[name].items()}
         pooled = rms([e for v in cv[name].values() for e in v]) * 1e3
-        print(f"  {name:<12}" + "  ".join(f"{k} {v:6.1f}" for k, v in per.items())
-              + f"  all {pooled:6.1f}")
+        print(
+            f"  {name:<12}"
+            + "  ".join(f"{k} {v:6.1f}" for k, v in per.items())
+            + f"  all {pooled:6.1f}"
+        )
     pick = min(WINDOWS, key=lambda n: rms([e for v in cv[n].values() for e in v]))
     print("pick (smaller pooled cross-validated RMS):", pick)
     held = load_day(HELD_OUT_DAY)
@@ -54,8 +57,11 @@ def main() -> None:
         robot = calibrate_trajectory(runs, nominal, window=w).robot
         e = endpoint_errors(list(held.runs), robot)
         per = {k: rms([e[np.array(held.kinds) == k]]) * 1e3 for k in KINDS}
-        print(f"  {name:<12}" + "  ".join(f"{k} {v:6.1f}" for k, v in per.items())
-              + f"  all {rms([e]) * 1e3:6.1f}")
+        print(
+            f"  {name:<12}"
+            + "  ".join(f"{k} {v:6.1f}" for k, v in per.items())
+            + f"  all {rms([e]) * 1e3:6.1f}"
+        )
 
 
 if __name__ == "__main__":

@@ -2,13 +2,14 @@
 
 The protocol is PROTOCOL.md (committed before this script first ran). June is not read.
 
-    .venv/bin/python docs/research/trajectory_windows/cv.py     # -> cv.txt
+    .venv/bin/python research/trajectory_windows/cv.py     # -> cv.txt
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -17,8 +18,10 @@ from odokit.calibration._fit_likelihood import stack
 from odokit.calibration._fit_select import TERMS, Selector
 from odokit.calibration._fit_windows import windowed
 from odokit.calibration.clock import align_run, estimate_clock
-from odokit.calibration.error_fit import _result, end_error, end_prediction
+from odokit.calibration.error_fit import ErrorModelFit, _result, end_error, end_prediction
+from odokit.calibration.runs import RunWithTruth
 from odokit.calibration.trajectory import calibrate_trajectory
+from odokit.core.robot import DiffDrive
 from odokit.core.stats import CHI2_3DOF_95
 from odokit.io.optiodom import bundled_set_dirs, read_set
 from odokit.studies.held_out import CALIBRATION_DAY, load_day
@@ -27,7 +30,9 @@ CANDIDATES = {"end points": None, "windows 2 s": 2.0}
 KINDS = ("square", "circular", "line", "turn")
 
 
-def selected_fit(runs, robot, every):
+def selected_fit(
+    runs: Sequence[RunWithTruth], robot: DiffDrive, every: float | None
+) -> ErrorModelFit:
     """The forward selection's model (no intervals: they do not enter the prediction)."""
     blocks = [build_block(r, robot, every=every) for r in runs]
     if every is not None:

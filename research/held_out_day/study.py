@@ -3,8 +3,8 @@
 The protocol is in PROTOCOL.md (committed before this script first read the June runs).
 Run from the repository root:
 
-    .venv/bin/python docs/research/held_out_day/study.py            # -> output.txt
-    .venv/bin/python docs/research/held_out_day/study.py --calibration-only
+    .venv/bin/python research/held_out_day/study.py            # -> output.txt
+    .venv/bin/python research/held_out_day/study.py --calibration-only
 
 ``--calibration-only`` stops before the held-out day is read (what was run while the
 pipeline was being debugged). Everything used here is package code; the only things
@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -24,8 +23,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from odokit.calibration.clock import align_run, estimate_clock
-from odokit.calibration.runs import wheel_distances
+from odokit.calibration.error_fit import ErrorModelFit
+from odokit.calibration.runs import RunWithTruth, wheel_distances
 from odokit.calibration.umbmark import endpoint_errors, umbmark
+from odokit.core.error_model import ErrorModel, WheelNoise
 from odokit.core.kelly import transition_matrix
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
@@ -41,15 +42,18 @@ from odokit.studies.held_out import (
 from odokit.studies.real_robot import run_study
 from odokit.studies.validation import Validation, validate
 
-HERE = Path(__file__).parent
+# results live in docs/, beside the protocol and findings
+HERE = Path(__file__).resolve().parents[2] / "docs" / "research" / "held_out_day"
 KINDS = ("square", "circular", "line", "turn")
 
 
-def aligned(runs: Sequence[object], robot: DiffDrive) -> list[object]:
-    return [align_run(r, estimate_clock(r, robot)) for r in runs]  # type: ignore[arg-type]
+def aligned(runs: Sequence[RunWithTruth], robot: DiffDrive) -> list[RunWithTruth]:
+    return [align_run(r, estimate_clock(r, robot)) for r in runs]
 
 
-def rms_by_kind(runs, kinds, robot: DiffDrive) -> dict[str, float]:
+def rms_by_kind(
+    runs: Sequence[RunWithTruth], kinds: Sequence[str], robot: DiffDrive
+) -> dict[str, float]:
     e = endpoint_errors(runs, robot)
     out = {}
     for k in (*KINDS, "all"):
@@ -60,7 +64,9 @@ def rms_by_kind(runs, kinds, robot: DiffDrive) -> dict[str, float]:
 
 
 # ----------------------------------------------------------------- constant diagonal
-def _diag_parts(runs, robot: DiffDrive, gt: tuple[float, float]):
+def _diag_parts(
+    runs: Sequence[RunWithTruth], robot: DiffDrive, gt: tuple[float, float]
+) -> list[tuple[np.ndarray, float, np.ndarray]]:
     out = []
     n = np.diag([gt[0] ** 2, gt[0] ** 2, gt[1] ** 2])
     for r in runs:
@@ -74,7 +80,9 @@ def _diag_parts(runs, robot: DiffDrive, gt: tuple[float, float]):
     return out
 
 
-def fit_constant_diag(runs, robot: DiffDrive, gt: tuple[float, float]) -> tuple[float, float]:
+def fit_constant_diag(
+    runs: Sequence[RunWithTruth], robot: DiffDrive, gt: tuple[float, float]
+) -> tuple[float, float]:
     """ML of ``P_end = diag(a, a, c) * path length`` (the constant per-metre diagonal of
     ROS drivers) on the calibration runs' end errors."""
     parts = _diag_parts(runs, robot, gt)
@@ -92,7 +100,14 @@ def fit_constant_diag(runs, robot: DiffDrive, gt: tuple[float, float]) -> tuple[
     return float(a), float(c)
 
 
-def score_constant_diag(runs, kinds, robot, gt, a: float, c: float) -> dict[str, tuple]:
+def score_constant_diag(
+    runs: Sequence[RunWithTruth],
+    kinds: Sequence[str],
+    robot: DiffDrive,
+    gt: tuple[float, float],
+    a: float,
+    c: float,
+) -> dict[str, tuple[int, float, float]]:
     parts = _diag_parts(runs, robot, gt)
     v = np.array(
         [float(nees(e[None], (np.diag([a, a, c]) * length + s)[None])[0]) for e, length, s in parts]
@@ -111,7 +126,7 @@ def show_validation(title: str, res: Validation) -> None:
     print(f"{'kind':<9} {'n':>3}  {'inside':>13}  {'NEES':>6}  {'median':>6}  {'RMS mm':>7}  EKF")
     for k in (*res.kinds, res.pooled):
         ekf = ""
-        if k.ekf_nees_mean is not None:
+        if k.ekf_nees_mean is not None and k.ekf_inside is not None:
             ekf = f"{k.ekf_inside * 100:5.1f} % / {k.ekf_nees_mean:5.2f} ({k.ekf_samples})"
         print(
             f"{k.kind:<9} {k.runs:>3}  {k.inside * 100:5.1f} % +- {k.inside_se * 100:4.1f}"
@@ -119,7 +134,7 @@ def show_validation(title: str, res: Validation) -> None:
         )
 
 
-def show_fit(fit) -> None:
+def show_fit(fit: ErrorModelFit) -> None:
     print("\nselection (calibration runs only):")
     for row in fit.selection:
         print("  ", row)
@@ -145,14 +160,17 @@ def main() -> None:
     print("geometry today (Dec squares):", today.trajectory.robot)
     print("UMBmark (Dec squares):", umb.robot)
     show_fit(fit)
-    gt_fit = tuple(fit.gt_sigma)
+    gt_fit = (float(fit.gt_sigma[0]), float(fit.gt_sigma[1]))
     tau = fit.start_clock[1]
     cal_al = aligned(cal.runs, nominal)
     a, c = fit_constant_diag(cal_al, robot, gt_fit)
-    print(f"constant diagonal per metre: position {math.sqrt(a):.3g} m/m^1/2, "
-          f"heading {math.sqrt(c):.3g} rad/m^1/2")
-    ins = validate(cal.runs, cal.kinds, cal.groups, robot, fit.noise, gt_sigma=gt_fit,
-                   start_clock_sd=tau)
+    print(
+        f"constant diagonal per metre: position {math.sqrt(a):.3g} m/m^1/2, "
+        f"heading {math.sqrt(c):.3g} rad/m^1/2"
+    )
+    ins = validate(
+        cal.runs, cal.kinds, cal.groups, robot, fit.noise, gt_sigma=gt_fit, start_clock_sd=tau
+    )
     show_validation("IN-SAMPLE (calibration runs), selected model, fitted GT noise", ins)
     if args.calibration_only:
         return
@@ -175,11 +193,16 @@ def main() -> None:
     show_validation("HELD OUT: today's two-constant model (Dec squares), issue's S_gt", res_today)
     res_new = validate(*args_h, robot, fit.noise, gt_sigma=gt_fit, start_clock_sd=tau)
     show_validation("HELD OUT: selected model (all Dec runs), fitted GT noise", res_new)
-    print("  lever arm (held-out day, GLS):", res_new.settings["lever_arm"],
-          "sd", res_new.settings["lever_arm_sd"])
+    print(
+        "  lever arm (held-out day, GLS):",
+        res_new.settings["lever_arm"],
+        "sd",
+        res_new.settings["lever_arm_sd"],
+    )
     res_fixed = validate(*args_h, robot, fit.noise, gt_sigma=ISSUE_GT_SIGMA, start_clock_sd=tau)
     show_validation("HELD OUT: selected model, issue's S_gt", res_fixed)
-    w = fit.noise.sources[0] if hasattr(fit.noise, "sources") else fit.noise
+    w = fit.noise.sources[0] if isinstance(fit.noise, ErrorModel) else fit.noise
+    assert isinstance(w, WheelNoise), w  # the wheel noise is the first source
     res_w = validate(*args_h, robot, w, gt_sigma=gt_fit, start_clock_sd=tau)
     show_validation("HELD OUT: selected model without its slip term (wheels only)", res_w)
     held_al = aligned(held.runs, nominal)
@@ -188,14 +211,20 @@ def main() -> None:
     for k, (n, share, mean) in cd.items():
         print(f"{k:<9} {n:>3}  {share * 100:5.1f} %  NEES {mean:6.2f}")
     for every in (10.0, 20.0):
-        ek = validate(*args_h, robot, fit.noise, gt_sigma=gt_fit, start_clock_sd=tau,
-                      fix_every=every)
+        ek = validate(
+            *args_h, robot, fit.noise, gt_sigma=gt_fit, start_clock_sd=tau, fix_every=every
+        )
         show_validation(f"HELD OUT: EKF, fixes every {every:g} s, selected model", ek)
-        ekt = validate(*args_h, today.trajectory.robot, today.noise.model,
-                       gt_sigma=ISSUE_GT_SIGMA, fix_every=every)
+        ekt = validate(
+            *args_h,
+            today.trajectory.robot,
+            today.noise.model,
+            gt_sigma=ISSUE_GT_SIGMA,
+            fix_every=every,
+        )
         show_validation(f"HELD OUT: EKF, fixes every {every:g} s, today's model", ekt)
     (HERE / "held_out_scores.json").write_text(json.dumps(res_new.as_dict(), indent=1))
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -7,7 +7,7 @@ is a model that describes the windows; growth with the turn rate points at the c
 the rms of the window headings and the correlation of adjacent windows' headings (a
 non-accumulating error makes it negative).
 
-    .venv/bin/python docs/research/trajectory_windows/diagnose.py   # -> diagnose.txt
+    .venv/bin/python research/trajectory_windows/diagnose.py   # -> diagnose.txt
 """
 
 from __future__ import annotations
