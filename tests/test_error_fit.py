@@ -10,8 +10,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
-from odokit.calibration import _fit_blocks as blocks
-from odokit.calibration import _fit_likelihood as lik
+from odokit.calibration.error_fit import _blocks as blocks
+from odokit.calibration.error_fit import _likelihood as lik
 from odokit.calibration.error_fit import end_error, end_prediction, fit_error_model
 from odokit.core.error_model import SlipNoise, WheelNoise
 from odokit.core.kelly import Trajectory, propagate
@@ -241,7 +241,7 @@ def test_fit_is_a_stationary_point() -> None:
     """Fisher scoring ends where the KKT conditions hold: the gradient of -2 log L (per unit
     of log variance) vanishes to 1e-4 for every interior variance and is >= 0 at a bound;
     the deviance is not lowered by L-BFGS-B started there."""
-    from odokit.calibration import _fit_optimize as opt
+    from odokit.calibration.error_fit import _optimize as opt
 
     runs = synthetic_runs(TRUTH, 3, seed=9)
     data = lik.stack([blocks.build_block(r, ROBOT) for r in runs], None)

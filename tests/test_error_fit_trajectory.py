@@ -1,9 +1,9 @@
 """The error-model fit over the whole motion (``fit_error_model(..., every=S)``): windows.
 
-Checks: which points are observed; derivation 3b of :mod:`odokit.calibration._fit_blocks`
+Checks: which points are observed; derivation 3b of :mod:`odokit.calibration.error_fit._blocks`
 (a residual clock offset moves the error at a moving point by ``-g_k tau_0``,
 ``g_k = Phi(t_k, 0) m_0 - v_k``) against a noise-free ground truth read late; derivation 12
-of :mod:`odokit.calibration._fit_windows` (the windows' joint covariance) by Monte Carlo at a
+of :mod:`odokit.calibration.error_fit._windows` (the windows' joint covariance) by Monte Carlo at a
 large heading spread; and, on synthetic runs drawn from the model, that the windows carry
 the information the end points lack (the issue: "end points carry little information"),
 with intervals that cover the truth at heading spreads near 0.1 rad and above, where the
@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 from input_helpers import cli, refused
-from odokit.calibration import _fit_blocks as blocks
-from odokit.calibration._fit_windows import windowed
+from odokit.calibration.error_fit import _blocks as blocks
 from odokit.calibration.error_fit import fit_error_model
+from odokit.calibration.error_fit._windows import windowed
 from odokit.core.kelly import Trajectory
 from odokit.core.relative import relative_pose
 from odokit.errors import OdokitInputError

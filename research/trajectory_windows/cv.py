@@ -13,12 +13,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from odokit.calibration._fit_blocks import build_block
-from odokit.calibration._fit_likelihood import stack
-from odokit.calibration._fit_select import TERMS, Selector
-from odokit.calibration._fit_windows import windowed
 from odokit.calibration.clock import align_run, estimate_clock
-from odokit.calibration.error_fit import ErrorModelFit, _result, end_error, end_prediction
+from odokit.calibration.error_fit import ErrorModelFit, end_error, end_prediction
+from odokit.calibration.error_fit._blocks import build_block
+from odokit.calibration.error_fit._fit import _result
+from odokit.calibration.error_fit._likelihood import stack
+from odokit.calibration.error_fit._select import TERMS, Selector
+from odokit.calibration.error_fit._windows import windowed
 from odokit.calibration.runs import RunWithTruth
 from odokit.calibration.trajectory import calibrate_trajectory
 from odokit.core.robot import DiffDrive

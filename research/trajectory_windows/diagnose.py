@@ -14,15 +14,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from odokit.calibration._fit_blocks import (
+from odokit.calibration.clock import align_run, estimate_clock
+from odokit.calibration.error_fit import fit_error_model
+from odokit.calibration.error_fit._blocks import (
     FIXED_EFFECTS,
     VARIANCE_TERMS,
     build_block,
     odometry_velocity,
 )
-from odokit.calibration._fit_windows import windowed
-from odokit.calibration.clock import align_run, estimate_clock
-from odokit.calibration.error_fit import fit_error_model
+from odokit.calibration.error_fit._windows import windowed
 from odokit.calibration.runs import wheel_distances
 from odokit.calibration.trajectory import calibrate_trajectory
 from odokit.core.kinematics import integrate

@@ -1,17 +1,5 @@
-"""The ML fit of the variances: projected Fisher scoring, L-BFGS-B as the fallback.
-
-10. Expected information of the variances on the ``-2 l`` scale (notation of derivation
-    6): ``F_jk = tr(V^-1 U_j V^-1 U_k)``, plus ``dof_c / s_c^4`` for a GT term (the
-    scatter's share, 6b). With Woodbury ``V^-1 = D^-1 - W C^-1 W^T``, ``W = D^-1 L``:
-    ``F_jk = tr(D^-1 U_j D^-1 U_k) - 2 tr(C^-1 W^T U_j D^-1 U_k W)
-    + tr(C^-1 W^T U_j W C^-1 W^T U_k W)`` (10a), all from per-run blocks.
-11. Projected Fisher scoring: at ``v``, the variances on their bound with a gradient
-    pointing out are held; the others take the step ``-F^-1 g`` (10a, 6c), projected onto
-    the bounds and halved until ``-2 l`` decreases (11a); stop when the predicted decrease
-    ``-g^T step`` is below ``FISHER_TOLERANCE`` (11b). A few iterations suffice where a
-    quasi-Newton method needs tens (and scipy's L-BFGS-B pays a BLAS thread start-up per
-    iteration on a loaded machine); L-BFGS-B on ``v_j / scale_j^2`` is kept as the fallback
-    when scoring does not converge.
+"""The ML fit of the variances, projected Fisher scoring with L-BFGS-B as the fallback:
+derivations 10 and 11 of :mod:`odokit.calibration.error_fit`.
 """
 
 from __future__ import annotations
@@ -21,8 +9,8 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from odokit.calibration._fit_blocks import VARIANCE_TERMS
-from odokit.calibration._fit_likelihood import (
+from odokit.calibration.error_fit._blocks import VARIANCE_TERMS
+from odokit.calibration.error_fit._likelihood import (
     GT_SCATTER,
     SCALE,
     Data,

@@ -1,56 +1,5 @@
-"""Per-run blocks of the standstill likelihood (:mod:`odokit.calibration.error_fit`).
-
-Notation. Pose ``p = (x, y, theta)``; the error is ground truth (GT) minus odometry, heading
-wrapped to ``(-pi, pi]``. ``Phi(t, s) = [[1, 0, -(y_t - y_s)], [0, 1, x_t - x_s], [0, 0, 1]]``
-(Kelly's transition matrix, from the odometry's positions). Relative systematic parameters
-``delta = (dD_L / D_L, dD_R / D_R, dB / B)``.
-
-While the robot stands still (both wheels' ticks zero for ``MIN_STANDSTILL_SAMPLES``
-samples or more and the GT not moving) its pose is constant, so the error there does not
-depend on how the GT and encoder clocks are aligned. The error at the midpoint of every
-standstill interval is observed; a run without one falls back to its last pose. With
-``every`` (seconds), points along the motion are observed too: one every ``every`` seconds
-of encoder time and the last pose (none inside a standstill interval), each made
-clock-sensitive by derivation 3b.
-
-Derivations
------------
-1. Cross-covariance of the errors at two points ``s <= t``. To first order
-   ``e(t) = Phi(t, s) e(s) + w(s, t)``, ``w(s, t) = sum_{s < i <= t} Phi(t, i) G_i u_i``
-   made of the input errors after ``s``. For independent per-sample input errors (every
-   density source: eq. 4 wheel noise, :class:`~odokit.core.error_model.SlipNoise`),
-   ``w(s, t)`` is independent of ``e(s)``, so ``Cov(e(t), e(s)) = Phi(t, s) P(s)`` with
-   ``P(s)`` the covariance history of :func:`odokit.core.kelly.propagate` (zero start).
-   Kelly's eq. 9 is linear in the input densities: each source is propagated once per run
-   at unit scale and the joint covariance of the ``3K`` stacked errors is ``sum_j v_j U_j``.
-2. GT noise. The GT is relative to its first sample, so white GT noise ``n_k ~ N(0, N)``
-   enters as ``n_k - Phi(t_k, 0) n_0``: ``Cov = delta_kl N + Phi(t_k, 0) N Phi(t_l, 0)^T``,
-   ``N = diag(s_xy^2, s_xy^2, s_th^2)``; the second term correlates all points of a run.
-3. Start clock. If the GT's first sample is taken at encoder time ``tau_0`` while the robot
-   moves with velocity ``m_0`` (GT over its first ``START_VELOCITY_SAMPLES`` samples), the
-   GT is relative to ``P_0 ~ m_0 tau_0`` and ``e_k`` gains ``-Phi(t_k, 0) m_0 tau_0``. With
-   ``tau_0 ~ N(mu_tau, s_tau^2)`` per run: the mean is a fixed effect (column ``-g_k``),
-   the variance a rank-one term ``s_tau^2 g_k g_l^T``, ``g_k = Phi(t_k, 0) m_0``.
-3b. Clock while moving. The clocks are aligned before the fit (offset and rate,
-   :mod:`odokit.calibration.clock`); a residual offset ``tau_0`` then moves every GT sample,
-   not only the first: the GT at point ``k`` is the pose at encoder time ``t_k + tau_0``,
-   ``p(t_k) + v_k tau_0`` with ``v_k`` the velocity there (the odometry's, central
-   differences over ``VELOCITY_HALF_WIDTH`` samples each side), relative to ``P_0``.
-   So ``g_k = Phi(t_k, 0) m_0 - v_k`` in derivation 3 (``v_k = 0`` at a standstill). The
-   residual rate is neglected.
-4. Marker lever arm ``l`` (robot frame): the marker's pose relative to its start is the
-   axle's plus ``(R(theta_k) - I) l``: fixed-effect columns ``R(theta_k) - I``.
-5. Systematic parameters. A remaining parameter error ``delta`` moves every point by
-   ``J(t_k) delta`` (:func:`odokit.core.systematic.sensitivities`, relative parameters);
-   a calibration covariance ``Sigma_cal`` adds ``J_i Sigma_cal J_j^T`` for all pairs of
-   points of all runs.
-7. GT noise is identified by the GT scatter inside the standstill intervals: white GT
-   noise of variance ``s_c^2`` makes each coordinate's sum of squares about the interval
-   mean ``s_c^2 chi2(n_i - 1)``, independent of the mean (the midpoint sample's share
-   neglected). With one standstill per run, the standstill errors alone confound the GT
-   noise with every per-run constant error.
-
-(Derivation 6, the likelihood, is in :mod:`odokit.calibration._fit_likelihood`.)
+"""Per-run blocks of the standstill likelihood: derivations 1-5 and 7 of
+:mod:`odokit.calibration.error_fit` (notation there).
 """
 
 from __future__ import annotations

@@ -1,9 +1,5 @@
 """Forward selection of the error model's terms (the protocol of
-``docs/research/held_out_day/PROTOCOL.md``; see :mod:`odokit.calibration.error_fit`).
-
-The wheel noise and the GT noise are always in; then two stages, the nuisance candidates
-and then the robot candidates, each forward: the candidate with the smallest p-value
-(derivation 9) is added while ``p < alpha``; ties go to the earlier candidate.
+``docs/research/held_out_day/PROTOCOL.md``, stated in :mod:`odokit.calibration.error_fit`).
 """
 
 from __future__ import annotations
@@ -12,10 +8,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from odokit.calibration._fit_blocks import FIXED_EFFECTS, VARIANCE_TERMS
-from odokit.calibration._fit_likelihood import Data, Fit, Model
-from odokit.calibration._fit_optimize import fit
-from odokit.calibration._fit_profile import lr_p_value
+from odokit.calibration.error_fit._blocks import FIXED_EFFECTS, VARIANCE_TERMS
+from odokit.calibration.error_fit._likelihood import Data, Fit, Model
+from odokit.calibration.error_fit._optimize import fit
+from odokit.calibration.error_fit._profile import lr_p_value
 
 __all__ = [
     "ALWAYS",

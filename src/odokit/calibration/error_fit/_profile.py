@@ -1,18 +1,5 @@
-"""Profile-likelihood intervals and likelihood-ratio tests of the standstill fit.
-
-8. Profile interval of a parameter ``theta`` (a standard deviation, or a fixed effect):
-   the set where ``D_p(theta) = min_{others} -2 l - (-2 l_hat) <= chi2_1(1 - alpha)``.
-   The signed root ``r(theta) = sign(theta - theta_hat) sqrt(D_p(theta))`` is nearly linear
-   in ``theta``, so the search starts at the Wald point (8a: the inverse expected
-   information of the variances, derivation 10; the GLS covariance for the fixed effects),
-   extends the step by the ratio of ``r`` to its target until the end is bracketed (8b),
-   then solves ``r = sqrt(chi2_1(1 - alpha))`` by the Illinois method (8c).
-   Every ``D_p`` refits the other variances from the last solution on that side. A
-   variance's lower end is 0 when ``D_p(0) <= chi2_1(1 - alpha)``.
-9. Likelihood-ratio tests: ``LR = -2 l_0 + 2 l_1``. A fixed effect with ``q`` columns:
-   ``P(chi2_q > LR)``. A variance tested on its boundary (zero): chi-bar-square, the
-   50:50 mixture of ``chi2_0`` and ``chi2_1``, so ``p = P(chi2_1 > LR) / 2`` (Self & Liang
-   1987).
+"""Profile-likelihood intervals and likelihood-ratio tests: derivations 8 and 9 of
+:mod:`odokit.calibration.error_fit`.
 """
 
 from __future__ import annotations
@@ -24,8 +11,8 @@ from dataclasses import replace
 import numpy as np
 from scipy.stats import chi2
 
-from odokit.calibration._fit_likelihood import Data, Fit
-from odokit.calibration._fit_optimize import fit, information
+from odokit.calibration.error_fit._likelihood import Data, Fit
+from odokit.calibration.error_fit._optimize import fit, information
 
 __all__ = ["LR_ZERO", "lr_p_value", "profile_interval", "wald_se"]
 

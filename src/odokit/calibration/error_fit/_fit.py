@@ -1,27 +1,5 @@
-"""Maximum-likelihood fit of a robot's random odometry error model on runs with ground truth.
-
-Per run, the errors (ground truth minus odometry) at the points where the robot stands still
-(with the OptiOdom recordings: the end of each run; a run without a standstill falls back to
-its last pose) are modelled jointly as ``N(X beta, V)``. ``V`` is a linear combination of the
-unit covariances of the robot's error sources (``WheelNoise(k_left, k_right)`` of Chong &
-Kleeman eq. 4 and ``SlipNoise(along, turn_along, turn_heading)``, propagated with
-:func:`odokit.core.kelly.propagate`), of the ground-truth (GT) noise (identified by the GT
-scatter at rest), of a per-run start-clock offset (variance ``tau``; mean ``mu_tau`` a fixed
-effect), plus an optional calibration term ``J Sigma_cal J^T``; ``X beta`` holds the fixed
-effects (start-clock mean, marker lever arm). The fixed effects are profiled out by GLS, the
-variances fitted by maximum likelihood with the analytic gradient (projected Fisher scoring,
-L-BFGS-B as the fallback); intervals are profile likelihood; terms are chosen by forward
-selection with likelihood-ratio tests. The derivations are numbered in
-:mod:`odokit.calibration._fit_blocks` (1-5, 7), :mod:`odokit.calibration._fit_likelihood`
-(6), :mod:`odokit.calibration._fit_profile` (8, 9) and
-:mod:`odokit.calibration._fit_optimize` (10, 11).
-
-Selection (``select=True``, the protocol of ``docs/research/held_out_day/PROTOCOL.md``):
-the wheel noise (``k_left``, ``k_right``) and the GT noise (``gt_pos``, ``gt_head``) are
-always in. Then, in two stages, the nuisance candidates (``tau``, ``mu_tau``, ``lever``) and
-then the robot candidates (``turn_along``, ``turn_heading``, ``along``): within a stage,
-forward, adding the candidate with the smallest p-value while ``p < alpha`` (chi-bar-square
-for a variance on its boundary, chi-square for fixed effects; derivation 9).
+"""The fit of :mod:`odokit.calibration.error_fit` and its result (the model, the
+derivations and the selection protocol are in the package docstring).
 """
 
 from __future__ import annotations
@@ -33,17 +11,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from odokit.calibration._fit_blocks import (
+from odokit.calibration.error_fit._blocks import (
     FIXED_EFFECTS,
     ROBOT_TERMS,
     VARIANCE_TERMS,
     build_block,
     wrap,
 )
-from odokit.calibration._fit_likelihood import Fit, stack
-from odokit.calibration._fit_profile import profile_interval
-from odokit.calibration._fit_select import TERMS, SelectionStep, Selector, json_number
-from odokit.calibration._fit_windows import windowed
+from odokit.calibration.error_fit._likelihood import Fit, stack
+from odokit.calibration.error_fit._profile import profile_interval
+from odokit.calibration.error_fit._select import TERMS, SelectionStep, Selector, json_number
+from odokit.calibration.error_fit._windows import windowed
 from odokit.calibration.runs import RunWithTruth, check_robot, check_runs, wheel_distances
 from odokit.core.checks import FloatArray, as_cov, as_positive_scalar
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
@@ -213,8 +191,8 @@ def fit_error_model(
     every : float, optional
         Observe the whole motion: windows of ``every`` seconds of encoder time (cut at the
         standstills too), each as the relative pose of its end seen from its start
-        (:mod:`odokit.calibration._fit_windows`; clock-sensitive, derivation 3b of
-        :mod:`odokit.calibration._fit_blocks`); default: the errors at the standstills.
+        (:mod:`odokit.calibration.error_fit._windows`; clock-sensitive, derivation 3b of
+        :mod:`odokit.calibration.error_fit._blocks`); default: the errors at the standstills.
 
     Returns
     -------

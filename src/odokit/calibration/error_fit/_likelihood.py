@@ -1,22 +1,5 @@
-"""The likelihood of the stacked standstill errors, its gradient and the ML fit.
-
-Derivations (1-5 and 7 in :mod:`odokit.calibration._fit_blocks`)
------------------------------------------------------------------
-6. Likelihood. The stacked errors of all runs ``y ~ N(X beta, V)``,
-   ``V = D + L L^T`` with ``D = blockdiag_runs(sum_j v_j U_j)`` (the runs are independent)
-   and ``L = J Sigma_cal^(1/2)`` (derivation 5, couples all runs). The fixed effects are
-   profiled out by generalised least squares, ``beta_hat = (X^T V^-1 X)^-1 X^T V^-1 y``,
-   and the variances ``v_j >= 0`` fitted by maximum likelihood:
-   ``-2 l = log|V| + r^T V^-1 r + n log(2 pi)``, ``r = y - X beta_hat`` (6a), plus the GT
-   scatter at rest (derivation 7): ``sum_c [dof_c log(2 pi s_c^2) + SS_c / s_c^2]`` (6b).
-   Gradient (envelope theorem, ``beta_hat`` stationary):
-   ``d(-2 l)/d v_j = tr(V^-1 U_j) - w^T U_j w``, ``w = V^-1 r`` (6c), plus
-   ``dof_c / s_c^2 - SS_c / s_c^4`` for a GT term (6d). ``V^-1`` is applied through the
-   Woodbury identity, ``V^-1 = D^-1 - D^-1 L C^-1 L^T D^-1``, ``C = I + L^T D^-1 L``,
-   ``log|V| = log|D| + log|C|`` (6e), so ``tr(V^-1 U_j) = tr(D^-1 U_j) -
-   tr(C^-1 (D^-1 L)^T U_j (D^-1 L))`` (6f): everything is per run, and runs with equally
-   many points are done at once as stacked small matrices. (The fit itself is in
-   :mod:`odokit.calibration._fit_optimize`.)
+"""The likelihood of the stacked standstill errors and its gradient: derivation 6 of
+:mod:`odokit.calibration.error_fit`.
 """
 
 from __future__ import annotations
@@ -27,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from odokit.calibration._fit_blocks import FIXED_EFFECTS, VARIANCE_TERMS, Block
+from odokit.calibration.error_fit._blocks import FIXED_EFFECTS, VARIANCE_TERMS, Block
 from odokit.core.checks import FloatArray
 
 __all__ = ["GT_SCATTER", "SCALE", "Data", "Fit", "Model", "deviance", "inverse_blocks", "stack"]
