@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck pytest bench docs clean
+.PHONY: demo test check lint typecheck pytest bench docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -25,7 +25,13 @@ typecheck: $(STAMP)
 pytest: $(STAMP)
 	$(BIN)/python -m pytest
 
+# everything, as CI runs it (under 5 minutes on an idle two-core machine)
 test: lint typecheck pytest
+
+# the developer's loop: lint, types and the tests without the long statistical studies
+# (`slow`), under 3 minutes
+check: lint typecheck $(STAMP)
+	$(BIN)/python -m pytest -m "not slow" -q
 
 docs: $(STAMP)
 	$(BIN)/mkdocs build --strict --site-dir site

@@ -1,6 +1,6 @@
 """Study: synthetic coverage of the error-model fit's 95 % profile intervals, at scale.
 
-The larger version of ``tests/test_error_fit_coverage.py`` (same paths and fixed model; its
+The larger version of ``tests/calibration/test_error_fit_coverage.py`` (same paths and fixed model; its
 module docstring describes the data sets), at the test's noise (end heading sd 0.06-0.12
 rad) and at 1.43 times that (0.09-0.17 rad, where the first-order model starts to fail).
 Prints, per parameter, the truth, the mean and sd of the estimates, the mean's bias in

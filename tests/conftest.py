@@ -62,11 +62,11 @@ def _document(doc: str, folder: Path) -> list[str]:
 # name -> (the test that uses it, the job, given a fresh empty folder of its own), in the
 # order the suite reaches them
 EARLY: dict[str, tuple[str, Callable[[Path], object]]] = {
-    "demo": ("test_ecosystem.py::test_demo_report", _demo),
-    "consistency": ("test_online.py::test_consistency_on_the_real_robot", _consistency),
+    "demo": ("studies/test_ecosystem.py::test_demo_report", _demo),
+    "consistency": ("core/test_online.py::test_consistency_on_the_real_robot", _consistency),
     **{
         doc: (
-            f"test_readme_commands.py::test_commands_run_as_written[{doc}]",
+            f"contract/test_readme_commands.py::test_commands_run_as_written[{doc}]",
             partial(_document, doc),
         )
         for doc in ("README.md", "docs/cli.md")

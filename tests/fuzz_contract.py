@@ -1,5 +1,5 @@
 """The CLI error contract as a checker, and the hypothesis strategies of the fuzz
-(``tests/test_fuzz_cli.py``): malformed logs, fixes, runs, robot files and argument values.
+(``tests/cli/test_fuzz_cli.py``): malformed logs, fixes, runs, robot files and argument values.
 ``ODOKIT_FUZZ=long`` selects the long profile.
 """
 

@@ -1,5 +1,5 @@
 """Shared by the input-side tests: run the CLI, expect a one-line refusal, write and read
-logs (``tests/test_inputs.py``, ``tests/test_robot_files.py``)."""
+logs (``tests/io/test_inputs.py``, ``tests/io/test_robot_files.py``)."""
 
 from __future__ import annotations
 

@@ -32,7 +32,7 @@ __all__ = ["COMMANDS", "COMMAND_HELP", "build_parser", "main"]
 
 # name -> one-line help, in the order of ``odokit --help``: the commands' modules are
 # imported only for the command run (each module's ``add_parser`` gives the same help;
-# tests/test_fast_paths.py checks it)
+# tests/core/test_fast_paths.py checks it)
 COMMAND_HELP = {
     "predict": "pose and covariance after a sequence of wheel moves",
     "systematic": "pose error caused by parameter errors, and its sensitivities",

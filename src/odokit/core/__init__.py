@@ -1,5 +1,5 @@
 """The math core: numpy and scipy only; it imports nothing of odokit but itself and
-:mod:`odokit.errors` (``tests/test_architecture.py`` checks it).
+:mod:`odokit.errors` (``tests/contract/test_architecture.py`` checks it).
 
 Its public face: the names below, re-exported from the modules that define them and
 imported on first use (PEP 562), so that ``import odokit.core.robot`` does not load scipy.

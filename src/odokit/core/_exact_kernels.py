@@ -13,7 +13,7 @@ One difference in the arithmetic, not in the maths: the chord deviation's
 factors ``e^{i sq10 x_i s / 2}`` and ``e^{i sq11 x_j s / 2}`` (18 complex exponentials per
 Gauss-Legendre node instead of 81). Its error is a few ulp of the partition's spread, the
 order of the rounding of ``du`` itself, so the results agree with the numpy path to
-rounding (checked to 1e-12 in tests/test_exact_compiled.py).
+rounding (checked to 1e-12 in tests/core/test_exact_compiled.py).
 """
 
 from __future__ import annotations

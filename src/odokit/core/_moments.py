@@ -136,7 +136,7 @@ def _term_thresholds() -> tuple[list[float], list[int]]:
     Coefficient ``j`` of a moment (parity ``p``, first non-zero coefficient ``c_l``)
     matters when ``|c_j| a**(2j + p) > _TAIL |c_l| a**(2l + p)``, i.e. when ``a`` exceeds
     ``(_TAIL |c_l| / |c_j|) ** (1 / (2 (j - l)))``; it then needs ``j + 2`` terms (one
-    beyond it). Equal to the per-call rule it replaced (tests/test_fast_paths.py).
+    beyond it). Equal to the per-call rule it replaced (tests/core/test_fast_paths.py).
     """
     steps: list[tuple[float, int]] = []
     for _, coef in SERIES.values():

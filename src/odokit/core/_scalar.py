@@ -7,7 +7,7 @@ operation on a 1-element array) is the whole cost, so the online estimator's upd
 here. The arc moments come from the same series tables (:mod:`odokit.core._moments`),
 truncated by the same rule; turns of 1 rad or more in one sample (rare) take the
 vectorized closed forms. Results agree with the vectorized path to rounding (tested to
-1e-12 in ``tests/test_fast_paths.py``).
+1e-12 in ``tests/core/test_fast_paths.py``).
 
 Covariances are six-component tuples ``(xx, xy, xt, yy, yt, tt)`` of the world-frame
 pose covariance (as :mod:`odokit.core._sym`); ``theta`` accumulated, rad.

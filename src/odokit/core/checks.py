@@ -17,6 +17,8 @@ __all__ = [
     "FloatArray",
     "as_cov",
     "as_finite",
+    "as_finite_scalar",
+    "as_noise_constant",
     "as_nonnegative_scalar",
     "as_pose",
     "as_positive_scalar",
@@ -26,6 +28,7 @@ __all__ = [
     "is_psd",
     "named",
     "overflow_guard",
+    "quoted",
 ]
 
 _PSD_RTOL = 1e-12
@@ -49,10 +52,15 @@ def as_finite(value: ArrayLike, name: str, ndim: int | None = None) -> FloatArra
         if kind not in "iufO":
             raise TypeError(kind)
         arr = np.asarray(raw, dtype=np.float64)
+    except OverflowError as exc:  # a Python int or Decimal beyond float64 (10**400)
+        raise OdokitInputError(
+            f"Expected `{name}` to be finite, got {quoted(value)}: beyond float64's range "
+            f"(magnitude above {np.finfo(np.float64).max:.3g})"
+        ) from exc
     except (TypeError, ValueError) as exc:
         raise OdokitInputError(
             f"Expected `{name}` to be numeric (real numbers, not bool, str or complex), "
-            f"got {value!r}"
+            f"got {quoted(value)}"
         ) from exc
     if ndim is not None and arr.ndim != ndim:
         raise OdokitInputError(
@@ -64,6 +72,24 @@ def as_finite(value: ArrayLike, name: str, ndim: int | None = None) -> FloatArra
             f"Expected `{name}` to be finite, got {arr.ravel()[bad]} at flat index {bad}"
         )
     return arr
+
+
+def quoted(value: object, limit: int = 40) -> str:
+    """``repr(value)``, at most ``limit`` characters (an error message quotes a few dozen
+    characters of bad input, never a whole 10^6-digit number or array)."""
+    try:
+        text = repr(value)
+    except Exception:  # a repr that fails (or an int too long to print) is no reason to crash
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def as_finite_scalar(value: ArrayLike, name: str) -> float:
+    """Return ``value`` as a finite float (a scalar: shape ())."""
+    arr = as_finite(value, name)
+    if arr.shape != ():
+        raise OdokitInputError(f"Expected `{name}` to be a scalar, got shape {arr.shape}")
+    return float(arr)
 
 
 def as_wheel_log(d_left: ArrayLike, d_right: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -107,6 +133,22 @@ def as_nonnegative_scalar(value: ArrayLike, name: str) -> float:
     if not arr >= 0.0:
         raise OdokitInputError(f"Expected `{name}` to be >= 0, got {float(arr)}")
     return float(arr)
+
+
+# the largest noise constant whose square (a variance density) float64 still holds
+MAX_NOISE_CONSTANT = float(np.sqrt(np.finfo(np.float64).max))
+
+
+def as_noise_constant(value: ArrayLike, name: str) -> float:
+    """Return a noise constant (a standard deviation density, >= 0) whose square is finite:
+    every variance is computed from its square, so a larger one could only overflow."""
+    v = as_nonnegative_scalar(value, name)
+    if v >= MAX_NOISE_CONSTANT:
+        raise OdokitInputError(
+            f"Expected `{name}` to be a noise constant below {MAX_NOISE_CONSTANT:.3g} (its "
+            f"square is a variance, finite in float64), got {v:.3g}"
+        )
+    return v
 
 
 def as_pose(value: ArrayLike, name: str = "pose0") -> FloatArray:

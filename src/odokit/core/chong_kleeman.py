@@ -184,8 +184,8 @@ def arc_covariance(
     """
     dl, dr, h0 = _wheel_arrays(d_left, d_right, heading0)
     b = as_positive_scalar(wheel_base, "wheel_base")
-    kl = as_nonnegative_scalar(k_left, "k_left")
-    kr = as_nonnegative_scalar(k_right, "k_right")
+    kl = np.float64(as_nonnegative_scalar(k_left, "k_left"))  # numpy: overflow gives inf,
+    kr = np.float64(as_nonnegative_scalar(k_right, "k_right"))  # which is checked below
     with overflow_guard():
         ds = 0.5 * (dl + dr)
         dth = (dr - dl) / b
@@ -258,21 +258,24 @@ def straight_line_covariance(
     h = as_finite(heading0, "heading0")
     d, h = np.broadcast_arrays(d, h)
     b = as_positive_scalar(wheel_base, "wheel_base")
-    ksum = (
-        as_nonnegative_scalar(k_right, "k_right") ** 2
-        + as_nonnegative_scalar(k_left, "k_left") ** 2
+    kl = np.float64(as_nonnegative_scalar(k_left, "k_left"))  # numpy: overflow gives inf,
+    kr = np.float64(as_nonnegative_scalar(k_right, "k_right"))  # which is checked below
+    with overflow_guard():  # checked below: one clear error, never inf or NaN
+        ksum = kr**2 + kl**2
+        kdif = kr**2 - kl**2
+        ad = np.abs(d)
+        body = (  # Chong & Kleeman eq. 27, |D| for backward motion
+            0.25 * ad * ksum,
+            ad * d * kdif / (4.0 * b),
+            ad * kdif / (2.0 * b),
+            ad * d * d * ksum / (3.0 * b * b),
+            ad * d * ksum / (2.0 * b * b),
+            ad * ksum / (b * b),
+        )
+        cov = _sym.to_matrix(_sym.rotate(body, np.cos(h), np.sin(h)))
+    return finite_result(
+        cov, "covariance", named("distance", "wheel_base", "k_left", "k_right"), COV_GROWTH
     )
-    kdif = k_right**2 - k_left**2
-    ad = np.abs(d)
-    body = (  # Chong & Kleeman eq. 27, |D| for backward motion
-        0.25 * ad * ksum,
-        ad * d * kdif / (4.0 * b),
-        ad * kdif / (2.0 * b),
-        ad * d * d * ksum / (3.0 * b * b),
-        ad * d * ksum / (2.0 * b * b),
-        ad * ksum / (b * b),
-    )
-    return _sym.to_matrix(_sym.rotate(body, np.cos(h), np.sin(h)))
 
 
 def spot_turn_covariance(

@@ -23,6 +23,7 @@ from odokit.core.checks import (
     FloatArray,
     as_cov,
     as_finite,
+    as_finite_scalar,
     as_nonnegative_scalar,
     as_pose,
     as_wheel_log,
@@ -78,8 +79,8 @@ def classical_step(
     p_cov = as_cov(cov, "cov")
     vd = as_nonnegative_scalar(var_distance, "var_distance")
     va = as_nonnegative_scalar(var_rotation, "var_rotation")
-    d = float(as_finite(distance, "distance"))
-    a = float(as_finite(rotation, "rotation"))
+    d = as_finite_scalar(distance, "distance")
+    a = as_finite_scalar(rotation, "rotation")
     with overflow_guard():
         new, out = _step(p, p_cov, d, a, vd, va)
     return _checked(new, out)

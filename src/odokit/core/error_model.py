@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from odokit.core import _sym
-from odokit.core.checks import FloatArray, as_nonnegative_scalar, as_wheel_model
+from odokit.core.checks import FloatArray, as_noise_constant, as_wheel_model
 from odokit.core.chong_kleeman import input_covariance_body, wheel_densities, wheel_variances
 from odokit.core.robot import DiffDrive
 from odokit.core.trajectory import Trajectory
@@ -102,8 +102,8 @@ class WheelNoise(DensitySource):
     k_right: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k_left", as_nonnegative_scalar(self.k_left, "k_left"))
-        object.__setattr__(self, "k_right", as_nonnegative_scalar(self.k_right, "k_right"))
+        object.__setattr__(self, "k_left", as_noise_constant(self.k_left, "k_left"))
+        object.__setattr__(self, "k_right", as_noise_constant(self.k_right, "k_right"))
 
     def variances(self, d_left: ArrayLike, d_right: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Variances of the two wheels' distance errors over moves ``d_left, d_right`` (eq. 4).
@@ -162,7 +162,7 @@ class SlipNoise(DensitySource):
 
     def __post_init__(self) -> None:
         for name in ("along", "turn_along", "turn_heading"):
-            object.__setattr__(self, name, as_nonnegative_scalar(getattr(self, name), name))
+            object.__setattr__(self, name, as_noise_constant(getattr(self, name), name))
 
     def input_variances(self, ds: ArrayLike, dtheta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Variances ``(q_ss, q_tt)`` of the distance and heading input errors of arcs."""

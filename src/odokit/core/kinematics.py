@@ -198,10 +198,13 @@ def arc_jacobians(
     p = as_pose(pose, "pose")
     dl, dr = _check_wheels(d_left, d_right)
     b = as_positive_scalar(wheel_base, "wheel_base")
-    ds, dth = wheel_increments(dl, dr, b)
     p1 = arc_step(p, dl, dr, b)
-    j_pose = transport(np.eye(3), p1[0] - p[0], p1[1] - p[1])  # eq. 21
-    return j_pose, arc_wheel_jacobians(p[2], ds, dth, b)
+    with overflow_guard():  # checked below: one clear error, never inf or NaN
+        ds, dth = wheel_increments(dl, dr, b)
+        j_pose = transport(np.eye(3), p1[0] - p[0], p1[1] - p[1])  # eq. 21
+        j_wheels = arc_wheel_jacobians(p[2], ds, dth, b)
+    names = named("pose", "d_left", "d_right", "wheel_base")
+    return finite_result(j_pose, "Jacobian", names), finite_result(j_wheels, "Jacobian", names)
 
 
 def integrate(

@@ -44,6 +44,10 @@ from odokit.core.checks import (
     as_cov,
     as_pose,
     as_wheel_log,
+    finite_result,
+    named,
+    overflow_guard,
+    quoted,
 )
 from odokit.core.engine import check_engine
 from odokit.core.robot import DiffDrive
@@ -118,19 +122,27 @@ class _Task:
     slip: tuple[float, float, float] = (0.0, 0.0, 0.0)  # along, turn_along, turn_heading
 
 
-def _as_count(value: object, name: str) -> int:
+# the largest counts accepted: beyond them the work (runs x partitions x moves) is not
+# something a call should start without being told it is unbounded
+MAX_RUNS = 10**9
+MAX_PARTITIONS = 10**6
+
+
+def _as_count(value: object, name: str, low: int = 1, high: int = 2**62) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise OdokitInputError(f"Expected `{name}` to be an integer, got {value!r}")
-    if value <= 0:
-        raise OdokitInputError(f"Expected `{name}` to be >= 1, got {value}")
+        raise OdokitInputError(f"Expected `{name}` to be an integer, got {quoted(value)}")
+    if not low <= value <= high:
+        raise OdokitInputError(
+            f"Expected `{name}` to be an integer in {low}..{high}, got {quoted(value)}"
+        )
     return int(value)
 
 
 def _as_seed(value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise OdokitInputError(f"Expected `seed` to be a non-negative integer, got {value!r}")
-    if value < 0:
-        raise OdokitInputError(f"Expected `seed` to be a non-negative integer, got {value}")
+        raise OdokitInputError(f"Expected `seed` to be a non-negative integer, got {quoted(value)}")
+    if not 0 <= value < 2**128:  # what numpy's SeedSequence takes as one entropy word
+        raise OdokitInputError(f"Expected `seed` in 0..2**128 - 1, got {quoted(value)}")
     return int(value)
 
 
@@ -220,8 +232,8 @@ def simulate(
     b, kl, kr, slip = noise_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
-    m = _as_count(runs, "runs")
-    n = _as_count(partitions, "partitions")
+    m = _as_count(runs, "runs", 2, MAX_RUNS)  # a sample covariance needs two runs
+    n = _as_count(partitions, "partitions", 1, MAX_PARTITIONS)
     s = _as_seed(seed)
     eng = _resolve_engine(engine)
     if workers is not None:
@@ -258,9 +270,13 @@ def simulate(
                 report(t.r1 - t.r0)
     finally:
         report(-1)
-    mean = samples.mean(axis=0)
-    cov = np.cov(samples, rowvar=False, ddof=1) if m > 1 else np.zeros((3, 3))
-    return SimulationResult(samples, mean, np.asarray(cov), m, n, s, eng)
+    names = named("d_left", "d_right", "wheel_base", "k_left", "k_right", "pose0", "cov0")
+    with overflow_guard():  # checked here: one clear error, never inf or NaN
+        finite_result(samples, "end pose", names)
+        mean = samples.mean(axis=0)
+        cov = np.cov(samples, rowvar=False, ddof=1)
+    finite_result(cov, "sample covariance", names)
+    return SimulationResult(samples, finite_result(mean, "mean", names), cov, m, n, s, eng)
 
 
 def _run_on(
@@ -324,7 +340,13 @@ def _progress(progress: bool | Callable[[int, int], None], total: int) -> Callab
 
 
 def _run_chunk(t: _Task) -> FloatArray:
-    """End poses of runs ``t.r0 .. t.r1 - 1``, shape (r1 - r0, 3)."""
+    """End poses of runs ``t.r0 .. t.r1 - 1``, shape (r1 - r0, 3); an overflow gives
+    non-finite poses, which :func:`simulate` refuses with one clear error."""
+    with overflow_guard():
+        return _run_chunk_unguarded(t)
+
+
+def _run_chunk_unguarded(t: _Task) -> FloatArray:
     count = t.r1 - t.r0
     gens = [
         np.random.Generator(np.random.PCG64(np.random.SeedSequence(t.seed, spawn_key=(r,))))

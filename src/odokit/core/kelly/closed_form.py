@@ -12,7 +12,7 @@ Derivation: Kelly's eq. 11 (integrated heading) or eq. 10 (direct heading) with
 ``dtau = R dphi / V`` along the arc; the integrals of products of ``cos phi``, ``sin phi``,
 ``Delta x = R (sin theta - sin phi)`` and ``Delta y = R (cos phi - cos theta)`` over
 ``phi`` in [0, theta] give the moment matrices below, checked against the general engine
-and against quadrature in ``tests/test_kelly_closed.py``.
+and against quadrature in ``tests/core/test_kelly_closed.py``.
 
 Errata of the printed text (as extracted; see also ``TABLE2_ERRATA``):
 

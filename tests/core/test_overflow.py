@@ -127,7 +127,7 @@ ENGINE_OVERFLOWS = [  # (call, names the message must contain)
         ["gyro_density", "speed", "wheel_base"],
     ),
     (
-        lambda: propagate(_wheels(1.0, 1.0, 1e-300), WheelNoise(1e300, 0.0)),
+        lambda: propagate(_wheels(1.0, 1.0, 1e-300), WheelNoise(1e150, 0.0)),
         ["k_left", "wheel_base"],
     ),
     (lambda: _wheels(1.0, 2.0, 0.4, speed=1e-320), ["speed"]),

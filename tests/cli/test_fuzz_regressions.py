@@ -1,4 +1,4 @@
-"""Causes the CLI fuzz (``tests/test_fuzz_cli.py``) found in the core numerics, each kept
+"""Causes the CLI fuzz (``tests/cli/test_fuzz_cli.py``) found in the core numerics, each kept
 as a regression case: the command must exit 2 with exactly one ``odokit: error:`` line,
 no traceback and no warning (``fuzz_contract.check``).
 """

@@ -207,7 +207,7 @@ def test_folder_outputs_are_recognised_by_content_not_names(
     with pytest.raises(OutputError, match="is not an earlier odokit"):
         check_output(d, kind=kind, force=True)
     assert snapshot(tmp_path) == before
-    docs = Path(__file__).resolve().parents[1] / "docs" / "reproduce"  # the real thing
+    docs = Path(__file__).resolve().parents[2] / "docs" / "reproduce"  # the real thing
     assert is_output_of_kind(docs, "reproduce")
 
 

@@ -22,9 +22,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from test_error_fit import ROBOT, TRUTH, synthetic_runs
 
 from odokit.calibration.error_fit import fit_error_model
-from test_error_fit import ROBOT, TRUTH, synthetic_runs
 
 TERMS = ("k_left", "k_right", "turn_heading", "gt_pos", "gt_head")
 SCALED = ("k_left", "k_right", "turn_heading")

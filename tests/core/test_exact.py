@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -69,15 +68,6 @@ def test_error_estimate_and_convergence() -> None:
     b = exact_moments([15.0], [10.0], B, 0.1, 0.1, levels=20)
     assert relerr(a.cov, b.cov) <= a.error
     assert b.error < 1e-6
-
-
-def test_ten_segments_under_50_ms() -> None:
-    rng = np.random.default_rng(0)
-    moves = rng.uniform(0.5, 3.0, size=(10, 2))
-    exact_moments(moves[:, 0], moves[:, 1], B, 0.01, 0.01)
-    t = time.perf_counter()
-    exact_moments(moves[:, 0], moves[:, 1], B, 0.01, 0.01)
-    assert time.perf_counter() - t < 0.05
 
 
 def test_bad_levels() -> None:

@@ -11,7 +11,7 @@ import pytest
 
 from odokit.cli import build_parser
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_mkdocs_strict_build(tmp_path: Path) -> None:

@@ -98,7 +98,7 @@ def test_message_classes_from_modules() -> None:
 
 
 def _node_code() -> str:
-    text = (Path(__file__).resolve().parents[1] / "docs" / "ros2_node.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "docs" / "ros2_node.md").read_text()
     code = text.split("```python\n", 1)[1].split("```", 1)[0]
     assert len(code.splitlines()) < 60  # glue only
     return code

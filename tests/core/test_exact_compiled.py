@@ -12,12 +12,12 @@ import sys
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from test_psd import assert_psd, cov0, moves, noise, start
 
 from odokit import OdokitInputError
 from odokit.core import exact
 from odokit.core.exact import exact_moments
 from references import relerr
-from test_psd import assert_psd, cov0, moves, noise, start
 
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed")

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hang_guard import HANG_GUARD_S
 from odokit import DiffDrive, WheelNoise
 from odokit.io.outputs import CSV_HEADER
 from odokit.io.robot_file import write_robot
@@ -51,7 +52,7 @@ def _run_and_signal(argv: list[str], folder: Path, sig: int) -> subprocess.Compl
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 15
+    deadline = time.monotonic() + HANG_GUARD_S
     while not any(n.startswith(".odokit-tmp-") for n in os.listdir(folder)):
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
@@ -59,7 +60,7 @@ def _run_and_signal(argv: list[str], folder: Path, sig: int) -> subprocess.Compl
             pytest.fail(f"dead-reckon never started writing: {proc.returncode} {err}")
         time.sleep(0.01)
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=15)
+    out, err = proc.communicate(timeout=HANG_GUARD_S)
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
@@ -121,7 +122,7 @@ def test_signal_inside_numba_waits_until_numba_returns(sig: str, raised: str) ->
         [sys.executable, "-c", _IN_COMPILER.replace("{sig}", sig)],
         capture_output=True,
         text=True,
-        timeout=30,
+        timeout=HANG_GUARD_S,
     )
     assert res.returncode == 0, res.stderr
     assert res.stderr == ""

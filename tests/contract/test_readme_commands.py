@@ -25,7 +25,9 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from hang_guard import HANG_GUARD_S
+
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ("README.md", "docs/cli.md")
 BIN = Path(sys.executable).parent
 FENCE = re.compile(r"^```(\w*)\s*$")
@@ -125,7 +127,7 @@ def run_commands(doc: str, folder: Path, env: dict[str, str]) -> list[str]:
             env=env,
             capture_output=True,
             text=True,
-            timeout=120,
+            timeout=HANG_GUARD_S,
         )
         if r.returncode != 0:
             failures.append(f"{doc}:{c.line}: {c.text}\n  exit {r.returncode}: {r.stderr[-500:]}")

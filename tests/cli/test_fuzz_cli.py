@@ -48,6 +48,7 @@ from fuzz_contract import (
     workdir,
     write,
 )
+from hang_guard import HANG_GUARD_S
 
 
 # ------------------------------------------------------------------ the commands
@@ -395,7 +396,7 @@ def test_subprocess_errors_are_one_line(tmp_path: Path, argv: list[str]) -> None
         [sys.executable, "-m", "odokit", *(a.format(d=tmp_path) for a in argv)],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=HANG_GUARD_S,
     )
     assert res.returncode == 2, res.stderr
     assert res.stderr.startswith("odokit: error: ") and res.stderr.count("\n") == 1, res.stderr

@@ -18,14 +18,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from input_helpers import cli, refused
-from odokit.calibration.error_fit import _blocks as blocks
-from odokit.calibration.error_fit import fit_error_model
-from odokit.calibration.error_fit._windows import windowed
-from odokit.core.kelly import Trajectory
-from odokit.core.relative import relative_pose
-from odokit.errors import OdokitInputError
 from test_error_fit import (
     DT,
     ROBOT,
@@ -37,6 +29,14 @@ from test_error_fit import (
     true_wheels,
 )
 from test_error_fit_coverage import COVERAGE_TRUTH, TERMS, Coverage, table
+
+from input_helpers import cli, refused
+from odokit.calibration.error_fit import _blocks as blocks
+from odokit.calibration.error_fit import fit_error_model
+from odokit.calibration.error_fit._windows import windowed
+from odokit.core.kelly import Trajectory
+from odokit.core.relative import relative_pose
+from odokit.errors import OdokitInputError
 
 
 def test_points_are_the_grid_the_standstill_midpoints_and_the_end() -> None:
