@@ -27,6 +27,13 @@ __all__ = [
     "wheel_distances",
 ]
 
+# Positions farther than this from the origin are not a ground truth any calibration can use
+# (m): UTM coordinates (up to 1e7 m) fit; 1e160 would overflow every squared error.
+MAX_GT_POSITION = 1e8
+# A run whose ground truth moves more than this (m, or rad of heading) while every tick
+# count is zero has a failed encoder: its errors would be the whole motion.
+FAILED_ENCODER_MOTION = 0.05
+
 # Standard deviations of a motion-capture ground truth's own pose error, x, y (m) and theta
 # (rad): the default wherever a ground truth is compared with odometry.
 GROUND_TRUTH_SIGMA = (1e-3, 1e-3, 2e-3)
@@ -56,7 +63,10 @@ def wheel_distances(run: RunWithTruth, robot: DiffDrive) -> tuple[FloatArray, Fl
 def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:
     """``runs`` as a list, each run checked against the protocol (module docstring):
     the four attributes present, finite, of shapes (N + 1,), (N + 1, 3), (N,), (N,) with
-    N >= 1. Raises :class:`OdokitInputError` naming the run and the attribute."""
+    N >= 1; the ground truth's positions within :data:`MAX_GT_POSITION` of the origin; and
+    not a failed encoder (every tick zero while the ground truth moves more than
+    :data:`FAILED_ENCODER_MOTION`). Raises :class:`OdokitInputError` naming the run and the
+    attribute."""
     if isinstance(runs, str | bytes) or not isinstance(runs, Sequence):
         raise OdokitInputError(
             f"Expected `{name}` to be a sequence of runs with ground truth, got "
@@ -83,7 +93,28 @@ def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:
                     f"Expected `{where}.{attr}` to have shape {shape} (gt has {n + 1} rows), "
                     f"got {arr.shape}"
                 )
+        _check_motion(r, gt, where)
     return list(runs)
+
+
+def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
+    far = np.flatnonzero(np.any(np.abs(gt[:, :2]) > MAX_GT_POSITION, axis=1))
+    if far.size:
+        raise OdokitInputError(
+            f"Expected `{where}.gt` positions within {MAX_GT_POSITION:.0e} m of the origin, "
+            f"got {np.abs(gt[far[0], :2]).max():.3g} m at row {int(far[0])}: not a pose in "
+            "metres (check the units)"
+        )
+    moved = max(
+        float(np.max(np.hypot(*(gt[:, :2] - gt[0, :2]).T))),
+        float(np.max(np.abs(gt[:, 2] - gt[0, 2]))),
+    )
+    idle = not np.any(np.asarray(run.ticks_left)) and not np.any(np.asarray(run.ticks_right))
+    if idle and moved > FAILED_ENCODER_MOTION:
+        raise OdokitInputError(
+            f"Expected `{where}` to have encoder ticks: every tick count is zero while its "
+            f"ground truth moves {moved:.3g} (m or rad), a failed encoder; leave the run out"
+        )
 
 
 def check_robot(robot: object, name: str = "robot") -> DiffDrive:

@@ -231,6 +231,12 @@ def calibrate_trajectory(
         x = x + step
         if np.max(np.abs(step)) < 1e-12:
             break
+    if not keep.any():  # s[0] == 0 too: no direction of the geometry moves any window
+        raise OdokitInputError(
+            "Expected `runs` to determine the geometry (left_diameter, right_diameter, "
+            "wheel_base): no combination of them changes the runs' odometry measurably; "
+            "record runs that drive and turn"
+        )
     r = resid(x)
     chi2 = float(r @ r)
     dof = r.size - int(keep.sum())

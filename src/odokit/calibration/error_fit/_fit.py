@@ -214,10 +214,44 @@ def fit_error_model(
         raise OdokitInputError(f"Expected `select` to be True or False, got {select!r}")
     cal = None if calibration_cov is None else as_cov(calibration_cov, "calibration_cov")
     a = _check_alpha(alpha)
-    step = None if every is None else as_positive_scalar(every, "every")
+    step = None if every is None else _check_every(every, checked)
     with threadpool_limits(limits=1, user_api="blas"):  # many small matrices: one BLAS
         # thread is 20 times faster than several on a loaded two-core machine
         return _fit(checked, rb, kind_l, group_l, terms_t, select, cal, a, step)
+
+
+# the windows: at least this many encoder samples each (a shorter window is sampling noise),
+# and at most this many entries in the runs' joint covariance blocks, sum of (3 K)^2 over
+# runs of K points (1e7 float64 entries: 80 MB for each matrix the fit keeps per block; it
+# keeps about five, so the fit stays under half a gigabyte)
+MIN_WINDOW_SAMPLES = 5
+MAX_BLOCK_ENTRIES = 10_000_000
+
+
+def _check_every(every: object, runs: list[RunWithTruth]) -> float:
+    """``every`` bounded by the sampling (``MIN_WINDOW_SAMPLES`` samples a window) and the
+    work by the data (``MAX_BLOCK_ENTRIES``)."""
+    step = as_positive_scalar(every, "every")
+    t = [np.asarray(r.t, dtype=float) for r in runs]
+    dt = float(np.median(np.concatenate([np.diff(x) for x in t])))
+    low = MIN_WINDOW_SAMPLES * dt
+    if step < low:
+        raise OdokitInputError(
+            f"Expected `every` >= {low:.3g} s ({MIN_WINDOW_SAMPLES} samples of {dt:.3g} s), got "
+            f"{step:.3g}: a shorter window holds sampling noise, not motion"
+        )
+    span = np.array([x[-1] - x[0] for x in t])
+    entries = float(np.sum((3.0 * (np.floor(span / step) + 2)) ** 2))
+    if entries > MAX_BLOCK_ENTRIES:
+        # the smallest step that fits: sum (3 (span / s + 2))^2 <= budget, solved on the
+        # dominant term sum (3 span / s)^2
+        least = 3.0 * float(np.sqrt(np.sum(span**2) / MAX_BLOCK_ENTRIES))
+        raise OdokitInputError(
+            f"Expected `every` >= {least:.3g} s for these {len(runs)} runs "
+            f"({float(span.sum()):.0f} s of motion): {step:.3g} s makes covariance blocks of "
+            f"{entries:.3g} entries, more than the {MAX_BLOCK_ENTRIES:.3g} the fit allows"
+        )
+    return step
 
 
 def _fit(
