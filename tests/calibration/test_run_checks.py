@@ -64,5 +64,6 @@ def test_windows_shorter_than_five_samples_are_refused(every: float) -> None:
 
 def test_windows_whose_covariance_blocks_exceed_the_budget_are_refused() -> None:
     long = [_changed(r) for r in RUNS] * 12  # 72 runs of 69 s
-    with pytest.raises(OdokitInputError, match=r"`every` >= 0\.558 s for these 72 runs \(4993 s of motion\)"):
+    least = r"`every` >= 0\.558 s for these 72 runs \(4993 s of motion\)"
+    with pytest.raises(OdokitInputError, match=least):
         fit_error_model(long, ROBOT, every=0.3, select=False)
