@@ -6,7 +6,10 @@ Kleeman eq. 25 (:mod:`odokit.core.chong_kleeman`), and the covariance history is
 accumulated by :mod:`odokit.core.engine` (Kelly eq. 9 in discrete form, blocked sums or
 the compiled recursion). A :class:`~odokit.core.error_model.SlipNoise` adds its distance
 and heading input variances to the wheel noise's over each arc (Kelly eq. 11 with the sum
-of the two densities, :func:`odokit.core._noise_args.body_covariance`).
+of the two densities, :func:`odokit.core._noise_args.body_covariance`). A
+:class:`~odokit.core.systematic_uncertainty.SystematicUncertainty` adds the calibrated
+parameters' own uncertainty, ``S_k Sigma_p S_k^T`` (fully correlated along the path; its
+derivations 1-3), to every covariance, whichever engine computed the random part.
 """
 
 from __future__ import annotations
@@ -32,6 +35,9 @@ from odokit.core.engine import history_in_chunks, use_kernel
 from odokit.core.error_model import SlipNoise
 from odokit.core.kinematics import check_headings, integrate_unchecked
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import SystematicUncertainty, history
+from odokit.core.trajectory import Trajectory
+from odokit.errors import OdokitInputError
 
 __all__ = ["DeadReckoning", "dead_reckon"]
 
@@ -46,11 +52,20 @@ class DeadReckoning:
         ``[x, y, theta]`` before the first sample and after each sample; ``theta``
         accumulated (not wrapped), rad.
     covs : ndarray, shape (N + 1, 3, 3)
-        World-frame covariance of each pose.
+        World-frame covariance of each pose (with a systematic uncertainty: its part
+        ``S_k Sigma_p S_k^T`` included).
+    sensitivity : ndarray, shape (N + 1, 3, n) or None
+        With a systematic uncertainty: ``S_k``, the pose error per unit error of each of
+        its parameters (to continue a chunk: ``sensitivity0=r.sensitivity[-1]`` and
+        ``cov0=r.random_cov``); None without.
+    systematic : SystematicUncertainty or None
+        The systematic uncertainty the covariances include.
     """
 
     poses: FloatArray
     covs: FloatArray
+    sensitivity: FloatArray | None = None
+    systematic: SystematicUncertainty | None = None
 
     @property
     def pose(self) -> FloatArray:
@@ -64,6 +79,16 @@ class DeadReckoning:
         out: FloatArray = self.covs[-1]
         return out
 
+    @property
+    def random_cov(self) -> FloatArray:
+        """The final covariance without the systematic part, ``P_N - S_N Sigma_p S_N^T``
+        (shape (3, 3)): the ``cov0`` that continues the log with ``sensitivity0``."""
+        if self.sensitivity is None or self.systematic is None:
+            return self.cov
+        s = self.sensitivity[-1]
+        out: FloatArray = self.cov - s @ self.systematic.cov @ s.T
+        return 0.5 * (out + out.T)
+
 
 def dead_reckon(
     d_left: ArrayLike,
@@ -76,6 +101,8 @@ def dead_reckon(
     *,
     noise: RobotNoise = None,
     engine: str = "auto",
+    systematic: SystematicUncertainty | None = None,
+    sensitivity0: ArrayLike | None = None,
 ) -> DeadReckoning:
     """Dead-reckon a log of wheel increments, with the covariance after every sample.
 
@@ -103,6 +130,15 @@ def dead_reckon(
         a nonzero SlipNoise, numba's recursion runs on the arcs' combined input densities
         (the kernel of :func:`odokit.core.kelly.propagate`) after the poses are
         integrated by numpy.
+    systematic : SystematicUncertainty, optional
+        The uncertainty of the calibrated systematic parameters (calibration fit plus
+        between-set variation): ``S_k Sigma_p S_k^T`` is added to every covariance, after
+        either engine computed the random part (numpy's sensitivities,
+        :mod:`odokit.core.systematic_uncertainty`); ``cov0`` is then the random part of
+        the initial covariance.
+    sensitivity0 : array_like, shape (3, n), optional
+        With ``systematic``: the sensitivity at ``pose0`` (a chunk continued; zero if
+        omitted).
 
     Returns
     -------
@@ -135,15 +171,42 @@ def dead_reckon(
     b, kl, kr, slip = noise_model(wheel_base, k_left, k_right, noise)
     p0 = as_pose(pose0, "pose0")
     c0 = as_cov(cov0, "cov0")
+    if systematic is not None and not isinstance(systematic, SystematicUncertainty):
+        raise OdokitInputError(
+            "Expected `systematic` to be a SystematicUncertainty or None, got "
+            f"{type(systematic).__name__}"
+        )
+    if sensitivity0 is not None and systematic is None:
+        raise OdokitInputError("`sensitivity0` needs `systematic` (the parameters it is for)")
     with overflow_guard():
         check_headings((dr - dl) / b, p0[2:], named("d_left", "d_right", "wheel_base"))
         r = _reckon(dl, dr, b, (kl, kr, slip), p0, c0, engine)
+    if systematic is not None:
+        r = _with_systematic(r, dl, dr, b, systematic, sensitivity0)
     check_headings(np.zeros(0), r.poses[-1:, 2], named("pose0", "d_left", "d_right", "wheel_base"))
     # overflow propagates to the end (running sums of poses and of covariances), so the
     # last sample tells whether any sample overflowed: O(1), not a pass over the history
     finite_result(r.poses[-1], "pose", "`pose0`, `d_left`, `d_right` and `wheel_base`")
     finite_result(r.covs[-1], "covariance", named(*WHEEL_NAMES, "cov0"), COV_GROWTH)
     return r
+
+
+def _with_systematic(
+    r: DeadReckoning,
+    dl: FloatArray,
+    dr: FloatArray,
+    b: float,
+    systematic: SystematicUncertainty,
+    sensitivity0: ArrayLike | None,
+) -> DeadReckoning:
+    """``r`` with ``S_k Sigma_p S_k^T`` added (derivations 1-3 of
+    :mod:`odokit.core.systematic_uncertainty`), on ``r``'s own poses."""
+    traj = Trajectory(r.poses, 0.5 * (dl + dr), (dr - dl) / b, None, dl, dr, b)
+    with overflow_guard():
+        s = history(traj, systematic, sensitivity0)
+        extra = np.einsum("kia,ab,kjb->kij", s, systematic.cov, s, optimize=True)
+        covs = r.covs + 0.5 * (extra + np.swapaxes(extra, 1, 2))
+    return DeadReckoning(r.poses, covs, s, systematic)
 
 
 def _reckon(

@@ -11,6 +11,12 @@
     k_right = 0.001
     turn_heading = 0.01       # rad^1/2 (optional: SlipNoise)
 
+    [systematic]              # optional: the calibrated parameters' own uncertainty
+    parameters = ["left_scale", "right_scale", "wheel_base"]
+    cov = [[1e-7, 9e-8, 0.0], [9e-8, 1e-7, 0.0], [0.0, 0.0, 4e-7]]  # fractions, m
+    between = [[9e-8, 8e-8, 0.0], [8e-8, 9e-8, 0.0], [0.0, 0.0, 3.5e-7]]  # optional
+    sets = 15                 # optional: sets the between-set part came from
+
 The ``[noise]`` table is the error model: the wheel noise ``k_left, k_right`` (required)
 and, optionally, the :class:`~odokit.core.error_model.SlipNoise` terms ``along`` (m^1/2),
 ``turn_along`` (m/rad^1/2) and ``turn_heading`` (rad^1/2); absent ones are 0. A file
@@ -19,6 +25,14 @@ describes the geometry only, and the commands that compute a covariance refuse i
 told ``--no-noise``. A key that is not one of
 :data:`GEOMETRY_KEYS`, :data:`OPTIONAL_GEOMETRY_KEYS` or (in ``[noise]``)
 :data:`NOISE_KEYS`, or a value that is not a number, is an error naming the file and key.
+
+The ``[systematic]`` table is a
+:class:`~odokit.core.systematic_uncertainty.SystematicUncertainty`: the parameters'
+names (``left_scale``, ``right_scale`` fractions, ``wheel_base`` m, the conventions of
+:mod:`odokit.core.systematic`), ``cov`` their total error covariance (calibration fit plus
+between-set variation; one row per parameter, symmetric positive semi-definite) and,
+optionally, ``between`` (its between-set part) and ``sets``. Its effect on the pose,
+``S Sigma_p S^T``, is added to every covariance of :func:`odokit.dead_reckon` given it.
 
 Read with :func:`read_robot`, written by ``odokit calibrate ... --write-robot FILE``
 (:func:`write_robot`, which never replaces a file unless told to).
@@ -33,8 +47,11 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 from odokit.io.outputs import atomic_file, check_output
 
@@ -57,6 +74,8 @@ NOISE_UNITS = {
     "turn_along": "m/rad^1/2",
     "turn_heading": "rad^1/2",
 }
+SYSTEMATIC_KEYS = ("parameters", "cov", "between", "sets")
+REQUIRED_SYSTEMATIC_KEYS = ("parameters", "cov")
 HOW_TO_GET_NOISE = (
     "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
     "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
@@ -72,6 +91,7 @@ class RobotFile:
 
     robot: DiffDrive
     noise: WheelNoise | ErrorModel | None
+    systematic: SystematicUncertainty | None = None  # the [systematic] table, if any
 
 
 def read_robot(path: str | Path) -> RobotFile:
@@ -92,15 +112,16 @@ def read_robot(path: str | Path) -> RobotFile:
         raise OdokitInputError(f"{p}: the robot file is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise OdokitInputError(f"{p}: not valid TOML: {exc}") from exc
-    known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise")
+    known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise", "systematic")
     _check_keys(p, data, known, GEOMETRY_KEYS, "robot file")
-    geometry = {k: _number(p, data, k, k) for k in known[:-1] if k in data}
+    geometry = {k: _number(p, data, k, k) for k in known[:-2] if k in data}
     try:
         robot = DiffDrive(**geometry)
     except OdokitInputError as exc:
         raise OdokitInputError(f"{p}: {exc}") from exc
+    systematic = _systematic(p, data["systematic"]) if "systematic" in data else None
     if "noise" not in data:
-        return RobotFile(robot, None)
+        return RobotFile(robot, None, systematic)
     table = data["noise"]
     if not isinstance(table, dict):
         raise OdokitInputError(f"{p}: `noise` must be a table ([noise]), got {table!r}")
@@ -111,7 +132,45 @@ def read_robot(path: str | Path) -> RobotFile:
         slip = SlipNoise(**{k: v for k, v in terms.items() if k in SLIP_NOISE_KEYS})
     except OdokitInputError as exc:
         raise OdokitInputError(f"{p}: [noise]: {exc}") from exc
-    return RobotFile(robot, wheels + slip if slip else wheels)
+    return RobotFile(robot, wheels + slip if slip else wheels, systematic)
+
+
+def _systematic(p: Path, table: object) -> SystematicUncertainty:
+    """The ``[systematic]`` table (module docstring), checked field by field."""
+    if not isinstance(table, dict):
+        raise OdokitInputError(f"{p}: `systematic` must be a table ([systematic]), got {table!r}")
+    _check_keys(p, table, SYSTEMATIC_KEYS, REQUIRED_SYSTEMATIC_KEYS, "[systematic]")
+    names = table["parameters"]
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise OdokitInputError(
+            f"{p}: `systematic.parameters` must be a list of names, got {names!r}"
+        )
+    mats = {k: _matrix(p, table[k], len(names), k) for k in ("cov", "between") if k in table}
+    sets = table.get("sets")
+    if sets is not None and (isinstance(sets, bool) or not isinstance(sets, int)):
+        raise OdokitInputError(f"{p}: `systematic.sets` must be a whole number, got {sets!r}")
+    try:
+        between = np.array(mats["between"]) if "between" in mats else np.zeros((0, 0))
+        return SystematicUncertainty(tuple(names), np.array(mats["cov"]), between, sets)
+    except OdokitInputError as exc:
+        raise OdokitInputError(f"{p}: [systematic]: {exc}") from exc
+
+
+def _matrix(p: Path, value: object, n: int, key: str) -> list[list[float]]:
+    name = f"systematic.{key}"
+    rows = value if isinstance(value, list) else None
+    if rows is None or len(rows) != n or not all(isinstance(r, list) and len(r) == n for r in rows):
+        raise OdokitInputError(
+            f"{p}: `{name}` must be a {n} x {n} array of numbers (one row per parameter), "
+            f"got {value!r}"
+        )
+    out = []
+    for r in rows:
+        for v in r:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise OdokitInputError(f"{p}: `{name}` must hold finite numbers, got {v!r}")
+        out.append([float(v) for v in r])
+    return out
 
 
 def _check_keys(
@@ -144,15 +203,22 @@ def write_robot(
     force: bool = False,
     comment: str = "",
     inputs: Iterable[str | os.PathLike[str] | None] = (),
+    systematic: SystematicUncertainty | None = None,
 ) -> Path:
     """Write a robot description; atomically, and with ``force`` replacing only an earlier
     robot file (:func:`odokit.io.outputs.check_output`, kind ``robot``).
 
     ``noise``: a WheelNoise, a SlipNoise or their sum (the ``[noise]`` table; the SlipNoise
     terms written when nonzero), or None for a file of the geometry only.
+    ``systematic``: the ``[systematic]`` table (module docstring), or None for none.
     """
     if noise is not None:
         wheels, slip = robot_noise(noise)  # checked before the output is
+    if systematic is not None and not isinstance(systematic, SystematicUncertainty):
+        raise OdokitInputError(
+            "Expected `systematic` to be a SystematicUncertainty or None, got "
+            f"{type(systematic).__name__}"
+        )
     p = check_output(path, kind="robot", force=force, inputs=inputs, name="robot file")
     lines = [
         "# odokit robot description" + (f": {comment}" if comment else ""),
@@ -168,6 +234,21 @@ def write_robot(
             for k, v in terms.items()
             if k in WHEEL_NOISE_KEYS or v != 0.0
         ]
+    if systematic is not None:
+        lines += [
+            "",
+            "[systematic]  # the calibrated parameters' error covariance (fractions, m)",
+            "parameters = [" + ", ".join(f'"{n}"' for n in systematic.names) + "]",
+            f"cov = {_toml_matrix(systematic.cov)}",
+            f"between = {_toml_matrix(systematic.between)}",
+        ]
+        if systematic.sets is not None:
+            lines.append(f"sets = {int(systematic.sets)}")
     with atomic_file(p) as fh:
         fh.write("\n".join(lines) + "\n")
     return p
+
+
+def _toml_matrix(m: object) -> str:
+    rows = [[float(v) for v in r] for r in m]  # type: ignore[attr-defined]
+    return "[" + ", ".join("[" + ", ".join(repr(v) for v in r) + "]" for r in rows) + "]"
