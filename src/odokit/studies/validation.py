@@ -50,6 +50,7 @@ from odokit.core.error_model import ErrorModel, WheelNoise
 from odokit.core.kelly import transition_matrix
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import CHI2_3DOF_95, nees, wrap_angle
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 
 __all__ = [
@@ -149,9 +150,10 @@ def _end_score(
     noise: WheelNoise | ErrorModel,
     gt_sigma: np.ndarray,
     offset_se: float,
+    systematic: SystematicUncertainty | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     dl, dr = wheel_distances(run, robot)
-    r = dead_reckon(dl, dr, robot.wheel_base, noise=noise)
+    r = dead_reckon(dl, dr, robot.wheel_base, noise=noise, systematic=systematic)
     poses = r.poses
     e = run.gt[-1] - poses[-1]
     e[2] = wrap_angle(e[2])
@@ -270,6 +272,7 @@ def validate(
     lever_arm: bool = True,
     clocks: Sequence[ClockFit] | None = None,
     seed: int = 12,
+    systematic: SystematicUncertainty | None = None,
 ) -> Validation:
     """Score ``robot`` with ``noise`` on ``runs`` (module docstring): per run and per kind.
 
@@ -305,6 +308,10 @@ def validate(
         estimate_clock` with this ``robot``); default estimated here.
     seed : int
         Seed of the fixes' noise.
+    systematic : SystematicUncertainty, optional
+        The calibrated parameters' own uncertainty, added to every end covariance
+        (``S Sigma_p S^T``, :mod:`odokit.core.systematic_uncertainty`); the EKF scores do
+        not carry it yet.
     """
     _check(runs, kinds, groups)
     if clocks is not None and len(clocks) != len(runs):
@@ -325,7 +332,12 @@ def validate(
         aligned.append(align_run(run, clock))
         se = clock.offset_se if start_clock_sd is None else start_clock_sd
         e, c = _end_score(
-            aligned[-1], robot, noise, sg, se if math.isfinite(clock.offset_se) else fallback
+            aligned[-1],
+            robot,
+            noise,
+            sg,
+            se if math.isfinite(clock.offset_se) else fallback,
+            systematic,
         )
         errors.append(e)
         covs.append(c)
@@ -356,6 +368,7 @@ def validate(
         "lever_arm_sd": np.sqrt(np.diag(lever_cov)).tolist() if lever_arm else None,
         "noise": noise.parameters(),
         "wheel_base": robot.wheel_base,
+        "systematic": None if systematic is None else systematic.as_dict(),
     }
     return Validation(tuple(scores), _per_kind(scores, ekf), _pool("all", scores, ekf), settings)
 
