@@ -185,3 +185,52 @@ def test_bad_arguments_name_themselves() -> None:
     u = SystematicUncertainty(NAMES, SIGMA)
     with pytest.raises(OdokitInputError, match="`sensitivity0`"):
         dead_reckon([0.1], [0.1], B, systematic=u, sensitivity0=np.zeros((3, 2)))
+
+
+def test_between_set_intervals_cover_the_truth_on_synthetic_sets() -> None:
+    """200 seeded data sets of 10 sets each, per-set estimates with their own within-set
+    covariances (a factor of 4 apart) around set geometries drawn from a known between-set
+    covariance: each parameter's 95 % interval of the mean and of the between-set sd
+    (Q-profile) covers the truth in 90-99 % of them, and a new set's geometry falls in its
+    predicted 95 % interval (c_m (Sigma_b + V)) as often. (The end-to-end version from simulated
+    runs is research/between_sets/synthetic.py.)"""
+    from odokit.calibration.between_sets import between_set_moments, predictive_inflation
+
+    mu = np.array([5e-4, -3e-4, 1e-3])
+    sd_b = np.array([3e-4, 3e-4, 0.6e-3])
+    sigma_b = np.array([[1.0, 0.8, 0.0], [0.8, 1.0, 0.0], [0.0, 0.0, 1.0]]) * np.outer(sd_b, sd_b)
+    m, n_data = 10, 200
+    cover = {"mean": np.zeros(3), "sd": np.zeros(3), "new": np.zeros(3)}
+    for d in range(n_data):
+        rng = np.random.default_rng([20, d])
+        w = np.array([np.diag([2e-4, 2e-4, 2e-4]) ** 2 * f for f in rng.uniform(0.5, 2.0, m)])
+        theta = np.array(
+            [rng.multivariate_normal(mu, sigma_b) + rng.multivariate_normal(np.zeros(3), wi)
+             for wi in w]
+        )  # fmt: skip
+        _, sb, v, iv = between_set_moments(theta, w)
+        for j, name in enumerate(NAMES):
+            cover["mean"][j] += iv[name]["mean"][1] <= mu[j] <= iv[name]["mean"][2]
+            cover["sd"][j] += iv[name]["sd"][1] <= sd_b[j] <= iv[name]["sd"][2]
+        # the robot's geometry is the GLS combination (derivation 5); a new set vs it
+        info = np.array([np.linalg.inv(wi) for wi in w])
+        pooled = np.linalg.solve(info.sum(0), np.einsum("mij,mj->i", info, theta))
+        new = rng.multivariate_normal(mu, sigma_b) - pooled
+        c = predictive_inflation(m)  # derivation 6b: without it 89-92 %
+        cover["new"] += np.abs(new) <= 1.96 * np.sqrt(np.diag(c * (sb + v)))
+        assert np.all(np.linalg.eigvalsh(sb) >= -1e-20)
+    for k, c in cover.items():
+        share = c / n_data
+        assert np.all((share >= 0.90) & (share <= 0.99)), (k, share)
+
+
+def test_between_sets_bad_input_names_the_argument() -> None:
+    from odokit.calibration.between_sets import between_set_moments, fit_between_sets
+    from odokit.core.robot import DiffDrive
+
+    with pytest.raises(OdokitInputError, match="`thetas`"):
+        between_set_moments(np.zeros((4, 2)), np.zeros((4, 3, 3)))
+    with pytest.raises(OdokitInputError, match="at least 2 sets"):
+        between_set_moments(np.zeros((1, 3)), np.zeros((1, 3, 3)))
+    with pytest.raises(OdokitInputError, match="`runs_by_set`"):
+        fit_between_sets([], DiffDrive(0.2, 0.084, 0.084, 2796.8))  # type: ignore[arg-type]

@@ -31,6 +31,11 @@ lines that implement them:
 6. A run on a new set has the parameter error ``theta_new - theta_hat`` with covariance
    ``Sigma_p = Sigma_b + V`` (derivation 5 independent of the new set's ``b``), the
    :class:`~odokit.core.systematic_uncertainty.SystematicUncertainty` of the robot.
+6b. ``Sigma_b`` is estimated from ``m`` sets, so the plug-in ``N(0, Sigma_b + V)``
+   under-covers a new set (seeded synthetic sets, ``m = 10``: 89-92 % inside the nominal
+   95 % interval; ``tests/test_systematic_uncertainty.py``). As for a prediction interval
+   with an estimated variance, the whole ``Sigma_p`` is multiplied by
+   ``c_m = (t_{m-1}(0.975) / z(0.975))^2`` (1.33 at ``m = 10``, 1.20 at 15, -> 1).
 
 Why a random effect per set rather than per run: runs of one set share the day's floor,
 load and tyres (the December per-set wheel bases differ by more than their within-set
@@ -48,7 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
-from scipy.stats import chi2, t
+from scipy.stats import chi2, norm, t
 
 from odokit._validation import FloatArray
 from odokit.calibration.runs import RunWithTruth, check_robot
@@ -57,7 +62,14 @@ from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 
-__all__ = ["NAMES", "BetweenSets", "SetEstimate", "between_set_moments", "fit_between_sets"]
+__all__ = [
+    "NAMES",
+    "BetweenSets",
+    "SetEstimate",
+    "between_set_moments",
+    "fit_between_sets",
+    "predictive_inflation",
+]
 
 NAMES = ("left_scale", "right_scale", "wheel_base")
 
@@ -111,10 +123,17 @@ class BetweenSets:
         """Number of sets."""
         return len(self.sets)
 
+    @property
+    def inflation(self) -> float:
+        """``c_m`` of derivation 6b."""
+        return predictive_inflation(self.m)
+
     def uncertainty(self) -> SystematicUncertainty:
-        """The robot's :class:`SystematicUncertainty` on a new set (derivation 6)."""
+        """The robot's :class:`SystematicUncertainty` on a new set (derivations 6, 6b):
+        ``c_m (Sigma_b + V)``, of which ``c_m Sigma_b`` between sets."""
+        c = self.inflation
         return SystematicUncertainty(
-            self.names, self.between + self.mean_cov, self.between, sets=self.m
+            self.names, c * (self.between + self.mean_cov), c * self.between, sets=self.m
         )
 
     def as_dict(self) -> dict[str, object]:
@@ -137,6 +156,11 @@ class BetweenSets:
             "alpha": self.alpha,
             "excluded": list(self.excluded),
         }
+
+
+def predictive_inflation(m: int) -> float:
+    """``c_m = (t_{m-1}(0.975) / z(0.975))^2``, derivation 6b (``m >= 2`` sets)."""
+    return float((t.ppf(0.975, m - 1) / norm.ppf(0.975)) ** 2)
 
 
 def _relative(cal: TrajectoryCalibration, robot: DiffDrive) -> tuple[FloatArray, FloatArray]:
