@@ -308,7 +308,10 @@ def ekf_table(runs, kinds, robot, noise, unc, gt_sigma, every: float, seed: int 
     out = {}
     for k in (*KINDS, "all"):
         v = np.concatenate([p for p, kk in zip(per, kinds, strict=True) if k in ("all", kk)])
-        out[k] = (v.size, float(np.mean(v <= CHI2_3DOF_95)), float(v.mean()))
+        if v.size:  # (runs shorter than the fix interval get no fix: June's turns)
+            out[k] = (v.size, float(np.mean(v <= CHI2_3DOF_95)), float(v.mean()))
+        else:
+            out[k] = (0, math.nan, math.nan)
     return out
 
 
