@@ -15,19 +15,19 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
 
-from odokit.calibration.between_sets import fit_between_sets
+from odokit.calibration.between_sets import BetweenSets, fit_between_sets
 from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.error_fit import ErrorModelFit, fit_error_model
-from odokit.calibration.runs import wheel_distances
+from odokit.calibration.runs import RunWithTruth, wheel_distances
 from odokit.calibration.trajectory import calibrate_trajectory
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kelly import transition_matrix
@@ -56,7 +56,7 @@ class Calibrated:
     fit_c: ErrorModelFit
     unc: SystematicUncertainty
     diag: tuple[float, float]
-    between: object
+    between: BetweenSets
 
 
 def relative_cov(unc: SystematicUncertainty, robot: DiffDrive) -> np.ndarray:
@@ -66,12 +66,15 @@ def relative_cov(unc: SystematicUncertainty, robot: DiffDrive) -> np.ndarray:
 
 
 def calibrate(
-    aligned: Sequence[object], kinds: Sequence[str], groups: Sequence[str], nominal: DiffDrive
+    aligned: Sequence[RunWithTruth],
+    kinds: Sequence[str],
+    groups: Sequence[str],
+    nominal: DiffDrive,
 ) -> Calibrated:
     geometry = calibrate_trajectory(list(aligned), nominal)
     robot = geometry.robot
     fit_a = fit_error_model(aligned, robot, kinds=kinds, groups=groups)
-    by: dict[str, list[object]] = {}
+    by: dict[str, list[RunWithTruth]] = {}
     for r, g in zip(aligned, groups, strict=True):
         by.setdefault(g, []).append(r)
     bs = fit_between_sets(by, robot)
@@ -84,7 +87,9 @@ def calibrate(
 
 
 # ----------------------------------------------------------------- constant diagonal
-def _diag_parts(runs, robot: DiffDrive, gt: tuple[float, float]):
+def _diag_parts(
+    runs: Sequence[RunWithTruth], robot: DiffDrive, gt: tuple[float, float]
+) -> list[tuple[np.ndarray, float, np.ndarray]]:
     out = []
     n = np.diag([gt[0] ** 2, gt[0] ** 2, gt[1] ** 2])
     for r in runs:
@@ -98,7 +103,9 @@ def _diag_parts(runs, robot: DiffDrive, gt: tuple[float, float]):
     return out
 
 
-def fit_constant_diag(runs, robot: DiffDrive, gt: tuple[float, float]) -> tuple[float, float]:
+def fit_constant_diag(
+    runs: Sequence[RunWithTruth], robot: DiffDrive, gt: tuple[float, float]
+) -> tuple[float, float]:
     """ML of ``P_end = diag(a, a, c) * path length`` on the calibration runs' end errors."""
     parts = _diag_parts(runs, robot, gt)
 
@@ -116,7 +123,9 @@ def fit_constant_diag(runs, robot: DiffDrive, gt: tuple[float, float]) -> tuple[
 
 
 # ----------------------------------------------------------------- scoring
-def end_scores(runs, kinds, groups, cal: Calibrated) -> dict[str, tuple[list, list]]:
+def end_scores(
+    runs: Sequence[RunWithTruth], kinds: Sequence[str], groups: Sequence[str], cal: Calibrated
+) -> dict[str, tuple[list[Any], list[Any]]]:
     """Per model: end errors and covariances of ``runs`` (no lever arm removed)."""
     out = {}
     for m in ("A", "B", "C"):
@@ -141,7 +150,12 @@ def end_scores(runs, kinds, groups, cal: Calibrated) -> dict[str, tuple[list, li
     return out
 
 
-def table(errors, covs, kinds, headings) -> dict[str, tuple[int, float, float, float]]:
+def table(
+    errors: Sequence[np.ndarray],
+    covs: Sequence[np.ndarray],
+    kinds: Sequence[str],
+    headings: Sequence[float],
+) -> dict[str, tuple[int, float, float, float]]:
     """Lever arm by GLS over all the runs, removed, its error added; per kind: (n, share
     inside, mean NEES, heading whitened rms)."""
     cols = [lever_columns(h) for h in headings]
@@ -163,7 +177,7 @@ def table(errors, covs, kinds, headings) -> dict[str, tuple[int, float, float, f
     return out
 
 
-def show(title: str, rows: dict[str, dict[str, tuple]]) -> None:
+def show(title: str, rows: dict[str, dict[str, tuple[Any, ...]]]) -> None:
     print(f"\n{title}")
     print(f"{'kind':<9} {'n':>3}  " + "  ".join(f"{m + ': inside  NEES  z_th':>24}" for m in rows))
     kinds = next(iter(rows.values())).keys()
@@ -173,14 +187,14 @@ def show(title: str, rows: dict[str, dict[str, tuple]]) -> None:
         print(f"{k:<9} {n:>3}  " + "  ".join(f"{c:>24}" for c in cells))
 
 
-def in_target(row: dict[str, tuple]) -> int:
+def in_target(row: dict[str, tuple[Any, ...]]) -> int:
     return sum(
         1 for k in KINDS if k in row and 0.90 <= row[k][1] <= 0.98 and 2.2 <= row[k][2] <= 4.0
     )
 
 
 # ----------------------------------------------------------------- December LOSO
-def _fold(args):
+def _fold(args: tuple[Any, ...]) -> tuple[Any, ...]:
     held, aligned, raw, kinds, groups, nominal = args
     keep = [i for i, g in enumerate(groups) if g != held]
     out_i = [i for i, g in enumerate(groups) if g == held]
@@ -216,7 +230,7 @@ def december(day: Labelled, nominal: DiffDrive, workers: int) -> None:
                 for j, i in enumerate(idx):
                     errs[m][i], covs[m][i] = sc[m][0][j], sc[m][1][j]
     heads = [float(r.gt[-1, 2]) for r in aligned]
-    rows = {m: table(errs[m], covs[m], day.kinds, heads) for m in MODELS}
+    rows = {m: table(errs[m], covs[m], day.kinds, heads) for m in MODELS}  # type: ignore[arg-type]
     show("DECEMBER LOSO (held-out set scored; lever arm GLS over all 62)", rows)
     print("\nkinds in target (90-98 %, NEES 2.2-4.0):", {m: in_target(r) for m, r in rows.items()})
 
@@ -251,11 +265,11 @@ def squares_only(day: Labelled, nominal: DiffDrive) -> None:
 
 # ----------------------------------------------------------------- consider EKF
 def consider_ekf(
-    run,
+    run: RunWithTruth,
     robot: DiffDrive,
-    noise,
+    noise: Any,
     unc: SystematicUncertainty | None,
-    gt_sigma,
+    gt_sigma: Any,
     fix_every: float,
     rng: np.random.Generator,
 ) -> np.ndarray:
@@ -269,7 +283,7 @@ def consider_ekf(
         return np.zeros(0)
     dl, dr = wheel_distances(run, robot)
     n = dl.size
-    u = unc if unc is not None else SystematicUncertainty(("wheel_base",), [[0.0]])
+    u = unc if unc is not None else SystematicUncertainty(("wheel_base",), np.zeros((1, 1)))
     x, pr, s = np.zeros(3), np.diag(fs**2), np.zeros((3, len(u.names)))
     poses, cov = np.empty((n + 1, 3)), np.empty((n + 1, 3, 3))
     poses[0], cov[0] = x, pr
@@ -290,6 +304,7 @@ def consider_ekf(
             )
             poses[start + 1 : stop + 1] = r.poses[1:]
             cov[start + 1 : stop + 1] = r.covs[1:]
+            assert r.random_cov is not None and r.sensitivity is not None  # systematic given
             x, pr, s = r.pose.copy(), r.random_cov, r.sensitivity[-1]
         if stop in at:
             x, pr, s = consider_update(x, pr, s, u, at[stop], np.diag(fs**2))
@@ -301,7 +316,16 @@ def consider_ekf(
     return np.asarray(nees(e, cov[first:] + nn))
 
 
-def ekf_table(runs, kinds, robot, noise, unc, gt_sigma, every: float, seed: int = 12):
+def ekf_table(
+    runs: Sequence[RunWithTruth],
+    kinds: Sequence[str],
+    robot: DiffDrive,
+    noise: Any,
+    unc: SystematicUncertainty | None,
+    gt_sigma: Any,
+    every: float,
+    seed: int = 12,
+) -> dict[str, tuple[int, float, float]]:
     rng = np.random.default_rng(seed)
     al = [align_run(r, estimate_clock(r, robot)) for r in runs]
     per = [consider_ekf(a, robot, noise, unc, gt_sigma, every, rng) for a in al]
@@ -399,4 +423,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

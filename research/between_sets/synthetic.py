@@ -18,6 +18,7 @@ import argparse
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -92,7 +93,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=20)
     args = ap.parse_args()
     t0 = time.time()
-    hits = {k: [] for k in ("mean", "sd", "pooled", "new")}
+    hits: dict[str, list[Any]] = {k: [] for k in ("mean", "sd", "pooled", "new")}
     est_sd = []
     for d in range(args.datasets):
         rng = np.random.default_rng([args.seed, d])

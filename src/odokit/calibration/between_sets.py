@@ -55,9 +55,9 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.stats import chi2, norm, t
 
-from odokit._validation import FloatArray
 from odokit.calibration.runs import RunWithTruth, check_robot
 from odokit.calibration.trajectory import TrajectoryCalibration, calibrate_trajectory
+from odokit.core.checks import FloatArray
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError

@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit._validation import FloatArray, as_finite, is_psd
+from odokit.core.checks import FloatArray, as_finite, is_psd
 from odokit.core.trajectory import Trajectory
 from odokit.errors import OdokitInputError
 

@@ -228,7 +228,7 @@ MIN_WINDOW_SAMPLES = 5
 MAX_BLOCK_ENTRIES = 10_000_000
 
 
-def _check_every(every: object, runs: list[RunWithTruth]) -> float:
+def _check_every(every: float, runs: list[RunWithTruth]) -> float:
     """``every`` bounded by the sampling (``MIN_WINDOW_SAMPLES`` samples a window) and the
     work by the data (``MAX_BLOCK_ENTRIES``)."""
     step = as_positive_scalar(every, "every")

@@ -1,0 +1,1 @@
+"""Research studies: scripts run from the repository root; results in docs/research."""
