@@ -54,6 +54,10 @@ def _consistency(folder: Path) -> object:
 
 
 def _document(doc: str, folder: Path) -> list[str]:
+    import sys
+
+    # the background process imports the test module by name: its folder on the path
+    sys.path.insert(0, str(Path(__file__).parent / "contract"))
     from test_readme_commands import commands_env, run_commands
 
     return strictly(run_commands, doc, folder, commands_env())

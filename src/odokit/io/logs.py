@@ -11,7 +11,7 @@ Cumulative counts of hardware counters that wrap around: give the counters' widt
 ``counter_bits`` (:mod:`odokit.core.counters`, signed or unsigned readings alike).
 Without it, a jump of more than half a 16-bit range between two rows is rejected as a
 wrap-around nobody said would happen (give ``counter_bits=64`` for counts that do not
-wrap). Every error is a :class:`~odokit.io.optiodom.DataFormatError` naming the file and
+wrap). Every error is a :class:`~odokit.errors.DataFormatError` naming the file and
 the row (the header is row 1).
 
 The trajectories computed from them are written by :mod:`odokit.io.trajectories`.
@@ -79,7 +79,7 @@ def iter_log_chunks(
     """Yield ``(t, left, right)`` chunks of a CSV log (rows of the file, in order); with
     ``columns.cumulative``, ``left`` and ``right`` are the increments (0 at the first row).
 
-    Raises :class:`~odokit.io.optiodom.DataFormatError` naming the file and row for a
+    Raises :class:`~odokit.errors.DataFormatError` naming the file and row for a
     file that cannot be read (missing, not UTF-8, corrupt gzip), a header lacking a
     column, a row with more or fewer fields than the header, a value that is not a
     finite number, a time that does not increase, or a counter jump that cannot be right.
