@@ -222,26 +222,30 @@ def test_folder_outputs_are_recognised_by_content_not_names(
 def test_atomic_file_leaves_nothing_and_keeps_the_earlier_file(
     tmp_path: Path, exc: BaseException
 ) -> None:
-    p = tmp_path / "a.txt"
+    p = tmp_path / "a.csv"
     with pytest.raises(type(exc)), atomic_file(p) as fh:
         fh.write("half")
         raise exc
     assert list(tmp_path.iterdir()) == []
-    p.write_bytes(b"earlier\n")
-    with pytest.raises(type(exc)), atomic_file(p, "wb") as fh:
+    earlier = f"{CSV_HEADER}\n0,1,2,3,4,5,6,7,8,9\n".encode()
+    p.write_bytes(earlier)
+    with pytest.raises(type(exc)), atomic_file(p, "wb", force=True, kind="trajectory") as fh:
         fh.write(b"half")
         raise exc
-    assert snapshot(tmp_path) == {"a.txt": b"earlier\n"}
-    with atomic_file(p) as fh:
+    assert snapshot(tmp_path) == {"a.csv": earlier}
+    with pytest.raises(OutputError, match="nothing was written"), atomic_file(p) as fh:
+        fh.write("new\n")  # without force the rename replaces nothing
+    assert snapshot(tmp_path) == {"a.csv": earlier}
+    with atomic_file(p, force=True, kind="trajectory") as fh:
         fh.write("new\n")
-    assert snapshot(tmp_path) == {"a.txt": b"new\n"}
+    assert snapshot(tmp_path) == {"a.csv": b"new\n"}
 
 
 def test_atomic_file_keeps_permissions_of_the_file_it_replaces(tmp_path: Path) -> None:
-    p = tmp_path / "a.txt"
-    p.write_text("x")
+    p = tmp_path / "a.csv"
+    p.write_text(CSV_HEADER + "\n")
     p.chmod(0o640)
-    with atomic_file(p) as fh:
+    with atomic_file(p, force=True, kind="trajectory") as fh:
         fh.write("y")
     assert p.stat().st_mode & 0o777 == 0o640 and p.read_text() == "y"
 
@@ -250,11 +254,11 @@ def test_atomic_file_keeps_permissions_of_the_file_it_replaces(tmp_path: Path) -
 def test_atomic_dir_swaps_in_only_when_complete(tmp_path: Path, exc: BaseException) -> None:
     out = _earlier("report", tmp_path / "report")
     before = snapshot(tmp_path)
-    with pytest.raises(type(exc)), atomic_dir(out) as d:
+    with pytest.raises(type(exc)), atomic_dir(out, force=True, kind="report") as d:
         (d / "report.md").write_text("half")
         raise exc
     assert snapshot(tmp_path) == before and sorted(os.listdir(tmp_path)) == ["report"]
-    with atomic_dir(out) as d:
+    with atomic_dir(out, force=True, kind="report") as d:
         (d / "report.md").write_text("new")
     assert snapshot(tmp_path) == {"report/report.md": b"new"}
     with atomic_dir(tmp_path / "x.bag", create=False) as f:  # a file built by a library

@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
             _plot_optiodom(ax, args)
         else:
             _plot_montecarlo(ax, args)
-        with atomic_file(out, "wb") as fh:
+        with atomic_file(out, "wb", force=args.force, kind="figure") as fh:
             P.save_figure(fig, fh, format=out.suffix.lower()[1:])  # FIGURE_DPI
     finally:
         plt.close(fig)

@@ -159,12 +159,12 @@ def run(args: argparse.Namespace) -> int:
         )
         bar.update(1)
     if args.output:
-        _write_csv(args.output, res)
+        _write_csv(args.output, res, args.force)
     print(json.dumps(res.as_dict()) if args.json else table(res))
     return 0
 
 
-def _write_csv(path: str, res: Validation) -> None:
+def _write_csv(path: str, res: Validation, force: bool) -> None:
     from odokit.io.outputs import VALIDATION_HEADER, atomic_file
 
     def cell(v: object) -> str:
@@ -174,7 +174,7 @@ def _write_csv(path: str, res: Validation) -> None:
             return str(int(v))
         return f"{v:.6g}" if isinstance(v, float) else str(v)
 
-    with atomic_file(path, "w", newline="") as f:
+    with atomic_file(path, "w", newline="", force=force, kind="validation") as f:
         f.write(VALIDATION_HEADER + "\n")
         for r in res.runs:
             row = (

@@ -168,6 +168,6 @@ def write_robot(
             for k, v in terms.items()
             if k in WHEEL_NOISE_KEYS or v != 0.0
         ]
-    with atomic_file(p) as fh:
+    with atomic_file(p, force=force, kind="robot") as fh:
         fh.write("\n".join(lines) + "\n")
     return p

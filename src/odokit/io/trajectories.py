@@ -91,12 +91,15 @@ class TrajectoryWriter:
     ) -> None:
         if exc_type is None:
             self.close()
+        elif exc is not None:
+            self._finish_failed(exc)  # a failed write (disk full) is raised naming the file
         else:
             self.abort(exc_type, exc, tb)
 
     def _open(self) -> IO[Any]:
         if self._fh is None:
-            self._ctx = atomic_file(self.path, "wb")  # the text is ASCII, written as bytes
+            # the text is ASCII, written as bytes
+            self._ctx = atomic_file(self.path, "wb", force=self.force, kind="trajectory")
             self._fh = self._ctx.__enter__()
             if self.kind == ".csv":
                 self._fh.write((CSV_HEADER + "\n").encode("ascii"))
@@ -130,17 +133,30 @@ class TrajectoryWriter:
             _write_rows(fh, table, " ")
 
     def close(self) -> None:
-        """Finish the file and rename it into place."""
-        fh = self._open()
-        if self.kind == ".npz":
-            parts = self._parts
-            t = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
-            poses = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, 3))
-            covs = np.concatenate([p[2] for p in parts]) if parts else np.zeros((0, 3, 3))
-            np.savez(fh, t=t, poses=poses, covs=covs)
+        """Finish the file and rename it into place (if that fails, e.g. the disk is
+        full, the temporary is removed and the error raised)."""
+        try:
+            fh = self._open()
+            if self.kind == ".npz":
+                parts = self._parts
+                t = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
+                poses = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, 3))
+                covs = np.concatenate([p[2] for p in parts]) if parts else np.zeros((0, 3, 3))
+                np.savez(fh, t=t, poses=poses, covs=covs)
+        except BaseException as exc:
+            self._finish_failed(exc)
+            raise
         ctx, self._ctx, self._fh = self._ctx, None, None
         if ctx is not None:
             ctx.__exit__(None, None, None)
+
+    def _finish_failed(self, exc: BaseException) -> None:
+        """Hand the failure to the temporary's context, which removes it; its error (the
+        file named) replaces ``exc`` when it says more."""
+        ctx, self._ctx, self._fh = self._ctx, None, None
+        self._parts = []
+        if ctx is not None:
+            ctx.__exit__(type(exc), exc, exc.__traceback__)
 
     def abort(
         self,

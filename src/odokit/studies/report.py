@@ -299,7 +299,7 @@ def write_report(
     study = run_study()
     say("calibrating on December, validating on June (about a minute)")
     held = run_held_out(today=study)  # the same study, not computed twice
-    with atomic_dir(target) as d:
+    with atomic_dir(target, force=force, kind="report") as d:
         for title, section in (
             ("dead reckoning", _dead_reckoning),
             ("UMBmark figures", _umbmark),

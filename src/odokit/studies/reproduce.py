@@ -231,7 +231,7 @@ def write_reproduction(
     Check it before the computation with the same call, so a refusal comes at once.
     """
     target = check_output(out, kind="reproduce", force=force)
-    with atomic_dir(target) as d:
+    with atomic_dir(target, force=force, kind="reproduce") as d:
         (d / MARKDOWN_NAME).write_text(to_markdown(rows, summary))
         (d / CSV_NAME).write_text(to_csv(rows))
     return target / MARKDOWN_NAME, target / CSV_NAME
