@@ -12,7 +12,11 @@
   robot: k_right = 2.1e-3);
 - ``joint_states/``: a ROS 2 bag (sqlite3, needs the extra ``ros``) of
   ``sensor_msgs/JointState`` with the wheel angles (rad) of ``left_wheel_joint`` and
-  ``right_wheel_joint``, stamped ``EPOCH_NS`` + t, for ``odokit ros-odometry``.
+  ``right_wheel_joint``, stamped ``EPOCH_NS`` + t, for ``odokit ros-odometry``;
+- ``odokit-manifest.json``: the SHA-256 of each of these files, by which a later
+  ``write_example(..., force=True)`` recognises the folder as its own and replaces it
+  (:func:`odokit.io.outputs.is_output_of_kind`, kind ``example-data``): a folder holding
+  anything else, or a file changed since, is never replaced.
 
 The run is the first of the first bundled set of 1.7 m squares (OptiOdom, MIT; see
 ``odokit/data/optiodom``).
@@ -29,13 +33,13 @@ import numpy as np
 
 from odokit.core.error_model import WheelNoise
 from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
-from odokit.io.outputs import OutputError, atomic_dir
+from odokit.io.outputs import MANIFEST, atomic_dir, check_output, write_manifest
 from odokit.io.robot_file import write_robot
 
 __all__ = ["EPOCH_NS", "FILES", "ExampleFiles", "write_example"]
 
 EPOCH_NS = 1_700_000_000 * 1_000_000_000  # stamps of the bag: a plausible wall-clock epoch
-FILES = frozenset({"log.csv", "fixes.csv", "robot.toml", "joint_states", "README.txt"})
+FILES = frozenset({"log.csv", "fixes.csv", "robot.toml", "joint_states", "README.txt", MANIFEST})
 NOISE = WheelNoise(2e-3, 2e-3)
 
 
@@ -48,19 +52,6 @@ class ExampleFiles:
     bag: Path | None  # None without rosbags
     run: str
     samples: int
-
-
-def _check(d: Path, force: bool) -> None:
-    if not d.parent.is_dir():
-        raise OutputError(f"{d}: folder {d.parent} does not exist")
-    if not os.path.lexists(d) or (d.is_dir() and not any(d.iterdir())):
-        return
-    if not (d.is_dir() and {c.name for c in d.iterdir()} <= FILES):
-        raise OutputError(
-            f"{d} exists and is not an earlier odokit example-data folder; choose another"
-        )
-    if not force:
-        raise OutputError(f"{d} exists; pass --force to overwrite it")
 
 
 def _log_csv(run: OptiOdomRun) -> str:
@@ -99,13 +90,12 @@ def write_example(
     directory: str | Path, *, force: bool = False, fix_every: float = 5.0
 ) -> ExampleFiles:
     """Write the example folder (module docstring); it must not exist (or be empty), or be
-    an earlier example folder and ``force`` given."""
-    d = Path(os.fspath(directory))
-    _check(d, force)
+    an earlier example folder, unchanged, and ``force`` given."""
+    d = check_output(os.fspath(directory), kind="example-data", force=force, name="DIR")
     s = read_set(bundled_set_dirs("square")[0])
     run = s.runs[0]
     robot = s.robot()
-    with atomic_dir(d) as tmp:
+    with atomic_dir(d, force=force, kind="example-data") as tmp:
         (tmp / "log.csv").write_text(_log_csv(run))
         (tmp / "fixes.csv").write_text(_fixes_csv(run, fix_every))
         write_robot(tmp / "robot.toml", robot, NOISE, comment=f"OptiOdom {s.set_id}, nominal")
@@ -115,6 +105,7 @@ def write_example(
             f"({run.ticks_left.size} samples, {run.t[-1] - run.t[0]:.1f} s); "
             "see odokit.io.example_data.\n"
         )
+        write_manifest(tmp, "example-data")
     return ExampleFiles(
         d,
         d / "log.csv",
