@@ -51,8 +51,17 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
     from odokit.io.robot_file import read_robot
-    from odokit.io.ros2_control import diff_drive_parameters, to_yaml, write_diff_drive_yaml
+    from odokit.io.ros2_control import (
+        check_joint_name,
+        check_node_name,
+        diff_drive_parameters,
+        to_yaml,
+        write_diff_drive_yaml,
+    )
 
+    check_node_name(args.controller_name, "--controller-name")
+    check_joint_name(args.left_joint, "--left-joint")
+    check_joint_name(args.right_joint, "--right-joint")
     rf = read_robot(args.robot)
     nominal = None if args.nominal is None else read_robot(args.nominal).robot
     params = diff_drive_parameters(
@@ -66,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
         unobserved_variance=args.unobserved_variance,
     )
     text = to_yaml(params, controller=args.controller_name, source=str(args.robot))
-    out = write_diff_drive_yaml(args.output, text, force=args.force)
+    inputs = (args.robot, args.nominal)
+    out = write_diff_drive_yaml(args.output, text, force=args.force, inputs=inputs)
     if args.json:
         print(json.dumps({"output": str(out), **asdict(params)}))
     else:

@@ -27,9 +27,10 @@ propagated pose covariance and the twist covariance of each interval
 
 from __future__ import annotations
 
-import json
 import math
 import os
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,18 +41,76 @@ from odokit.core.error_model import ErrorModel, WheelNoise, robot_noise
 from odokit.core.online import twist
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
-from odokit.io.outputs import OutputError, atomic_file
+from odokit.io.outputs import ROS2_CONTROL_HEADER, atomic_file, check_output
 
 __all__ = [
     "HEADER",
     "DiffDriveParameters",
+    "check_joint_name",
+    "check_node_name",
     "diff_drive_parameters",
     "geometry",
     "to_yaml",
     "write_diff_drive_yaml",
 ]
 
-HEADER = "# odokit export ros2-control"
+HEADER = ROS2_CONTROL_HEADER
+# a ROS 2 node name (rmw_validate_node_name): not empty, alphanumerics and "_", not
+# starting with a digit, at most 255 characters; the controller is a node of that name
+_NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+NODE_NAME_MAX = 255
+JOINT_NAME_MAX = 255
+# plain words that YAML 1.1 readers take for a boolean or null: quoted as keys
+_YAML_WORDS = frozenset("y yes n no true false on off null".split())
+
+
+def _shown(v: object, n: int = 40) -> str:
+    """``repr(v)`` cut to about ``n`` characters, for a message."""
+    r = repr(v)
+    return r if len(r) <= n else r[: n - 3] + "..."
+
+
+def check_node_name(name: object, what: str = "controller") -> str:
+    """``name`` if it is a valid ROS 2 node name (the controller is a node of its name),
+    else an :class:`OdokitInputError` naming ``what``."""
+    if not isinstance(name, str) or not _NODE_NAME.fullmatch(name) or len(name) > NODE_NAME_MAX:
+        raise OdokitInputError(
+            f'`{what}` must be a ROS 2 node name (letters, digits and "_", not starting '
+            f"with a digit, 1 to {NODE_NAME_MAX} characters), got {_shown(name)}"
+        )
+    return name
+
+
+def check_joint_name(name: object, what: str) -> str:
+    """``name`` if it is a joint name odokit can write: printable text (no line breaks,
+    tabs or control characters), 1 to 255 characters, not starting or ending with a
+    space; else an :class:`OdokitInputError` naming ``what``."""
+    if (
+        not isinstance(name, str)
+        or not name
+        or len(name) > JOINT_NAME_MAX
+        or not name.isprintable()
+        or name != name.strip()
+    ):
+        raise OdokitInputError(
+            f"`{what}` must be a joint name (printable, no line breaks, 1 to "
+            f"{JOINT_NAME_MAX} characters, no leading or trailing space), got {_shown(name)}"
+        )
+    return name
+
+
+def _quoted(s: str) -> str:
+    """A YAML single-quoted scalar of ``s``, printable text: inside single quotes YAML
+    (1.1 and 1.2) takes every printable character literally except the quote, written
+    twice; line breaks, the only other special case, are refused by the checks."""
+    if not s.isprintable():
+        raise OdokitInputError(f"cannot write {_shown(s)} in YAML: not printable")
+    return "'" + s.replace("'", "''") + "'"
+
+
+def _key(s: str) -> str:
+    """A mapping key: a node name as is, quoted where YAML would read a boolean or null."""
+    return _quoted(s) if s.lower() in _YAML_WORDS else s
 
 
 @dataclass(frozen=True)
@@ -90,6 +149,8 @@ def diff_drive_parameters(
 ) -> DiffDriveParameters:
     """The controller's parameters of a calibrated ``robot`` (module docstring)."""
     speed, rate = _positive(speed, "speed"), _positive(rate, "rate")
+    check_joint_name(left_joint, "left_joint")
+    check_joint_name(right_joint, "right_joint")
     uv = _positive(unobserved_variance, "unobserved_variance")
     wheels, slip = robot_noise(noise)
     if noise is None or (wheels.k_left == 0.0 and wheels.k_right == 0.0):
@@ -149,6 +210,12 @@ def to_yaml(
 ) -> str:
     """The ROS 2 parameter file (YAML) of ``params``, with comments on the covariances."""
     p = params
+    check_node_name(controller)
+    for what, names in (("left_joint", p.left_wheel_names), ("right_joint", p.right_wheel_names)):
+        for n in names:
+            check_joint_name(n, what)
+    if not source.isprintable():  # a comment ends at a line break: the path escaped
+        source = repr(source)
     d = p.speed / p.publish_rate
     unobserved = p.pose_covariance_diagonal[2]
     lines = [
@@ -165,10 +232,10 @@ def to_yaml(
         "# node of odokit's docs/ros2_node.md); when fusing this controller's odometry, fuse",
         "# its twist.",
         f"# z, roll, pitch (and vy, vz, wx, wy) are unobserved: {_num(unobserved)}.",
-        f"{controller}:",
+        f"{_key(controller)}:",
         "  ros__parameters:",
-        f"    left_wheel_names: [{', '.join(json.dumps(n) for n in p.left_wheel_names)}]",
-        f"    right_wheel_names: [{', '.join(json.dumps(n) for n in p.right_wheel_names)}]",
+        f"    left_wheel_names: [{', '.join(_quoted(n) for n in p.left_wheel_names)}]",
+        f"    right_wheel_names: [{', '.join(_quoted(n) for n in p.right_wheel_names)}]",
     ]
     for name in (
         "wheel_separation",
@@ -185,24 +252,18 @@ def to_yaml(
     return "\n".join(lines) + "\n"
 
 
-def write_diff_drive_yaml(path: str | Path, text: str, *, force: bool = False) -> Path:
+def write_diff_drive_yaml(
+    path: str | Path,
+    text: str,
+    *,
+    force: bool = False,
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+) -> Path:
     """Write :func:`to_yaml`'s text to ``path`` (atomically). An existing file is replaced
-    only with ``force`` and only if it is an earlier odokit export (its first line)."""
-    p = Path(os.fspath(path))
-    if not p.parent.is_dir():
-        raise OutputError(f"--output {p}: folder {p.parent} does not exist")
-    if os.path.lexists(p):
-        if not force:
-            raise OutputError(f"{p} exists; pass --force to overwrite it")
-        try:
-            first = p.read_text().split("\n", 1)[0] if p.is_file() else ""
-        except (OSError, UnicodeDecodeError):
-            first = ""
-        if not first.startswith(HEADER):
-            raise OutputError(
-                f"{p} exists and is not an earlier odokit export; odokit replaces only "
-                "those (with --force): remove it yourself or choose another output"
-            )
-    with atomic_file(p) as fh:
+    only with ``force`` and only if it is an earlier odokit export (its first line), never
+    a symbolic link (:func:`odokit.io.outputs.check_output`, kind ``ros2-control``); the
+    output may be none of ``inputs``."""
+    p = check_output(path, kind="ros2-control", force=force, inputs=inputs)
+    with atomic_file(p, force=force, kind="ros2-control") as fh:
         fh.write(text)
     return p
