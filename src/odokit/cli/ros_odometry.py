@@ -94,10 +94,17 @@ def run(args: argparse.Namespace) -> int:
     from odokit.core.dead_reckoning import dead_reckon
     from odokit.core.error_model import robot_noise
     from odokit.core.online import twist
-    from odokit.io.rosbag import read_joint_states, write_odometry
+    from odokit.io.rosbag import check_topic, read_joint_states, write_odometry
 
     robot, noise = robot_and_noise(args, NAME)
-    out = refuse_overwrite(_output(args), args.force, kind="rosbag", inputs=(args.input,))
+    inputs = (args.input, args.robot)
+    out = refuse_overwrite(_output(args), args.force, kind="rosbag", inputs=inputs)
+    check_topic(args.odom_topic, "--odom-topic")
+    if not args.no_tf and check_topic(args.tf_topic, "--tf-topic") == args.odom_topic:
+        raise CliError(
+            f"odokit {NAME}: --odom-topic and --tf-topic are both {args.odom_topic}: "
+            "Odometry and TFMessage need two topics (or pass --no-tf)"
+        )
     if out.suffix == ".bag" and args.storage != "sqlite3":
         raise CliError(f"odokit {NAME}: --storage {args.storage} is for ROS 2; {out} is ROS 1")
     with Progress(show_progress(args), 3, unit="step", desc=NAME) as bar:

@@ -31,6 +31,10 @@ mcap). The bag is written beside the target and renamed into place when complete
 
 from __future__ import annotations
 
+import os
+import re
+import sqlite3
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,7 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from odokit._validation import FloatArray
 from odokit.errors import OdokitInputError
-from odokit.io.outputs import atomic_dir, check_output
+from odokit.io.outputs import OutputError, atomic_dir, check_output
 from odokit.io.ros_messages import (
     NS,
     WheelReading,
@@ -50,11 +54,40 @@ from odokit.io.ros_messages import (
     wheel_reading,
 )
 
-__all__ = ["JointLog", "read_joint_states", "write_joint_states", "write_odometry"]
+__all__ = [
+    "JointLog",
+    "check_topic",
+    "read_joint_states",
+    "write_joint_states",
+    "write_odometry",
+]
 
 JOINT_STATE = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 STORAGES = ("sqlite3", "mcap")
 _TF_ROS1 = "geometry_msgs/TransformStamped[] transforms"
+# a topic name valid in ROS 1 and ROS 2 bags, fully qualified: "/" then tokens of
+# alphanumerics and "_" separated by single "/" (ROS 2: a token may not start with a
+# digit; ROS 1: the first character is a letter); substitutions (~, {}) are not names
+_TOPIC = re.compile(r"/[A-Za-z][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+TOPIC_MAX = 247  # RMW_TOPIC_MAX_NAME_LENGTH, less the DDS prefix
+
+
+def _shown(v: object, n: int = 40) -> str:
+    """``repr(v)`` cut to about ``n`` characters, for a message."""
+    r = repr(v)
+    return r if len(r) <= n else r[: n - 3] + "..."
+
+
+def check_topic(topic: object, name: str = "topic") -> str:
+    """``topic`` if it is a fully qualified ROS topic name valid in ROS 1 and ROS 2
+    (``/odom``, ``/robot_1/odom``), else an :class:`OdokitInputError` naming ``name``."""
+    if not isinstance(topic, str) or not _TOPIC.fullmatch(topic) or len(topic) > TOPIC_MAX:
+        raise OdokitInputError(
+            f'`{name}` must be a fully qualified ROS topic name ("/" then letters, digits '
+            f'and "_" in tokens separated by "/", each starting with a letter or "_", '
+            f"at most {TOPIC_MAX} characters), got {_shown(topic)}"
+        )
+    return topic
 
 
 def _rosbags() -> Any:
@@ -172,8 +205,12 @@ def read_joint_states(
     """The wheel joints of the JointState messages of a ROS 1 or ROS 2 bag (module
     docstring: skipped messages, unwrapping, velocity-only messages, stamp order)."""
     p = Path(path)
-    if not p.exists():
-        raise OdokitInputError(f"{p}: no such bag")
+    try:
+        mode = os.stat(p).st_mode
+    except OSError:
+        raise OdokitInputError(f"{p}: no such bag") from None
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise OdokitInputError(f"{p}: not a bag (neither a regular file nor a folder)")
     readings, skipped, used = _read_readings(p, left_joint, right_joint, topic)
     readings, reordered, dups = _in_order(p, readings)
     if len(readings) < 2:
@@ -284,11 +321,73 @@ def write_odometry(
     if ros1 and storage != "sqlite3":
         raise OdokitInputError(f"`storage` {storage!r} is for ROS 2 bags; {p} is ROS 1 (.bag)")
     stamps = _stamps(t, n)
-    uv = unobserved_variance
+    check_topic(topic, "topic")
+    if tf_topic is not None and check_topic(tf_topic, "tf_topic") == topic:
+        raise OdokitInputError(
+            f"`topic` and `tf_topic` are both {topic}: Odometry and TFMessage need two topics"
+        )
+    check_output(p, kind="rosbag", force=force)
+    try:
+        _write_bag(
+            p,
+            ros1,
+            storage,
+            force,
+            topic,
+            tf_topic,
+            stamps,
+            poses,
+            covs,
+            twists,
+            twist_covs,
+            unobserved_variance,
+            frame_id,
+            child_frame_id,
+        )
+    except (OSError, sqlite3.Error) as exc:  # the disk is full, ...
+        raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
+    except Exception as exc:
+        rb = _rosbags()
+        if isinstance(exc, rb.rosbag1.WriterError | rb.rosbag2.WriterError):
+            raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
+        raise
+    return p
+
+
+def _reason(exc: BaseException) -> str:
+    """The system's reason for a failed write, without the temporary's name."""
+    while exc.__cause__ is not None or exc.__context__ is not None:
+        inner = exc.__cause__ or exc.__context__
+        if not isinstance(inner, OSError | sqlite3.Error):
+            break
+        exc = inner
+    if isinstance(exc, OSError):
+        return str(exc.strerror or exc)
+    return str(exc)
+
+
+def _write_bag(
+    p: Path,
+    ros1: bool,
+    storage: str,
+    force: bool,
+    topic: str,
+    tf_topic: str | None,
+    stamps: list[int],
+    poses: FloatArray,
+    covs: FloatArray,
+    twists: FloatArray | None,
+    twist_covs: FloatArray | None,
+    uv: float,
+    frame_id: str,
+    child_frame_id: str,
+) -> None:
     store = _typestore(ros1)
     ser = store.serialize_ros1 if ros1 else store.serialize_cdr
-    check_output(p, kind="rosbag", force=force)
-    with atomic_dir(p, create=False) as tmp, _writer(tmp, ros1, storage) as writer:
+    with (
+        atomic_dir(p, create=False, force=force, kind="rosbag") as tmp,
+        _writer(tmp, ros1, storage) as writer,
+    ):
         odom = writer.add_connection(topic, "nav_msgs/msg/Odometry", typestore=store)
         tf = None
         if tf_topic is not None:
@@ -313,7 +412,6 @@ def write_odometry(
             if tf is not None:
                 m = tf_message(store.types, ns, poses[k], seq=seq, **frames)
                 writer.write(tf, ns, ser(m, "tf2_msgs/msg/TFMessage"))
-    return p
 
 
 def write_joint_states(
