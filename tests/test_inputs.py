@@ -190,8 +190,10 @@ def test_log_errors_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFi
         capsys, "dead-reckon", missing, "--robot", str(robot), "-o", str(tmp_path / "o.csv")
     )
     assert f"{missing}: cannot read: No such file or directory" in line
+    folder = tmp_path / "a_folder"  # a folder as the log (the output beside it, not in it)
+    folder.mkdir()
     line = refused(
-        capsys, "dead-reckon", str(tmp_path), "--robot", str(robot), "-o", str(tmp_path / "o.csv")
+        capsys, "dead-reckon", str(folder), "--robot", str(robot), "-o", str(tmp_path / "o.csv")
     )
     assert "cannot read" in line
 

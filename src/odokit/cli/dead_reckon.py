@@ -103,6 +103,8 @@ def log_rows(path: str | Path) -> int | None:
     from pathlib import Path
 
     p = Path(path)
+    if not p.is_file():  # a FIFO or a device: the reading refuses it
+        return None
     try:
         with p.open("rb") as fh:
             gz = fh.read(2) == b"\x1f\x8b"

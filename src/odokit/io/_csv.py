@@ -6,13 +6,16 @@ numbered as in the file, the header being row 1; blank rows are skipped (and cou
 Every error is a :class:`DataFormatError` that names the file and, for a row, its
 number: a file that cannot be opened, corrupt or truncated gzip data, bytes that are not
 UTF-8, a row with more or fewer fields than the header, a cell that is not a number or
-not finite.
+not finite. Only regular files are read (:func:`open_regular`): a FIFO, a device such as
+``/dev/zero`` or a folder is refused before a byte is read.
 """
 
 from __future__ import annotations
 
 import gzip
 import io
+import os
+import stat
 import sys
 import zlib
 from collections.abc import Callable, Iterator, Sequence
@@ -25,7 +28,7 @@ import numpy as np
 from odokit._validation import FloatArray
 from odokit.errors import OdokitInputError
 
-__all__ = ["Chunk", "CsvFile", "DataFormatError", "decode"]
+__all__ = ["Chunk", "CsvFile", "DataFormatError", "decode", "open_regular"]
 
 GZIP_MAGIC = b"\x1f\x8b"
 BOM = "\ufeff"
@@ -60,13 +63,35 @@ def read_bytes(path: Path) -> bytes:
             raise DataFormatError(f"{path}: corrupt or truncated gzip data ({exc})") from None
 
 
-def open_binary(path: Path) -> BinaryIO:
-    """``path`` opened for reading bytes, through gzip if it starts with gzip's magic."""
+def open_regular(path: Path, what: str = "file") -> BinaryIO:
+    """``path`` opened for reading bytes if it is a regular file (a link to one too);
+    else a :class:`DataFormatError`: a FIFO would block and a device such as
+    ``/dev/zero`` never ends. Checked on the opened descriptor (opened without blocking),
+    so the file read is the file checked."""
     try:
-        fh: BinaryIO = path.open("rb")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a FIFO, a device)"
+            raise DataFormatError(f"{path}: cannot read: {kind}; give a {what}")
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def open_binary(path: Path) -> BinaryIO:
+    """``path`` opened for reading bytes, through gzip if it starts with gzip's magic;
+    a regular file only (:func:`open_regular`)."""
+    fh = open_regular(path)
+    try:
         magic = fh.read(2)
         fh.seek(0)
     except OSError as exc:
+        fh.close()
         raise DataFormatError(f"{path}: cannot read: {exc.strerror or exc}") from None
     if magic == GZIP_MAGIC:
         fh.close()

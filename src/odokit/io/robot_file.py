@@ -36,6 +36,7 @@ from pathlib import Path
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
+from odokit.io._csv import open_regular
 from odokit.io.outputs import atomic_file, check_output
 
 __all__ = ["RobotFile", "read_robot", "write_robot"]
@@ -57,6 +58,7 @@ NOISE_UNITS = {
     "turn_along": "m/rad^1/2",
     "turn_heading": "rad^1/2",
 }
+MAX_BYTES = 1 << 20  # a robot file is a few hundred bytes: more is not one
 HOW_TO_GET_NOISE = (
     "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
     "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
@@ -83,9 +85,12 @@ def read_robot(path: str | Path) -> RobotFile:
     """
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        with open_regular(p, "robot file") as fh:
+            raw = fh.read(MAX_BYTES + 1)
     except OSError as exc:
         raise OdokitInputError(f"{p}: cannot read the robot file: {exc.strerror}") from exc
+    if len(raw) > MAX_BYTES:
+        raise OdokitInputError(f"{p}: larger than {MAX_BYTES >> 10} KiB: not a robot file")
     try:
         data = tomllib.loads(raw.decode("utf-8-sig"))
     except UnicodeDecodeError:
