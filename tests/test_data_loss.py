@@ -30,6 +30,7 @@ import pytest
 from odokit import DiffDrive, WheelNoise
 from odokit.cli import main
 from odokit.errors import OdokitInputError
+from odokit.io import _renames as renames
 from odokit.io import outputs
 from odokit.io.outputs import (
     CSV_HEADER,
@@ -332,10 +333,10 @@ def test_rename_noreplace_never_replaces(
 ) -> None:
     """Each way the final rename can be made (renameat2, link then unlink, and the folder
     rename of POSIX) refuses an existing target: a file, a dangling link, a full folder."""
-    if way == "renameat2" and outputs._renameat2() is None:
+    if way == "renameat2" and renames._renameat2() is None:
         pytest.skip("no renameat2 here")
     if way != "renameat2":
-        monkeypatch.setattr(outputs, "_renameat2", lambda: None)
+        monkeypatch.setattr(renames, "_renameat2", lambda: None)
     if way == "plain":
 
         def no_links(*a: object, **k: object) -> None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -41,8 +42,10 @@ from odokit.errors import OdokitInputError
 
 __all__ = [
     "MESSAGE_TYPES",
+    "TOPIC_MAX",
     "JointStateIncrements",
     "WheelReading",
+    "check_topic",
     "joint_increment",
     "message_classes",
     "odometry_message",
@@ -51,6 +54,31 @@ __all__ = [
     "time_message",
     "wheel_reading",
 ]
+
+# a topic name valid in ROS 1 and ROS 2 bags (odokit writes), fully qualified: "/" then tokens of
+# alphanumerics and "_" separated by single "/" (ROS 2: a token may not start with a
+# digit; ROS 1: the first character is a letter); substitutions (~, {}) are not names
+_TOPIC = re.compile(r"/[A-Za-z][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+TOPIC_MAX = 247  # RMW_TOPIC_MAX_NAME_LENGTH, less the DDS prefix
+
+
+def _shown(v: object, n: int = 40) -> str:
+    """``repr(v)`` cut to about ``n`` characters, for a message."""
+    r = repr(v)
+    return r if len(r) <= n else r[: n - 3] + "..."
+
+
+def check_topic(topic: object, name: str = "topic") -> str:
+    """``topic`` if it is a fully qualified ROS topic name valid in ROS 1 and ROS 2
+    (``/odom``, ``/robot_1/odom``), else an :class:`OdokitInputError` naming ``name``."""
+    if not isinstance(topic, str) or not _TOPIC.fullmatch(topic) or len(topic) > TOPIC_MAX:
+        raise OdokitInputError(
+            f'`{name}` must be a fully qualified ROS topic name ("/" then letters, digits '
+            f'and "_" in tokens separated by "/", each starting with a letter or "_", '
+            f"at most {TOPIC_MAX} characters), got {_shown(topic)}"
+        )
+    return topic
+
 
 NS = 1_000_000_000
 

@@ -31,10 +31,11 @@ mcap). The bag is written beside the target and renamed into place when complete
 
 from __future__ import annotations
 
+import contextlib
 import os
-import re
 import sqlite3
 import stat
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,7 @@ from odokit.io.outputs import OutputError, atomic_dir, check_output
 from odokit.io.ros_messages import (
     NS,
     WheelReading,
+    check_topic,
     joint_increment,
     odometry_message,
     tf_message,
@@ -65,29 +67,6 @@ __all__ = [
 JOINT_STATE = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 STORAGES = ("sqlite3", "mcap")
 _TF_ROS1 = "geometry_msgs/TransformStamped[] transforms"
-# a topic name valid in ROS 1 and ROS 2 bags, fully qualified: "/" then tokens of
-# alphanumerics and "_" separated by single "/" (ROS 2: a token may not start with a
-# digit; ROS 1: the first character is a letter); substitutions (~, {}) are not names
-_TOPIC = re.compile(r"/[A-Za-z][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
-TOPIC_MAX = 247  # RMW_TOPIC_MAX_NAME_LENGTH, less the DDS prefix
-
-
-def _shown(v: object, n: int = 40) -> str:
-    """``repr(v)`` cut to about ``n`` characters, for a message."""
-    r = repr(v)
-    return r if len(r) <= n else r[: n - 3] + "..."
-
-
-def check_topic(topic: object, name: str = "topic") -> str:
-    """``topic`` if it is a fully qualified ROS topic name valid in ROS 1 and ROS 2
-    (``/odom``, ``/robot_1/odom``), else an :class:`OdokitInputError` naming ``name``."""
-    if not isinstance(topic, str) or not _TOPIC.fullmatch(topic) or len(topic) > TOPIC_MAX:
-        raise OdokitInputError(
-            f'`{name}` must be a fully qualified ROS topic name ("/" then letters, digits '
-            f'and "_" in tokens separated by "/", each starting with a letter or "_", '
-            f"at most {TOPIC_MAX} characters), got {_shown(topic)}"
-        )
-    return topic
 
 
 def _rosbags() -> Any:
@@ -311,7 +290,9 @@ def write_odometry(
     ``[v, omega]`` in the body frame and ``twist_covs`` (N, 2, 2) fill the twist; where a
     row is NaN (the first message, before any interval) the twist covariance is marked
     unknown (``covariance[0] = -1``). ``tf_topic=None`` writes no transforms. ``storage``:
-    ``"sqlite3"`` or ``"mcap"`` (ROS 2 only). An existing bag at ``path`` is replaced
+    ``"sqlite3"`` or ``"mcap"`` (ROS 2 only). ``topic`` and ``tf_topic`` must be fully
+    qualified ROS topic names (:func:`check_topic`) and differ; a write that fails (the
+    disk is full) is an ``OutputError`` naming ``path``. An existing bag at ``path`` is replaced
     only with ``force``; anything else there is never deleted
     (:func:`odokit.io.outputs.check_output`, kind ``"rosbag"``).
     """
@@ -327,64 +308,11 @@ def write_odometry(
             f"`topic` and `tf_topic` are both {topic}: Odometry and TFMessage need two topics"
         )
     check_output(p, kind="rosbag", force=force)
-    try:
-        _write_bag(
-            p,
-            ros1,
-            storage,
-            force,
-            topic,
-            tf_topic,
-            stamps,
-            poses,
-            covs,
-            twists,
-            twist_covs,
-            unobserved_variance,
-            frame_id,
-            child_frame_id,
-        )
-    except (OSError, sqlite3.Error) as exc:  # the disk is full, ...
-        raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
-    except Exception as exc:
-        rb = _rosbags()
-        if isinstance(exc, rb.rosbag1.WriterError | rb.rosbag2.WriterError):
-            raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
-        raise
-    return p
-
-
-def _reason(exc: BaseException) -> str:
-    """The system's reason for a failed write, without the temporary's name."""
-    while exc.__cause__ is not None or exc.__context__ is not None:
-        inner = exc.__cause__ or exc.__context__
-        if not isinstance(inner, OSError | sqlite3.Error):
-            break
-        exc = inner
-    if isinstance(exc, OSError):
-        return str(exc.strerror or exc)
-    return str(exc)
-
-
-def _write_bag(
-    p: Path,
-    ros1: bool,
-    storage: str,
-    force: bool,
-    topic: str,
-    tf_topic: str | None,
-    stamps: list[int],
-    poses: FloatArray,
-    covs: FloatArray,
-    twists: FloatArray | None,
-    twist_covs: FloatArray | None,
-    uv: float,
-    frame_id: str,
-    child_frame_id: str,
-) -> None:
     store = _typestore(ros1)
     ser = store.serialize_ros1 if ros1 else store.serialize_cdr
+    uv = unobserved_variance
     with (
+        _write_errors(p),
         atomic_dir(p, create=False, force=force, kind="rosbag") as tmp,
         _writer(tmp, ros1, storage) as writer,
     ):
@@ -412,6 +340,34 @@ def _write_bag(
             if tf is not None:
                 m = tf_message(store.types, ns, poses[k], seq=seq, **frames)
                 writer.write(tf, ns, ser(m, "tf2_msgs/msg/TFMessage"))
+    return p
+
+
+@contextlib.contextmanager
+def _write_errors(p: Path) -> Iterator[None]:
+    """A write that fails (the disk is full: ENOSPC, SQLite's "database or disk is full",
+    rosbags' WriterError) as an OutputError naming the bag."""
+    try:
+        yield
+    except (OSError, sqlite3.Error) as exc:
+        raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
+    except Exception as exc:
+        rb = _rosbags()
+        if isinstance(exc, rb.rosbag1.WriterError | rb.rosbag2.WriterError):
+            raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
+        raise
+
+
+def _reason(exc: BaseException) -> str:
+    """The system's reason for a failed write, without the temporary's name."""
+    while exc.__cause__ is not None or exc.__context__ is not None:
+        inner = exc.__cause__ or exc.__context__
+        if not isinstance(inner, OSError | sqlite3.Error):
+            break
+        exc = inner
+    if isinstance(exc, OSError):
+        return str(exc.strerror or exc)
+    return str(exc)
 
 
 def write_joint_states(
