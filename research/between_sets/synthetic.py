@@ -22,10 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from odokit.calibration.between_sets import NAMES, fit_between_sets
+from odokit.calibration.between_sets import fit_between_sets
 from odokit.calibration.trajectory import calibrate_trajectory
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import UNCERTAIN_PARAMETERS as NAMES
 
 NOMINAL = DiffDrive(0.2, 0.084, 0.084, 2796.8)
 MU = np.array([5e-4, -3e-4, 1.0e-3])  # left_scale, right_scale (fractions), wheel_base (m)

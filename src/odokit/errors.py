@@ -8,6 +8,7 @@
     │   │   └── FixesFormatError       ... a fixes CSV
     │   ├── CounterError               a counter reading no counter can give
     │   └── OutputError                an output odokit refuses to write
+    │       └── EarlierOutputKept      ... and the earlier one is kept aside
     └── SimulationError (RuntimeError) a simulation that did not complete
 
 Every error caused by bad input is an :class:`OdokitInputError`, a :class:`ValueError`,
@@ -21,6 +22,7 @@ from __future__ import annotations
 __all__ = [
     "CounterError",
     "DataFormatError",
+    "EarlierOutputKept",
     "FixesFormatError",
     "OdokitError",
     "OdokitInputError",
@@ -58,6 +60,11 @@ class CounterError(OdokitInputError):
 
 class OutputError(OdokitInputError):
     """An output that odokit refuses to write (the message names the path and why)."""
+
+
+class EarlierOutputKept(OutputError):
+    """A folder output that could not be swapped in, whose earlier version could not be
+    put back either: the earlier output is kept in the staging folder the message names."""
 
 
 class SimulationError(OdokitError, RuntimeError):

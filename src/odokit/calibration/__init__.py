@@ -10,6 +10,11 @@ from __future__ import annotations
 # what the lazy table resolves to, for type checkers (``X as X``: an explicit re-export)
 TYPE_CHECKING = False
 if TYPE_CHECKING:
+    from odokit.calibration.between_sets import BetweenSets as BetweenSets
+    from odokit.calibration.between_sets import SetEstimate as SetEstimate
+    from odokit.calibration.between_sets import between_set_moments as between_set_moments
+    from odokit.calibration.between_sets import fit_between_sets as fit_between_sets
+    from odokit.calibration.between_sets import predictive_inflation as predictive_inflation
     from odokit.calibration.clock import AlignedRun as AlignedRun
     from odokit.calibration.clock import ClockFit as ClockFit
     from odokit.calibration.clock import align_run as align_run
@@ -30,7 +35,7 @@ if TYPE_CHECKING:
     from odokit.calibration.runs import check_robot as check_robot
     from odokit.calibration.runs import check_runs as check_runs
     from odokit.calibration.runs import wheel_distances as wheel_distances
-    from odokit.calibration.trajectory import NAMES as NAMES
+    from odokit.calibration.trajectory import GEOMETRY_PARAMETERS as GEOMETRY_PARAMETERS
     from odokit.calibration.trajectory import TrajectoryCalibration as TrajectoryCalibration
     from odokit.calibration.trajectory import calibrate_trajectory as calibrate_trajectory
     from odokit.calibration.trajectory import window_residuals as window_residuals
@@ -43,6 +48,11 @@ if TYPE_CHECKING:
 
 # public name -> the module that defines it (imported on first access)
 _LAZY = {
+    "BetweenSets": "odokit.calibration.between_sets",
+    "SetEstimate": "odokit.calibration.between_sets",
+    "between_set_moments": "odokit.calibration.between_sets",
+    "fit_between_sets": "odokit.calibration.between_sets",
+    "predictive_inflation": "odokit.calibration.between_sets",
     "AlignedRun": "odokit.calibration.clock",
     "ClockFit": "odokit.calibration.clock",
     "align_run": "odokit.calibration.clock",
@@ -63,7 +73,7 @@ _LAZY = {
     "check_robot": "odokit.calibration.runs",
     "check_runs": "odokit.calibration.runs",
     "wheel_distances": "odokit.calibration.runs",
-    "NAMES": "odokit.calibration.trajectory",
+    "GEOMETRY_PARAMETERS": "odokit.calibration.trajectory",
     "TrajectoryCalibration": "odokit.calibration.trajectory",
     "calibrate_trajectory": "odokit.calibration.trajectory",
     "window_residuals": "odokit.calibration.trajectory",

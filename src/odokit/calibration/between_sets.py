@@ -59,19 +59,16 @@ from odokit.calibration.runs import RunWithTruth, check_robot
 from odokit.calibration.trajectory import TrajectoryCalibration, calibrate_trajectory
 from odokit.core.checks import FloatArray
 from odokit.core.robot import DiffDrive
-from odokit.core.systematic_uncertainty import SystematicUncertainty
+from odokit.core.systematic_uncertainty import UNCERTAIN_PARAMETERS, SystematicUncertainty
 from odokit.errors import OdokitInputError
 
 __all__ = [
-    "NAMES",
     "BetweenSets",
     "SetEstimate",
     "between_set_moments",
     "fit_between_sets",
     "predictive_inflation",
 ]
-
-NAMES = ("left_scale", "right_scale", "wheel_base")
 
 
 @dataclass(frozen=True)
@@ -209,7 +206,7 @@ def between_set_moments(
     covs: Sequence[FloatArray] | FloatArray,
     *,
     alpha: float = 0.05,
-    names: tuple[str, ...] = NAMES,
+    names: tuple[str, ...] = UNCERTAIN_PARAMETERS,
 ) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, dict[str, tuple[float, float, float]]]]:
     """Derivations 3-5 on per-set estimates ``thetas`` (m, p) with covariances (m, p, p).
 
@@ -309,4 +306,6 @@ def fit_between_sets(
     mean, sigma_b, v, intervals = between_set_moments(
         [s.theta for s in sets], [s.cov for s in sets], alpha=alpha
     )
-    return BetweenSets(NAMES, tuple(sets), mean, sigma_b, v, intervals, alpha, tuple(excluded))
+    return BetweenSets(
+        UNCERTAIN_PARAMETERS, tuple(sets), mean, sigma_b, v, intervals, alpha, tuple(excluded)
+    )

@@ -37,9 +37,14 @@ from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
-__all__ = ["NAMES", "TrajectoryCalibration", "calibrate_trajectory", "window_residuals"]
+__all__ = [
+    "GEOMETRY_PARAMETERS",
+    "TrajectoryCalibration",
+    "calibrate_trajectory",
+    "window_residuals",
+]
 
-NAMES = ("left_diameter", "right_diameter", "wheel_base")
+GEOMETRY_PARAMETERS = ("left_diameter", "right_diameter", "wheel_base")
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,7 @@ class TrajectoryCalibration:
     @property
     def determined(self) -> dict[str, bool]:
         """Whether each parameter is determined by the data on its own."""
-        out = dict.fromkeys(NAMES, True)
+        out = dict.fromkeys(GEOMETRY_PARAMETERS, True)
         for d in self.undetermined:
             for k, v in d.items():
                 if abs(v) > 0.1:
@@ -71,7 +76,7 @@ class TrajectoryCalibration:
             "wheel_base": self.robot.wheel_base,
             "left_diameter": self.robot.left_diameter,
             "right_diameter": self.robot.right_diameter,
-            "std": dict(zip(NAMES, std.tolist(), strict=True)),
+            "std": dict(zip(GEOMETRY_PARAMETERS, std.tolist(), strict=True)),
             "cov": self.cov.tolist(),
             "chi2": self.chi2,
             "dof": self.dof,
@@ -245,7 +250,7 @@ def calibrate_trajectory(
     cov_rel = (vt.T * inv_s2) @ vt
     cov = cov_rel * np.outer(nominal, nominal)
     scale = max(1.0, chi2 / max(dof, 1))
-    undetermined = tuple(dict(zip(NAMES, v.tolist(), strict=True)) for v in vt[~keep])
+    undetermined = tuple(dict(zip(GEOMETRY_PARAMETERS, v.tolist(), strict=True)) for v in vt[~keep])
     return TrajectoryCalibration(
         make(x), cov * scale, cov, chi2, dof, s / s[0], undetermined, len(wins)
     )

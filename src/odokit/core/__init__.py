@@ -1,5 +1,5 @@
 """The math core: numpy and scipy only; it imports nothing of odokit but itself and
-:mod:`odokit.errors` (``tests/contract/test_architecture.py`` checks it).
+:mod:`odokit.errors` (``tests/test_architecture.py`` checks it).
 
 Its public face: the names below, re-exported from the modules that define them and
 imported on first use (PEP 562), so that ``import odokit.core.robot`` does not load scipy.
@@ -84,6 +84,12 @@ if TYPE_CHECKING:
     from odokit.core.systematic import SystematicErrors as SystematicErrors
     from odokit.core.systematic import pose_error as pose_error
     from odokit.core.systematic import sensitivities as sensitivities
+    from odokit.core.systematic_uncertainty import UNCERTAIN_PARAMETERS as UNCERTAIN_PARAMETERS
+    from odokit.core.systematic_uncertainty import SystematicUncertainty as SystematicUncertainty
+    from odokit.core.systematic_uncertainty import consider_update as consider_update
+    from odokit.core.systematic_uncertainty import continue_sensitivity as continue_sensitivity
+    from odokit.core.systematic_uncertainty import pose_sensitivity as pose_sensitivity
+    from odokit.core.systematic_uncertainty import systematic_covariance as systematic_covariance
     from odokit.core.trajectory import (
         Trajectory as Trajectory,
     )
@@ -158,6 +164,12 @@ _LAZY = {
     "SystematicErrors": "odokit.core.systematic",
     "pose_error": "odokit.core.systematic",
     "sensitivities": "odokit.core.systematic",
+    "SystematicUncertainty": "odokit.core.systematic_uncertainty",
+    "UNCERTAIN_PARAMETERS": "odokit.core.systematic_uncertainty",
+    "consider_update": "odokit.core.systematic_uncertainty",
+    "continue_sensitivity": "odokit.core.systematic_uncertainty",
+    "pose_sensitivity": "odokit.core.systematic_uncertainty",
+    "systematic_covariance": "odokit.core.systematic_uncertainty",
     "Trajectory": "odokit.core.trajectory",
 }
 

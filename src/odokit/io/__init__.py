@@ -28,23 +28,37 @@ if TYPE_CHECKING:
     from odokit.io.optiodom import read_set as read_set
     from odokit.io.outputs import CSV_HEADER as CSV_HEADER
     from odokit.io.outputs import FIGURE_FORMATS as FIGURE_FORMATS
+    from odokit.io.outputs import FOLDER_KINDS as FOLDER_KINDS
     from odokit.io.outputs import KINDS as KINDS
+    from odokit.io.outputs import MANIFEST as MANIFEST
+    from odokit.io.outputs import REPORT_FILES as REPORT_FILES
+    from odokit.io.outputs import REPRODUCE_FILES as REPRODUCE_FILES
+    from odokit.io.outputs import ROBOT_KEYS as ROBOT_KEYS
+    from odokit.io.outputs import ROS2_CONTROL_HEADER as ROS2_CONTROL_HEADER
+    from odokit.io.outputs import TRAJECTORY_FORMATS as TRAJECTORY_FORMATS
+    from odokit.io.outputs import VALIDATION_HEADER as VALIDATION_HEADER
     from odokit.io.outputs import atomic_dir as atomic_dir
     from odokit.io.outputs import atomic_file as atomic_file
     from odokit.io.outputs import check_output as check_output
     from odokit.io.outputs import is_output_of_kind as is_output_of_kind
+    from odokit.io.outputs import rename_noreplace as rename_noreplace
+    from odokit.io.outputs import write_manifest as write_manifest
     from odokit.io.robot_file import RobotFile as RobotFile
     from odokit.io.robot_file import read_robot as read_robot
     from odokit.io.robot_file import write_robot as write_robot
     from odokit.io.ros2_control import HEADER as HEADER
     from odokit.io.ros2_control import DiffDriveParameters as DiffDriveParameters
+    from odokit.io.ros2_control import check_joint_name as check_joint_name
+    from odokit.io.ros2_control import check_node_name as check_node_name
     from odokit.io.ros2_control import diff_drive_parameters as diff_drive_parameters
     from odokit.io.ros2_control import geometry as geometry
     from odokit.io.ros2_control import to_yaml as to_yaml
     from odokit.io.ros2_control import write_diff_drive_yaml as write_diff_drive_yaml
     from odokit.io.ros_messages import MESSAGE_TYPES as MESSAGE_TYPES
+    from odokit.io.ros_messages import TOPIC_MAX as TOPIC_MAX
     from odokit.io.ros_messages import JointStateIncrements as JointStateIncrements
     from odokit.io.ros_messages import WheelReading as WheelReading
+    from odokit.io.ros_messages import check_topic as check_topic
     from odokit.io.ros_messages import joint_increment as joint_increment
     from odokit.io.ros_messages import message_classes as message_classes
     from odokit.io.ros_messages import odometry_message as odometry_message
@@ -78,23 +92,37 @@ _LAZY = {
     "read_set": "odokit.io.optiodom",
     "CSV_HEADER": "odokit.io.outputs",
     "FIGURE_FORMATS": "odokit.io.outputs",
+    "FOLDER_KINDS": "odokit.io.outputs",
     "KINDS": "odokit.io.outputs",
+    "MANIFEST": "odokit.io.outputs",
+    "REPORT_FILES": "odokit.io.outputs",
+    "REPRODUCE_FILES": "odokit.io.outputs",
+    "ROBOT_KEYS": "odokit.io.outputs",
+    "ROS2_CONTROL_HEADER": "odokit.io.outputs",
+    "TRAJECTORY_FORMATS": "odokit.io.outputs",
+    "VALIDATION_HEADER": "odokit.io.outputs",
     "atomic_dir": "odokit.io.outputs",
     "atomic_file": "odokit.io.outputs",
     "check_output": "odokit.io.outputs",
     "is_output_of_kind": "odokit.io.outputs",
+    "rename_noreplace": "odokit.io.outputs",
+    "write_manifest": "odokit.io.outputs",
     "RobotFile": "odokit.io.robot_file",
     "read_robot": "odokit.io.robot_file",
     "write_robot": "odokit.io.robot_file",
     "DiffDriveParameters": "odokit.io.ros2_control",
     "HEADER": "odokit.io.ros2_control",
+    "check_joint_name": "odokit.io.ros2_control",
+    "check_node_name": "odokit.io.ros2_control",
     "diff_drive_parameters": "odokit.io.ros2_control",
     "geometry": "odokit.io.ros2_control",
     "to_yaml": "odokit.io.ros2_control",
     "write_diff_drive_yaml": "odokit.io.ros2_control",
     "JointStateIncrements": "odokit.io.ros_messages",
     "MESSAGE_TYPES": "odokit.io.ros_messages",
+    "TOPIC_MAX": "odokit.io.ros_messages",
     "WheelReading": "odokit.io.ros_messages",
+    "check_topic": "odokit.io.ros_messages",
     "joint_increment": "odokit.io.ros_messages",
     "message_classes": "odokit.io.ros_messages",
     "odometry_message": "odokit.io.ros_messages",

@@ -5,74 +5,85 @@ Every output goes through :func:`check_output` before the work starts, then thro
 must create itself, such as a bag) while it is written:
 
 * the output's folder must exist and be a folder;
-* an output is never the same file as one of the inputs (``os.path.samefile``);
+* an output never is, contains or lies inside one of the inputs (real paths compared,
+  symbolic links resolved, hard links by ``os.path.samefile``; a ROS 2 bag given by its
+  ``.db3``/``.mcap`` file stands for its folder too), nor is it the current folder;
 * an existing output is replaced only with ``force``, and even then only when it is
-  recognisably an earlier odokit output of the same kind (see :data:`KINDS`): ``--force``
-  never replaces an unrelated file or folder;
+  recognisably an earlier odokit output of the same kind (see :data:`KINDS`), never a
+  symbolic link: ``--force`` never replaces an unrelated file or folder;
 * the output is built beside its target (a hidden temporary name in the same folder) and
   renamed into place only when complete; on any failure, including ``KeyboardInterrupt``
-  and ``SystemExit``, the temporary is removed and an earlier file is left as it was.
+  and ``SystemExit``, the temporary is removed and an earlier file is left as it was;
+* the final rename never replaces what appeared at the target meanwhile (another program,
+  or a concurrent odokit run): without ``force`` it is a rename that fails if the target
+  exists (:func:`rename_noreplace`); with ``force`` the target is checked again right
+  before the rename (see :func:`atomic_file` for the window that remains);
+* a write that fails (disk full, read-only file system) is an :class:`OutputError`
+  naming the file.
 
-Errors are :class:`OutputError`, an :class:`odokit.errors.OdokitInputError`.
+Errors are :class:`OutputError`, an :class:`odokit.errors.OdokitInputError`. What is
+recognised as an earlier output lives in :mod:`odokit.io._kinds`, the renames that never
+clobber in :mod:`odokit.io._renames`; both are re-exported here.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import secrets
 import shutil
-import tempfile
-import tomllib
-import zipfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from odokit.errors import OutputError
+from odokit.errors import EarlierOutputKept, OutputError
+from odokit.io._kinds import (
+    CSV_HEADER,
+    FIGURE_FORMATS,
+    FOLDER_KINDS,
+    KINDS,
+    MANIFEST,
+    REPORT_FILES,
+    REPRODUCE_FILES,
+    ROBOT_KEYS,
+    ROS2_CONTROL_HEADER,
+    TRAJECTORY_FORMATS,
+    VALIDATION_HEADER,
+    described,
+    is_empty_dir,
+    is_output_of_kind,
+    write_manifest,
+)
+from odokit.io._renames import commit_dir, commit_file, rename_noreplace
 
 __all__ = [
     "CSV_HEADER",
     "FIGURE_FORMATS",
+    "FOLDER_KINDS",
     "KINDS",
+    "MANIFEST",
+    "REPORT_FILES",
+    "REPRODUCE_FILES",
+    "ROBOT_KEYS",
+    "ROS2_CONTROL_HEADER",
+    "TRAJECTORY_FORMATS",
+    "VALIDATION_HEADER",
     "atomic_dir",
     "atomic_file",
     "check_output",
     "is_output_of_kind",
+    "rename_noreplace",
+    "write_manifest",
 ]
 
-CSV_HEADER = "t,x,y,theta,cov_xx,cov_xy,cov_xt,cov_yy,cov_yt,cov_tt"
-TRAJECTORY_FORMATS = (".csv", ".npz", ".tum")
-# figure formats odokit writes and can recognise again by their first bytes
-FIGURE_FORMATS = {
-    ".png": b"\x89PNG\r\n\x1a\n",
-    ".pdf": b"%PDF-",
-    ".svg": b"<?xml",
-    ".eps": b"%!PS",
-    ".ps": b"%!PS",
-}
-PNG = FIGURE_FORMATS[".png"]
-# the files odokit writes in its folder outputs, each with the bytes it starts with
-REPORT_FILES = {
-    "report.md": b"# odokit demo report",
-    "dead_reckoning.png": PNG,
-    "umbmark.png": PNG,
-    "trajectories.png": PNG,
-    "noise_fit.png": PNG,
-    "held_out_day.png": PNG,
-    "montecarlo.png": PNG,
-}
-REPRODUCE_FILES = {
-    "chong_kleeman_1997.md": b"# Chong & Kleeman 1997, Tables 1-7, reproduced by odokit",
-    "chong_kleeman_1997.csv": b"table,column,quantity,",
-}
-ROBOT_KEYS = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
-# the per-run table of ``odokit validate -o FILE.csv``
-VALIDATION_HEADER = (
-    "run,group,kind,nees,inside_95,position_error_m,heading_error_rad,"
-    "clock_offset_s,clock_offset_se_s,clock_rate,ekf_nees_mean,ekf_inside_95,ekf_samples"
-)
-KINDS = ("trajectory", "robot", "figure", "report", "reproduce", "rosbag", "validation")
 TMP_PREFIX = ".odokit-tmp-"
+# a ROS 2 bag read from one of its storage files is read from its folder too
+BAG_STORAGE_SUFFIXES = (".db3", ".mcap")
+# what a write that fails for want of room or permission raises: reported naming the file
+WRITE_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO, errno.EACCES, errno.EPERM}
+)
 
 
 def check_output(
@@ -129,19 +140,50 @@ def check_output(
     if not parent.is_dir():
         raise OutputError(f"{name} {p}: {parent} is not a folder")
     for inp in inputs:
-        if inp is not None and _same(p, Path(os.fspath(inp))):
-            raise OutputError(f"{name} {p} is the input {os.fspath(inp)}; choose another output")
-    if p.is_dir() and kind in ("report", "reproduce", "rosbag") and not any(p.iterdir()):
+        if inp is not None:
+            _check_not_input(p, Path(os.fspath(inp)), name)
+    real = Path(os.path.realpath(p))
+    cwd = Path(os.path.realpath(os.getcwd()))
+    if real == cwd or real in cwd.parents:
+        raise OutputError(f"{name} {p} is the current folder or holds it; choose another output")
+    if p.is_symlink():
+        raise OutputError(
+            f"{p} is a symbolic link; odokit never replaces one (not even with --force): "
+            "remove it yourself or choose another output"
+        )
+    if kind in FOLDER_KINDS and is_empty_dir(p):
         return p  # an empty folder holds nothing to lose
     if os.path.lexists(p):
         if not is_output_of_kind(p, kind):
             raise OutputError(
-                f"{p} exists and is not an earlier odokit {kind} output; odokit replaces "
+                f"{p} exists and is not an earlier odokit {described(kind)}; odokit replaces "
                 "only those (with --force): remove it yourself or choose another output"
             )
         if not force:
             raise OutputError(f"{p} exists; pass --force to overwrite it")
     return p
+
+
+def _input_paths(inp: Path) -> list[Path]:
+    """The real paths an input occupies: itself and, for a ROS 2 bag's storage file, the
+    bag's folder (a reader of ``bag/x.db3`` reads ``bag/metadata.yaml`` too)."""
+    real = Path(os.path.realpath(inp))
+    if real.suffix.lower() in BAG_STORAGE_SUFFIXES:
+        return [real, real.parent]
+    return [real]
+
+
+def _check_not_input(p: Path, inp: Path, name: str) -> None:
+    """Refuse an output that is, contains or lies inside the input ``inp``."""
+    out = Path(os.path.realpath(p))
+    shown = os.fspath(inp)
+    for i in _input_paths(inp):
+        if out == i or _same(out, i):
+            raise OutputError(f"{name} {p} is the input {shown}; choose another output")
+        if out in i.parents:
+            raise OutputError(f"{name} {p} contains the input {shown}; choose another output")
+        if i in out.parents:
+            raise OutputError(f"{name} {p} lies inside the input {shown}; choose another output")
 
 
 def _check_format(p: Path, kind: str, name: str) -> None:
@@ -157,104 +199,11 @@ def _check_format(p: Path, kind: str, name: str) -> None:
 
 
 def _same(a: Path, b: Path) -> bool:
+    """The same file by device and inode (a hard link is the input)."""
     try:
-        if a.exists() and b.exists():
-            return os.path.samefile(a, b)
-        return a.resolve() == b.resolve()
+        return a.exists() and b.exists() and os.path.samefile(a, b)
     except OSError:
         return False
-
-
-def _head(p: Path, n: int = 4096) -> bytes:
-    try:
-        with p.open("rb") as fh:
-            return fh.read(n)
-    except OSError:
-        return b""
-
-
-def is_output_of_kind(path: str | os.PathLike[str], kind: str) -> bool:
-    """Whether ``path`` is recognisably an output odokit writes as ``kind``.
-
-    A trajectory by its content (the CSV header, the arrays ``t``, ``poses``, ``covs`` of
-    an ``.npz``, eight numbers per line of TUM); a figure by its first bytes; a robot TOML
-    by its keys; a report or reproduction folder holding only the files odokit writes
-    there; a ROS 2 bag folder (``metadata.yaml`` and ``.db3``/``.mcap`` files only) or a
-    ROS 1 ``.bag`` file.
-    """
-    p = Path(os.fspath(path))
-    if p.is_symlink():
-        return False
-    if kind in ("report", "reproduce"):
-        files = REPORT_FILES if kind == "report" else REPRODUCE_FILES
-        return p.is_dir() and all(_is_file_of(c, files) for c in p.iterdir())
-    if kind == "rosbag":
-        return _is_rosbag(p)
-    if not p.is_file():
-        return False
-    suffix = p.suffix.lower()
-    if kind == "figure":
-        head = _head(p)
-        magic = FIGURE_FORMATS.get(suffix)
-        return (
-            magic is not None and head.startswith(magic) and (suffix != ".svg" or b"<svg" in head)
-        )
-    if kind == "robot":
-        return _is_robot(p)
-    if kind == "validation":
-        first = _head(p).decode("utf-8", errors="replace").split("\n", 1)[0].strip()
-        return suffix == ".csv" and first == VALIDATION_HEADER
-    return _is_trajectory(p, suffix)
-
-
-def _is_file_of(c: Path, files: dict[str, bytes]) -> bool:
-    """A plain file of the folder output, by its name and its first bytes."""
-    start = files.get(c.name)
-    return start is not None and c.is_file() and not c.is_symlink() and _head(c).startswith(start)
-
-
-def _is_trajectory(p: Path, suffix: str) -> bool:
-    if suffix == ".npz":
-        try:
-            with zipfile.ZipFile(p) as z:
-                return set(z.namelist()) == {"t.npy", "poses.npy", "covs.npy"}
-        except (OSError, zipfile.BadZipFile):
-            return False
-    head = _head(p).decode("utf-8", errors="replace")
-    first = head.split("\n", 1)[0].strip()
-    if suffix == ".csv":
-        return first == CSV_HEADER
-    if not head:  # a TUM file of no poses
-        return True
-    fields = first.split()
-    try:
-        [float(f) for f in fields]
-    except ValueError:
-        return False
-    return len(fields) == 8
-
-
-def _is_robot(p: Path) -> bool:
-    if p.stat().st_size > 1 << 16:
-        return False
-    try:
-        data = tomllib.loads(p.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-        return False
-    return all(k in data for k in ROBOT_KEYS)
-
-
-def _is_rosbag(p: Path) -> bool:
-    if p.suffix == ".bag":
-        return p.is_file() and _head(p, 13) == b"#ROSBAG V2.0\n"
-    if not p.is_dir():
-        return False
-    names = [c for c in p.iterdir()]
-    if not any(c.name == "metadata.yaml" for c in names):
-        return False
-    return all(
-        c.is_file() and (c.name == "metadata.yaml" or c.suffix in (".db3", ".mcap")) for c in names
-    )
 
 
 def _oserror(p: Path, exc: OSError) -> OutputError:
@@ -272,14 +221,52 @@ def _mode_for(p: Path) -> int:
         return 0o666 & ~mask
 
 
+def _temp_name(p: Path) -> Path:
+    """A hidden name beside ``p`` that nothing has (random; creation is exclusive)."""
+    return p.parent / f"{TMP_PREFIX}{p.name}.{secrets.token_hex(6)}"
+
+
+def _create(tmp: Path) -> int:
+    """Create the file ``tmp``, which must not exist, for writing (owner only until the
+    output's permissions are set)."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    return os.open(tmp, flags | getattr(os, "O_BINARY", 0), 0o600)
+
+
+def _create_dir(area: Path) -> None:
+    """Create the folder ``area``, which must not exist (owner only)."""
+    os.mkdir(area, 0o700)
+
+
+def _check_force(force: bool, kind: str | None) -> None:
+    if force and kind not in KINDS:
+        raise OutputError(f"force needs the kind of output it may replace, got {kind!r}")
+
+
 @contextlib.contextmanager
-def atomic_file(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
+def atomic_file(
+    path: str | os.PathLike[str],
+    mode: str = "w",
+    *,
+    force: bool = False,
+    kind: str | None = None,
+    **kwargs: Any,
+) -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path`` for writing; on success it is flushed, synced
-    and renamed onto ``path`` (``os.replace``); on any exception, ``KeyboardInterrupt``
-    and ``SystemExit`` included, it is removed and ``path`` is left as it was.
+    and renamed onto ``path``; on any exception, ``KeyboardInterrupt`` and ``SystemExit``
+    included, it is removed and ``path`` is left as it was.
 
     ``mode`` is ``"w"`` (text; ``kwargs`` go to :func:`open`, e.g. ``newline=""``) or
-    ``"wb"``.
+    ``"wb"``. The temporary is created inside the ``try`` that removes it (its name is
+    chosen first), so that not even a signal arriving as it is created leaves it behind.
+
+    The final rename never replaces a file that appeared at ``path`` meanwhile: without
+    ``force`` it is :func:`rename_noreplace` (an existing ``path`` is an
+    :class:`OutputError`, and nothing is written); with ``force``, what is at ``path`` is
+    checked again right before ``os.replace`` to be an earlier odokit output of ``kind``.
+    A window remains between that check and the rename (a few system calls, no work of
+    odokit's): a file put there by another program in that instant would be replaced.
+    A write that fails (disk full, ...) is an :class:`OutputError` naming ``path``.
 
     Examples
     --------
@@ -292,32 +279,69 @@ def atomic_file(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
     """
     if mode not in ("w", "wb"):
         raise OutputError(f"mode must be 'w' or 'wb', got {mode!r}")
+    _check_force(force, kind)
     p = Path(os.fspath(path))
+    tmp: Path | None = None
+    in_body = False
     try:
-        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f"{TMP_PREFIX}{p.name}.")
-    except OSError as exc:
-        raise _oserror(p, exc) from exc
-    try:
-        with os.fdopen(fd, mode, **kwargs) as fh:
+        fd = -1
+        for _ in range(100):
+            tmp = _temp_name(p)
+            try:
+                fd = _create(tmp)
+                break
+            except FileExistsError:  # not ours: never removed
+                tmp = None
+        if tmp is None:
+            raise OutputError(f"{p}: cannot create a temporary file beside it")
+        fh = os.fdopen(fd, mode, **kwargs)
+        in_body = True
+        try:
             yield fh
+        except BaseException:
+            # the body's error is the one reported, not the close's flush of its buffer
+            # (which fails again when the disk is full); the descriptor is closed anyway
+            with contextlib.suppress(OSError, ValueError):
+                fh.close()
+            raise
+        in_body = False
+        with fh:
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, _mode_for(p))
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+        commit_file(tmp, p, kind if force else None)
+    except BaseException as exc:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        if isinstance(exc, OSError) and (not in_body or exc.errno in WRITE_ERRNOS):
+            raise _oserror(p, exc) from exc
         raise
     _sync_dir(p.parent)
 
 
 @contextlib.contextmanager
-def atomic_dir(path: str | os.PathLike[str], *, create: bool = True) -> Iterator[Path]:
+def atomic_dir(
+    path: str | os.PathLike[str],
+    *,
+    create: bool = True,
+    force: bool = False,
+    kind: str | None = None,
+) -> Iterator[Path]:
     """A staging path beside ``path`` to build a folder output in (created when ``create``;
     with ``create=False`` it does not exist yet, for writers that insist on creating it,
     such as a bag writer, or for a file). On success the staged folder or file takes the
-    place of ``path`` (an earlier one is removed only then); on any exception the staging
-    area is removed and ``path`` is left as it was.
+    place of ``path``; on any exception the staging area is removed and ``path`` is left
+    as it was.
+
+    Only nothing or an empty folder at ``path`` is replaced, unless ``force``: then an
+    earlier odokit output of ``kind`` too. The rename onto ``path`` never replaces what
+    appeared meanwhile (:func:`rename_noreplace`; for a folder, POSIX ``rename`` itself
+    fails over a file, a link or a folder that is not empty). With ``force`` the earlier
+    output is first renamed into the staging area and checked there again, where no other
+    program looks for it, and moved back if it is no longer odokit's: the window of
+    :func:`atomic_file` is closed for folders (a program that has the folder open, or
+    is inside it, can still write into it; its file then goes with the folder).
 
     Examples
     --------
@@ -328,36 +352,39 @@ def atomic_dir(path: str | os.PathLike[str], *, create: bool = True) -> Iterator
     >>> sorted(c.name for c in out.iterdir())
     ['report.md']
     """
+    _check_force(force, kind)
     p = Path(os.fspath(path))
+    area: Path | None = None
+    keep = False
+    in_body = False
     try:
-        area = Path(tempfile.mkdtemp(dir=p.parent, prefix=f"{TMP_PREFIX}{p.name}."))
-    except OSError as exc:
-        raise _oserror(p, exc) from exc
-    staged = area / p.name
-    try:
+        for _ in range(100):
+            area = _temp_name(p)
+            try:
+                _create_dir(area)
+                break
+            except FileExistsError:  # not ours: never removed
+                area = None
+        if area is None:
+            raise OutputError(f"{p}: cannot create a temporary folder beside it")
+        staged = area / p.name
         if create:
             staged.mkdir()
+        in_body = True
         yield staged
+        in_body = False
         if not os.path.lexists(staged):
             raise OutputError(f"{p}: nothing was written")
-        _swap(staged, p, area / ".previous")
-    finally:
-        shutil.rmtree(area, ignore_errors=True)
-    _sync_dir(p.parent)
-
-
-def _swap(staged: Path, target: Path, backup: Path) -> None:
-    """Put ``staged`` in the place of ``target``; an earlier ``target`` is moved to
-    ``backup`` first and moved back if the second rename fails."""
-    if not os.path.lexists(target) or (staged.is_file() and not target.is_dir()):
-        os.replace(staged, target)
-        return
-    os.replace(target, backup)
-    try:
-        os.replace(staged, target)
-    except BaseException:
-        os.replace(backup, target)
+        commit_dir(staged, p, area / f".previous-{p.name}", kind if force else None)
+    except BaseException as exc:
+        keep = isinstance(exc, EarlierOutputKept)
+        if isinstance(exc, OSError) and (not in_body or exc.errno in WRITE_ERRNOS):
+            raise _oserror(p, exc) from exc
         raise
+    finally:
+        if area is not None and not keep:
+            shutil.rmtree(area, ignore_errors=True)
+    _sync_dir(p.parent)
 
 
 def _sync_dir(folder: Path) -> None:

@@ -53,6 +53,7 @@ from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noi
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
+from odokit.io._csv import open_regular
 from odokit.io.outputs import atomic_file, check_output
 
 __all__ = ["RobotFile", "read_robot", "write_robot"]
@@ -76,6 +77,7 @@ NOISE_UNITS = {
 }
 SYSTEMATIC_KEYS = ("parameters", "cov", "between", "sets")
 REQUIRED_SYSTEMATIC_KEYS = ("parameters", "cov")
+MAX_BYTES = 1 << 20  # a robot file is a few hundred bytes: more is not one
 HOW_TO_GET_NOISE = (
     "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
     "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
@@ -103,9 +105,12 @@ def read_robot(path: str | Path) -> RobotFile:
     """
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        with open_regular(p, "robot file") as fh:
+            raw = fh.read(MAX_BYTES + 1)
     except OSError as exc:
         raise OdokitInputError(f"{p}: cannot read the robot file: {exc.strerror}") from exc
+    if len(raw) > MAX_BYTES:
+        raise OdokitInputError(f"{p}: larger than {MAX_BYTES >> 10} KiB: not a robot file")
     try:
         data = tomllib.loads(raw.decode("utf-8-sig"))
     except UnicodeDecodeError:
@@ -244,7 +249,7 @@ def write_robot(
         ]
         if systematic.sets is not None:
             lines.append(f"sets = {int(systematic.sets)}")
-    with atomic_file(p) as fh:
+    with atomic_file(p, force=force, kind="robot") as fh:
         fh.write("\n".join(lines) + "\n")
     return p
 

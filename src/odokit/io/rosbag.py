@@ -31,6 +31,11 @@ mcap). The bag is written beside the target and renamed into place when complete
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sqlite3
+import stat
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,18 +44,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from odokit.core.checks import FloatArray
-from odokit.errors import OdokitInputError
+from odokit.errors import OdokitInputError, OutputError
 from odokit.io.outputs import atomic_dir, check_output
 from odokit.io.ros_messages import (
     NS,
     WheelReading,
+    check_topic,
     joint_increment,
     odometry_message,
     tf_message,
     wheel_reading,
 )
 
-__all__ = ["JointLog", "read_joint_states", "write_joint_states", "write_odometry"]
+__all__ = [
+    "JointLog",
+    "read_joint_states",
+    "write_joint_states",
+    "write_odometry",
+]
 
 JOINT_STATE = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 STORAGES = ("sqlite3", "mcap")
@@ -172,8 +183,12 @@ def read_joint_states(
     """The wheel joints of the JointState messages of a ROS 1 or ROS 2 bag (module
     docstring: skipped messages, unwrapping, velocity-only messages, stamp order)."""
     p = Path(path)
-    if not p.exists():
-        raise OdokitInputError(f"{p}: no such bag")
+    try:
+        mode = os.stat(p).st_mode
+    except OSError:
+        raise OdokitInputError(f"{p}: no such bag") from None
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise OdokitInputError(f"{p}: not a bag (neither a regular file nor a folder)")
     readings, skipped, used = _read_readings(p, left_joint, right_joint, topic)
     readings, reordered, dups = _in_order(p, readings)
     if len(readings) < 2:
@@ -274,7 +289,9 @@ def write_odometry(
     ``[v, omega]`` in the body frame and ``twist_covs`` (N, 2, 2) fill the twist; where a
     row is NaN (the first message, before any interval) the twist covariance is marked
     unknown (``covariance[0] = -1``). ``tf_topic=None`` writes no transforms. ``storage``:
-    ``"sqlite3"`` or ``"mcap"`` (ROS 2 only). An existing bag at ``path`` is replaced
+    ``"sqlite3"`` or ``"mcap"`` (ROS 2 only). ``topic`` and ``tf_topic`` must be fully
+    qualified ROS topic names (:func:`check_topic`) and differ; a write that fails (the
+    disk is full) is an ``OutputError`` naming ``path``. An existing bag at ``path`` is replaced
     only with ``force``; anything else there is never deleted
     (:func:`odokit.io.outputs.check_output`, kind ``"rosbag"``).
     """
@@ -284,11 +301,20 @@ def write_odometry(
     if ros1 and storage != "sqlite3":
         raise OdokitInputError(f"`storage` {storage!r} is for ROS 2 bags; {p} is ROS 1 (.bag)")
     stamps = _stamps(t, n)
-    uv = unobserved_variance
+    check_topic(topic, "topic")
+    if tf_topic is not None and check_topic(tf_topic, "tf_topic") == topic:
+        raise OdokitInputError(
+            f"`topic` and `tf_topic` are both {topic}: Odometry and TFMessage need two topics"
+        )
+    check_output(p, kind="rosbag", force=force)
     store = _typestore(ros1)
     ser = store.serialize_ros1 if ros1 else store.serialize_cdr
-    check_output(p, kind="rosbag", force=force)
-    with atomic_dir(p, create=False) as tmp, _writer(tmp, ros1, storage) as writer:
+    uv = unobserved_variance
+    with (
+        _write_errors(p),
+        atomic_dir(p, create=False, force=force, kind="rosbag") as tmp,
+        _writer(tmp, ros1, storage) as writer,
+    ):
         odom = writer.add_connection(topic, "nav_msgs/msg/Odometry", typestore=store)
         tf = None
         if tf_topic is not None:
@@ -314,6 +340,33 @@ def write_odometry(
                 m = tf_message(store.types, ns, poses[k], seq=seq, **frames)
                 writer.write(tf, ns, ser(m, "tf2_msgs/msg/TFMessage"))
     return p
+
+
+@contextlib.contextmanager
+def _write_errors(p: Path) -> Iterator[None]:
+    """A write that fails (the disk is full: ENOSPC, SQLite's "database or disk is full",
+    rosbags' WriterError) as an OutputError naming the bag."""
+    try:
+        yield
+    except (OSError, sqlite3.Error) as exc:
+        raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
+    except Exception as exc:
+        rb = _rosbags()
+        if isinstance(exc, rb.rosbag1.WriterError | rb.rosbag2.WriterError):
+            raise OutputError(f"{p}: cannot write the bag: {_reason(exc)}") from exc
+        raise
+
+
+def _reason(exc: BaseException) -> str:
+    """The system's reason for a failed write, without the temporary's name."""
+    while exc.__cause__ is not None or exc.__context__ is not None:
+        inner = exc.__cause__ or exc.__context__
+        if not isinstance(inner, OSError | sqlite3.Error):
+            break
+        exc = inner
+    if isinstance(exc, OSError):
+        return str(exc.strerror or exc)
+    return str(exc)
 
 
 def write_joint_states(
