@@ -65,6 +65,7 @@ def test_closed_loop_end_points_carry_no_scale() -> None:
     assert all(whole.determined.values())
 
 
+@pytest.mark.slow
 def test_noise_fit_intervals_cover_the_truth_at_the_expected_rate() -> None:
     """40 synthetic data sets of 40 simulated runs each, k known: each interval should
     hold the truth 95 % of the time; 80 intervals, binomial mean 76, sd 1.95."""

@@ -134,6 +134,7 @@ def test_the_heading_scale_absorbs_a_wheel_base_error() -> None:
     assert fit.rate == 0.0 and fit.rate_se == 0.0
 
 
+@pytest.mark.slow
 def test_standard_errors_are_honest_across_seeds() -> None:
     truth = np.array([-0.03, 1e-3])
     est, se = [], []

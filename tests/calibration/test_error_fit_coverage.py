@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pytest
 from test_error_fit import ROBOT, TRUTH, synthetic_runs
 
 from odokit.calibration.error_fit import fit_error_model
@@ -99,6 +100,7 @@ N_SETS, REPS = 100, 6
 COVERAGE_RANGE = (max(0.95 - 3 * math.sqrt(0.95 * 0.05 / N_SETS), 0.90), 0.99)
 
 
+@pytest.mark.slow
 def test_profile_intervals_cover_and_estimates_are_unbiased() -> None:
     rows = coverage_study(N_SETS, REPS, seed=20261214)  # 24 runs per set
     print("\n" + table(rows))

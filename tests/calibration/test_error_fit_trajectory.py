@@ -159,6 +159,7 @@ N_SETS = 50
 LOW = 0.95 - 3 * math.sqrt(0.95 * 0.05 / N_SETS)
 
 
+@pytest.mark.slow
 def test_window_intervals_cover_where_the_end_point_intervals_do_not() -> None:
     """50 seeded sets of 16 runs at the noise ``TRUTH`` (end heading sd 0.09-0.17 rad,
     where the end-point fit's wheel constants cover 84-93 %, tests/test_error_fit_coverage):

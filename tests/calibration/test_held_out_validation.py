@@ -76,6 +76,7 @@ def _scores(runs: list[Run], k: float) -> tuple[float, float]:
     return res.pooled.inside, res.pooled.nees_mean
 
 
+@pytest.mark.slow
 def test_true_model_scores_honest(synthetic: list[Run]) -> None:
     inside, mean = _scores(synthetic, K)
     se = math.sqrt(0.95 * 0.05 / N_RUNS)  # binomial
@@ -83,6 +84,7 @@ def test_true_model_scores_honest(synthetic: list[Run]) -> None:
     assert abs(mean - 3.0) <= 3 * math.sqrt(6.0 / N_RUNS)  # chi2(3): sd sqrt(6)
 
 
+@pytest.mark.slow
 def test_whitened_components_near_one_for_the_true_model(synthetic: list[Run]) -> None:
     """Each component's z**2 has mean ~1 and sd ~sqrt(2) (chi2_1; the components of one
     run are correlated, each on its own is chi2_1), so its mean over N runs lies within
@@ -95,6 +97,7 @@ def test_whitened_components_near_one_for_the_true_model(synthetic: list[Run]) -
         assert abs(z**2 - 1.0) <= tol, res.pooled.whitened_rms
 
 
+@pytest.mark.slow
 def test_overconfident_model_is_caught(synthetic: list[Run]) -> None:
     inside, mean = _scores(synthetic, K / 3)
     assert inside < 0.8

@@ -20,6 +20,7 @@ def in_ellipse(p: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> float:
 
 
 @pytest.mark.parametrize("k", [0.05, 0.1])
+@pytest.mark.slow
 def test_banana_covers_95_percent(k: float) -> None:
     sim = simulate(*MOVES, 0.4, k, k, runs=20_000, partitions=400, seed=7)
     p = sim.samples[:, :2]

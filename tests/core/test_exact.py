@@ -34,6 +34,7 @@ def check_against_simulation(
 
 
 @pytest.mark.parametrize(("k", "partitions"), [(0.05, 200), (0.1, 400), (0.5, 4000)])
+@pytest.mark.slow
 def test_table7_settings(k: float, partitions: int) -> None:
     """Chong & Kleeman Table 7: L = 15 m, R = 10 m, B = 0.4 m. The simulation needs enough
     partitions that each partition's own heading spread is small (0.04 rad at k = 0.5)."""
@@ -43,6 +44,7 @@ def test_table7_settings(k: float, partitions: int) -> None:
 
 
 @pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.slow
 def test_random_multi_segment_paths(seed: int) -> None:
     rng = np.random.default_rng(seed)
     moves = np.column_stack((rng.uniform(-3, 6, 5), rng.uniform(-3, 6, 5)))

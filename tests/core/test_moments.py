@@ -33,6 +33,7 @@ ANGLES += [np.pi + 1e-7, 2 * np.pi - 1e-6, 8 * np.pi + 1e-5]
 
 
 @pytest.mark.parametrize("a", ANGLES)
+@pytest.mark.slow
 def test_moments_match_quadrature(a: float) -> None:
     ours = arc_moments(np.array([a]))
     for name in MOMENT_NAMES:

@@ -136,6 +136,7 @@ def test_real_robot_heading_is_overconfident(real: list[fg.GraphResult]) -> None
     assert gap <= Z * math.sqrt(6 / ours.gaps)
 
 
+@pytest.mark.slow
 def test_real_robot_with_both_wheels_at_the_fitted_k_right() -> None:
     """k_left = k_right = 2.06e-3 (inside the fit's k_left interval): consistent on average.
 
@@ -153,6 +154,7 @@ def test_real_robot_with_both_wheels_at_the_fitted_k_right() -> None:
     ("every", "ours_mean", "ours_inside", "const_mean", "const_inside"),
     [(5.0, 4.43, 0.854, 2.87, 0.948), (20.0, 3.36, 0.909, 2.41, 0.985)],
 )
+@pytest.mark.slow
 def test_real_robot_other_fix_intervals(
     every: float, ours_mean: float, ours_inside: float, const_mean: float, const_inside: float
 ) -> None:

@@ -76,6 +76,7 @@ def sims() -> dict[tuple[int, str], object]:
 
 
 @pytest.mark.parametrize("s", SETTINGS, ids=lambda s: f"T{s.table}-{s.column}")
+@pytest.mark.slow
 def test_first_order_covariance_matches_simulation(s, sims) -> None:  # type: ignore[no-untyped-def]
     r = sims[(s.table, s.column)]
     theory = dead_reckon([s.d_left], [s.d_right], B, s.k_left, s.k_right, cov0=s.cov0)
