@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from odokit.core.checks import finite_result, named, overflow_guard
 from odokit.core.chong_kleeman import arc_covariance
 from odokit.core.error_model import ErrorModel, WheelNoise, robot_noise
 from odokit.core.online import twist
@@ -165,13 +166,35 @@ def diff_drive_parameters(
     separation = ref.wheel_base
     radius = (ref.left_diameter + ref.right_diameter) / 4
     b = robot.wheel_base
-    d = speed / rate  # per wheel and update
-    pose = arc_covariance(d, d, b, wheels.k_left, wheels.k_right)  # Chong & Kleeman eq. 25
-    var_l, var_r = wheels.variances(np.array([d]), np.array([d]))
-    _, tc = twist(np.array([d]), np.array([d]), np.array([1.0 / rate]), b, var_l, var_r, slip)
-    # the slip terms at the nominal straight motion: only the distance noise per metre acts
-    # (no turning), a distance error of variance along^2 d per update, along x
-    pose[0, 0] += float(slip.input_variances(d, 0.0)[0])
+    with overflow_guard():  # checked below, naming --speed and --rate: never nan or zeros
+        d = speed / rate  # per wheel and update
+        dt = 1.0 / rate
+    if not (np.isfinite(d) and d > 0.0 and np.isfinite(dt) and dt > 0.0):
+        raise OdokitInputError(
+            f"Expected `speed` / `rate` (the distance per update, m) and 1 / `rate` (s) to be "
+            f"finite and > 0 in float64, got speed {speed:.3g} m/s and rate {rate:.3g} Hz"
+        )
+    try:
+        with overflow_guard():
+            pose = arc_covariance(d, d, b, wheels.k_left, wheels.k_right)  # C & K eq. 25
+            var_l, var_r = wheels.variances(np.array([d]), np.array([d]))
+            _, tc = twist(np.array([d]), np.array([d]), np.array([dt]), b, var_l, var_r, slip)
+            # the slip terms at the nominal straight motion: only the distance noise per
+            # metre acts (no turning), a distance error of variance along^2 d per update
+            pose[0, 0] += float(slip.input_variances(d, 0.0)[0])
+        covs = np.concatenate([pose.ravel(), np.asarray(tc).ravel()])
+        finite_result(covs, "covariance", named("speed", "rate", "k_left", "k_right"))
+    except OdokitInputError as exc:  # name the options the user gave, not the internals
+        raise OdokitInputError(
+            f"Expected `speed` {speed:.3g} m/s and `rate` {rate:.3g} Hz to give finite "
+            f"covariances per update (distance {d:.3g} m, period {dt:.3g} s): {exc}"
+        ) from exc
+    if pose[0, 0] <= 0.0 or tc[0, 0, 0] <= 0.0:  # underflow: a zero variance is no model
+        raise OdokitInputError(
+            f"Expected `speed` {speed:.3g} m/s and `rate` {rate:.3g} Hz to give variances "
+            f"> 0 per update, got {pose[0, 0]:.3g} m^2 (underflow): choose a plausible speed "
+            "and update rate"
+        )
     return DiffDriveParameters(
         (left_joint,),
         (right_joint,),
