@@ -522,7 +522,7 @@ def test_disk_full_is_one_line_naming_the_file(
     before = snapshot(tmp_path)
     dr = ["dead-reckon", str(log), "--robot", str(robot_file), "--no-progress", "-o"]
     with monkeypatch.context() as m:
-        m.setattr(traj.np, "savez", _enospc)
+        m.setattr(traj.shutil, "copyfileobj", _enospc)  # the archive assembled at close
         _full_disk_error(capsys, [*dr, str(tmp_path / "x.npz")], tmp_path / "x.npz")
     with monkeypatch.context() as m:
         m.setattr(traj, "write_g17", _enospc)

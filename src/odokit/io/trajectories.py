@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import tempfile
+import zipfile
 from collections.abc import Iterable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
@@ -25,11 +28,14 @@ from typing import IO, Any
 import numpy as np
 
 from odokit.core.checks import FloatArray
+from odokit.errors import OutputError
 from odokit.io._format import expect_numbers, format_g17, uses_compiled, write_g17
 from odokit.io.outputs import CSV_HEADER, atomic_file, check_output
 
 __all__ = ["TrajectoryWriter", "format_rows"]
 
+# the .npz members and the trailing shape of each (rows lead)
+NPZ_ARRAYS: dict[str, tuple[int, ...]] = {"t": (), "poses": (3,), "covs": (3, 3)}
 _IU = [0, 1, 2, 4, 5, 8]  # xx, xy, xt, yy, yt, tt of a flattened 3 x 3 covariance
 
 
@@ -70,9 +76,10 @@ class TrajectoryWriter:
     inputs: Iterable[str | os.PathLike[str] | None] = ()
     _fh: IO[Any] | None = field(default=None, init=False, repr=False)
     _ctx: AbstractContextManager[IO[Any]] | None = field(default=None, init=False, repr=False)
-    _parts: list[tuple[FloatArray, FloatArray, FloatArray]] = field(
-        default_factory=list, init=False, repr=False
-    )
+    # .npz: each array's rows spooled to an unnamed file beside the output, so that memory
+    # stays bounded at any length; the archive is assembled from them at close
+    _spools: list[IO[bytes]] = field(default_factory=list, init=False, repr=False)
+    _rows: int = field(default=0, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.path = check_output(
@@ -115,7 +122,7 @@ class TrajectoryWriter:
     def write(self, t: FloatArray, poses: FloatArray, covs: FloatArray) -> None:
         """Append a chunk: ``t`` shape (N,), ``poses`` (N, 3), ``covs`` (N, 3, 3)."""
         if self.kind == ".npz":
-            self._parts.append((t.copy(), poses.copy(), np.ascontiguousarray(covs)))
+            self._spool(t, poses, covs)
             return
         fh = self._open()
         if self.kind == ".csv":
@@ -138,11 +145,7 @@ class TrajectoryWriter:
         try:
             fh = self._open()
             if self.kind == ".npz":
-                parts = self._parts
-                t = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
-                poses = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, 3))
-                covs = np.concatenate([p[2] for p in parts]) if parts else np.zeros((0, 3, 3))
-                np.savez(fh, t=t, poses=poses, covs=covs)
+                self._write_npz(fh)
         except BaseException as exc:
             self._finish_failed(exc)
             raise
@@ -150,11 +153,41 @@ class TrajectoryWriter:
         if ctx is not None:
             ctx.__exit__(None, None, None)
 
+    def _spool(self, t: FloatArray, poses: FloatArray, covs: FloatArray) -> None:
+        try:
+            if not self._spools:
+                self._spools = [tempfile.TemporaryFile(dir=self.path.parent) for _ in NPZ_ARRAYS]
+            for fh, a in zip(self._spools, (t, poses, covs), strict=True):
+                fh.write(np.ascontiguousarray(a, dtype="<f8").tobytes())
+        except OSError as exc:  # the disk is full: the output named, the spools gone
+            self._close_spools()
+            raise OutputError(f"{self.path}: cannot write: {exc.strerror or exc}") from exc
+        self._rows += t.shape[0]
+
+    def _write_npz(self, fh: IO[Any]) -> None:
+        """The archive ``np.savez`` writes (stored, not compressed, zip64 for any size),
+        each member an ``.npy`` header and then its spooled rows, copied a block at a time."""
+        with zipfile.ZipFile(fh, "w", zipfile.ZIP_STORED, allowZip64=True) as zf:
+            for name, shape in NPZ_ARRAYS.items():
+                spool = self._spools[list(NPZ_ARRAYS).index(name)] if self._spools else None
+                header = {"descr": "<f8", "fortran_order": False, "shape": (self._rows, *shape)}
+                with zf.open(f"{name}.npy", "w", force_zip64=True) as member:
+                    np.lib.format.write_array_header_2_0(member, header)
+                    if spool is not None:
+                        spool.seek(0)
+                        shutil.copyfileobj(spool, member, 1 << 20)
+        self._close_spools()
+
+    def _close_spools(self) -> None:
+        for spool in self._spools:
+            spool.close()
+        self._spools, self._rows = [], 0
+
     def _finish_failed(self, exc: BaseException) -> None:
         """Hand the failure to the temporary's context, which removes it; its error (the
         file named) replaces ``exc`` when it says more."""
         ctx, self._ctx, self._fh = self._ctx, None, None
-        self._parts = []
+        self._close_spools()
         if ctx is not None:
             ctx.__exit__(type(exc), exc, exc.__traceback__)
 
@@ -166,7 +199,7 @@ class TrajectoryWriter:
     ) -> None:
         """Discard what was written: no file appears, an earlier one stays as it was."""
         ctx, self._ctx, self._fh = self._ctx, None, None
-        self._parts = []
+        self._close_spools()
         if ctx is not None:
             err = exc if exc is not None else RuntimeError("aborted")
             with contextlib.suppress(BaseException):
