@@ -232,15 +232,31 @@ def _writer(path: Path, ros1: bool, storage: str) -> Any:
     return rb.rosbag2.Writer(path, version=9, **kw)
 
 
-def _stamps(t: ArrayLike, n: int) -> list[int]:
+# the stamps a bag can hold, integer ns: a ROS 1 time is two uint32 (seconds from 1970 on),
+# a ROS 2 builtin_interfaces/Time an int32 of seconds (rosbag2 stores int64 ns)
+STAMP_RANGE_NS = {True: (0, 2**32 * NS - 1), False: (-(2**31) * NS, 2**31 * NS - 1)}
+
+
+def _stamps(t: ArrayLike, n: int, ros1: bool = False) -> list[int]:
     a = np.asarray(t)
     if a.shape != (n,):
         raise OdokitInputError(f"Expected `t` to have shape ({n},) like `poses`, got {a.shape}")
     if np.issubdtype(a.dtype, np.integer):
-        return [int(v) for v in a]
-    if not np.all(np.isfinite(a)):
+        out = [int(v) for v in a]
+    elif not np.all(np.isfinite(a)):
         raise OdokitInputError("Expected `t` to be finite")
-    return [round(float(v) * NS) for v in a]
+    else:
+        out = [round(float(v) * NS) for v in a]
+    low, high = STAMP_RANGE_NS[ros1]
+    bad = next((k for k, ns in enumerate(out) if not low <= ns <= high), None)
+    if bad is not None:
+        what = "ROS 1 bag (seconds from 1970 as uint32)" if ros1 else "ROS 2 stamp (int32 s)"
+        hint = ": write a ROS 2 bag (an output not ending in .bag)" if ros1 else ""
+        raise OdokitInputError(
+            f"Expected every stamp to fit a {what}, got {out[bad] / NS:.9g} s at message "
+            f"{bad}{hint}"
+        )
+    return out
 
 
 def _check_arrays(
@@ -300,7 +316,7 @@ def write_odometry(
     n = _check_arrays(poses, covs, twists, twist_covs, unobserved_variance, storage)
     if ros1 and storage != "sqlite3":
         raise OdokitInputError(f"`storage` {storage!r} is for ROS 2 bags; {p} is ROS 1 (.bag)")
-    stamps = _stamps(t, n)
+    stamps = _stamps(t, n, ros1)
     check_topic(topic, "topic")
     if tf_topic is not None and check_topic(tf_topic, "tf_topic") == topic:
         raise OdokitInputError(
