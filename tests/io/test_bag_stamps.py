@@ -31,5 +31,6 @@ def test_ros2_takes_stamps_before_1970(tmp_path: Path) -> None:
 
 def test_stamps_beyond_int32_seconds_are_refused(tmp_path: Path) -> None:
     t = np.array([0.0, 1.0, 2.0**31])
-    with pytest.raises(OdokitInputError, match=r"ROS 2 stamp \(int32 s\), got 2\.14748365e\+09 s at message 2"):
+    beyond = r"ROS 2 stamp \(int32 s\), got 2\.14748365e\+09 s at message 2"
+    with pytest.raises(OdokitInputError, match=beyond):
         write_odometry(tmp_path / "o", t, POSES, COVS)
