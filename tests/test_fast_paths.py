@@ -285,6 +285,8 @@ def _pose_ekf_rows(t, tl, tr, fixes, t_ref):  # type: ignore[no-untyped-def]
            np.empty((t.size, 3, 3))]  # fmt: skip
     cl, cr = np.cumsum(tl), np.cumsum(tr)
     k = 0
+    while k < len(fixes) and fixes[k].t < t_ref and not same_time(fixes[k].t, t_ref):
+        k += 1  # before the log: outside, not applied
     while k < len(fixes) and (fixes[k].t <= t_ref or same_time(fixes[k].t, t_ref)):
         ekf.correct(fixes[k])
         k += 1
@@ -327,7 +329,8 @@ def test_log_filter_equals_pose_ekf_row_by_row(chunk: int) -> None:
     dl, dr = ROBOT.wheel_distances(tl, tr)
     parts = [lf.run(t[i : i + chunk], dl[i : i + chunk], dr[i : i + chunk])
              for i in range(0, n, chunk)]  # fmt: skip
-    assert lf.applied == k == len(fixes) - 1
+    assert lf.applied == k - 1 == len(fixes) - 2  # one before the log, one after it
+    assert lf.counts.outside == 2 and lf.counts.rejected == lf.counts.no_effect == 0
     for j in range(4):
         got = np.concatenate([p[j] for p in parts])
         assert relerr(got, ref[j]) < 1e-12, j

@@ -395,7 +395,7 @@ def test_as_cov_tolerance_is_rounding_relative_to_the_norm() -> None:
 
 
 def test_ekf_correction_that_overflows_is_refused_and_changes_nothing() -> None:
-    f = PoseEKF(ROBOT, NOISE)
+    f = PoseEKF(ROBOT, NOISE, cov0=np.zeros((3, 3)))  # a known start: no start rule
     f.update(0.0, 0, 0)
     f.update(1.0, 1000, 1000)
     before = (f.pose, f.cov)

@@ -223,7 +223,10 @@ def correct_float(
         (r0, r1), (r3, r4) = r
         r2 = r5 = r6 = r7 = r8 = y2 = 0.0
     rm = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
-    si = _inverse(tuple(a + b for a, b in zip(pm, rm, strict=True)), m)  # type: ignore[arg-type]
+    try:  # a determinant that underflows (variances <= 1e-160): the reference path
+        si = _inverse(tuple(a + b for a, b in zip(pm, rm, strict=True)), m)  # type: ignore[arg-type]
+    except ZeroDivisionError:
+        return None
     k = _mm(pm, si)
     y0, y1 = z[0] - pose[0], z[1] - pose[1]
     x = (
@@ -244,15 +247,30 @@ def correct_float(
 def correct_reference(
     x: FloatArray, p: FloatArray, z: FloatArray, cov: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """The EKF correction in numpy 3 x 3 matrices (the reference of :func:`correct_float`)."""
+    """The EKF correction in numpy 3 x 3 matrices (the reference of :func:`correct_float`).
+
+    Written so that a prior far wider than the fix (the unknown start of
+    :mod:`odokit.core.ekf`, variances 1e30 against 1e-4) and fixes at the float64 extremes
+    (variances 1e-300 or 1e308) lose nothing to rounding: ``S^-1`` from ``S`` scaled to
+    unit diagonal (Jacobi), and, for a prior wider than the fix, the measured block of
+    ``I - K H`` as ``R S^-1`` (equal to ``I - P_MM S^-1`` since ``S = P_MM + R``), never
+    as a difference of two numbers near 1 (whose rounding, eps^2 times the prior, would
+    swamp the fix's variance); for a fix wider than the prior, ``K = P H^T S^-1`` as it
+    is (a fix of variance 1e308 then gives a gain of 1e-300, not a rounding of 1e-16)."""
     m = z.size
-    h = np.eye(3)[:m]
     y = z - x[:m]
     if m == 3:
         y[2] = math.remainder(y[2], 2 * math.pi)
-    s = h @ p @ h.T + cov
-    k = p @ h.T @ np.linalg.inv(s)
-    a = np.eye(3) - k @ h
+    s = p[:m, :m] + cov
+    d = np.sqrt(np.diag(s))
+    g = np.linalg.inv(s / d[:, None] / d[None, :]) / d[:, None] / d[None, :]  # S^-1
+    g = 0.5 * (g + g.T)
+    k = p[:, :m] @ g
+    a = np.eye(3)
+    a[:, :m] -= k
+    if np.trace(p[:m, :m]) > np.trace(cov):  # a prior wider than the fix: K_MM near I
+        a[:m, :m] = cov @ g
+        k[:m] = np.eye(m) - a[:m, :m]
     p_new = a @ p @ a.T + k @ cov @ k.T  # Joseph form
     return x + k @ y, _clip_rounding(0.5 * (p_new + p_new.T))
 
@@ -261,18 +279,32 @@ def _clip_rounding(p: FloatArray) -> FloatArray:
     """The Joseph form is PSD in exact arithmetic; rounding leaves eigenvalues of a few ulp
     of the *prior's* norm below zero, which can be far more than ulps of the (much smaller)
     corrected covariance, e.g. a rank-one prior corrected by a precise fix. Those are set to
-    zero (the nearest PSD matrix), so the filter never refuses a covariance it made."""
-    lam, vec = np.linalg.eigh(p)
+    zero (the nearest PSD matrix), so the filter never refuses a covariance it made. The
+    eigenvalues are those of ``p`` scaled by a power of two to order one (exact), so that
+    entries near the float64 limits neither overflow nor stall the eigensolver."""
+    top = float(np.max(np.abs(p)))
+    if not (math.isfinite(top) and top > 0.0):
+        return p
+    scale = math.ldexp(1.0, math.frexp(top)[1])
+    lam, vec = np.linalg.eigh(p / scale)
     if lam[0] >= 0.0:
         return p
-    out: FloatArray = (vec * np.clip(lam, 0.0, None)) @ vec.T
+    out: FloatArray = (vec * np.clip(lam, 0.0, None)) @ vec.T * scale
     return 0.5 * (out + out.T)
 
 
 def correct_pose(pose: Pose, p: Six, z: FloatArray, cov: FloatArray) -> tuple[Pose, Six]:
     """:func:`correct_float` where it applies, else :func:`correct_reference`, with the
-    reference's checks: a result that is not finite raises ``OdokitInputError``."""
-    out = correct_float(pose, p, z.tolist(), cov.tolist())
+    reference's checks: a result that is not finite raises ``OdokitInputError``.
+
+    The float path only where the prior's measured variances are within 1e8 of the fix's
+    (the rounding of ``I - K H`` there stays below 1e-24 of the fix's variance); a prior
+    far wider (the unknown start) or a fix at the extremes takes the reference."""
+    zl, cl = z.tolist(), cov.tolist()
+    m = len(zl)
+    prior = p[0] + p[3] + (p[5] if m == 3 else 0.0)
+    fix = cl[0][0] + cl[1][1] + (cl[2][2] if m == 3 else 0.0)
+    out = correct_float(pose, p, zl, cl) if prior <= 1e8 * fix else None
     if out is not None:
         return out
     with overflow_guard():

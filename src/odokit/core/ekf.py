@@ -17,6 +17,24 @@ sample, the model of every sample), predicted to the fix, corrected, and predict
 A fix within ``1e-12`` relative of the state's time counts as at it (timestamps computed
 as ``0.05 * i`` differ from ``5.0`` in the last bits).
 
+The start (``docs/filters.md``). ``cov0=UNKNOWN`` is the diffuse prior: x and y of
+variance :data:`UNKNOWN_POSITION_VARIANCE` (1e30 m^2), the heading of variance
+:data:`UNKNOWN_HEADING_VARIANCE` (pi^2), no correlations; the first fix then sets the
+pose: a pose fix gives its ``z`` and ``R`` (to 1e-30 relative), a position fix its
+position and ``R``, the heading staying at pi^2 until a heading fix, or motion between
+position fixes, tells it. ``cov0=None`` (not given) is a start known exactly (zero
+covariance, dead reckoning) unless a fix falls at or before the end of the first sample:
+then the start is taken as unknown, so that the fix initialises the filter instead of
+meeting a zero covariance with zero gain.
+
+The gate: with ``gate=p`` a fix whose normalized innovation squared ``y^T S^-1 y``
+exceeds the ``p`` quantile of chi-square with the fix's dof (2 or 3) is rejected (the
+state kept); ``odokit filter`` gates at :data:`DEFAULT_GATE`, the library not unless
+asked. Each filter counts what became of its fixes (:class:`FixCounts`): applied (a gain
+that changed the state), rejected (gated), of no effect (a gain that changes nothing: a
+fix of variance 1e308, or a prior of zero covariance) and, for :class:`LogFilter`,
+outside the log's time span.
+
 :func:`run_with_fixes` runs a whole log with fixes at given samples, vectorized between
 fixes, with either odokit's covariance or a constant diagonal process noise per second
 (what ROS drivers publish), for the consistency study of :mod:`odokit.studies.consistency`.
@@ -25,19 +43,17 @@ fixes, with either odokit's covariance or a constant diagonal process noise per 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
 from odokit.core._scalar import (
     Pose,
     Six,
     correct_pose,
-    correct_reference,
     matrix,
     six_of,
     valid_fix_floats,
@@ -47,6 +63,7 @@ from odokit.core.checks import (
     as_cov,
     as_finite,
     as_pose,
+    as_wheel_log,
     finite_result,
     named,
     overflow_guard,
@@ -59,7 +76,22 @@ from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
-__all__ = ["FilterRun", "Fix", "LogFilter", "PoseEKF", "run_with_fixes"]
+__all__ = [
+    "DEFAULT_GATE",
+    "UNKNOWN",
+    "UNKNOWN_HEADING_VARIANCE",
+    "UNKNOWN_POSITION_VARIANCE",
+    "FilterRun",
+    "Fix",
+    "FixCounts",
+    "LogFilter",
+    "PoseEKF",
+    "gate_limits",
+    "innovation_nis",
+    "position_unknown",
+    "run_with_fixes",
+    "unknown_cov",
+]
 
 
 @dataclass(frozen=True)
@@ -72,12 +104,18 @@ class Fix:
 
     def __post_init__(self) -> None:
         t = self.t
-        if (
-            isinstance(t, bool | np.bool_)
-            or not isinstance(t, int | float | np.integer | np.floating)
-            or not math.isfinite(float(t))
-        ):
-            raise OdokitInputError(f"Expected the fix time `t` to be a finite number, got {t!r}")
+        try:
+            ok = (
+                not isinstance(t, bool | np.bool_)
+                and isinstance(t, int | float | np.integer | np.floating)
+                and math.isfinite(float(t))
+            )
+        except OverflowError:  # an int beyond float64 (10**400)
+            ok = False
+        if not ok:
+            raise OdokitInputError(
+                f"Expected the fix time `t` to be a finite number, got {_short(t)}"
+            )
         object.__setattr__(self, "t", float(t))
         sym = valid_fix_floats(self.z, self.cov)  # most fixes: the checks below, on floats
         if sym is None:
@@ -94,11 +132,155 @@ class Fix:
                 f"{z.shape} and {c.shape}"
             )
         if not np.allclose(c, c.T, rtol=1e-12, atol=0):
-            raise OdokitInputError("Expected the fix covariance to be symmetric")
-        if np.linalg.eigvalsh(0.5 * (c + c.T)).min() <= 0:
-            raise OdokitInputError("Expected the fix covariance to be positive definite")
+            raise OdokitInputError("Expected the fix covariance `fix cov` to be symmetric")
+        sym = 0.5 * c + 0.5 * c.T  # not 0.5 (c + c^T): that overflows near the limit
+        # positive definite: the Cholesky factor of the matrix scaled to unit diagonal
+        # (Jacobi), which neither overflows at 1e308 nor underflows at 1e-300
+        d = np.sqrt(np.diag(sym)) if np.all(np.diag(sym) > 0) else None
+        try:
+            if d is None:
+                raise np.linalg.LinAlgError
+            np.linalg.cholesky(sym / d[:, None] / d[None, :])
+        except np.linalg.LinAlgError:
+            raise OdokitInputError(
+                "Expected the fix covariance `fix cov` to be positive definite"
+            ) from None
         object.__setattr__(self, "z", z)
-        object.__setattr__(self, "cov", 0.5 * (c + c.T))
+        object.__setattr__(self, "cov", sym)
+
+
+def _short(v: object) -> str:
+    """``repr(v)``, cut to 60 characters (10**400 has 401 digits)."""
+    r = repr(v)
+    return r if len(r) <= 60 else r[:40] + "..." + r[-10:]
+
+
+# ---------------------------------------------------------------- the start and the gate
+UNKNOWN = "unknown"
+"""``cov0=UNKNOWN``: the start pose is unknown (the diffuse prior, module docstring)."""
+
+UNKNOWN_POSITION_VARIANCE = 1e30
+"""The variance of x and of y in the diffuse prior, m^2 (a standard deviation of 1e15 m)."""
+
+UNKNOWN_HEADING_VARIANCE = math.pi**2
+"""The variance of the heading in the diffuse prior, rad^2 (a heading uniform on the
+circle has pi^2 / 3; wider than that says nothing more: headings wrap)."""
+
+DEFAULT_GATE = 0.999
+"""The gate of ``odokit filter``: a fix whose innovation's NIS exceeds this quantile of
+chi-square with the fix's dof (2 or 3) is rejected."""
+
+_UNKNOWN_SIX: Six = (
+    UNKNOWN_POSITION_VARIANCE, 0.0, 0.0, UNKNOWN_POSITION_VARIANCE, 0.0, UNKNOWN_HEADING_VARIANCE
+)  # fmt: skip
+
+
+def unknown_cov() -> FloatArray:
+    """The covariance of the diffuse prior: ``diag(1e30, 1e30, pi^2)``."""
+    return matrix(_UNKNOWN_SIX)
+
+
+def position_unknown(covs: ArrayLike) -> NDArray[np.bool_]:
+    """Where (..., 3, 3) covariances still carry the diffuse prior's position (no fix with
+    a position yet): x or y variance at least half :data:`UNKNOWN_POSITION_VARIANCE`."""
+    c = np.asarray(covs, dtype=float)
+    out: NDArray[np.bool_] = (c[..., 0, 0] >= 0.5 * UNKNOWN_POSITION_VARIANCE) | (
+        c[..., 1, 1] >= 0.5 * UNKNOWN_POSITION_VARIANCE
+    )
+    return out
+
+
+def _start(cov0: object) -> tuple[Six, bool]:
+    """``cov0`` as six components and whether it was given (None: not given, zeros)."""
+    if cov0 is None:
+        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), False
+    if isinstance(cov0, str):
+        if cov0 == UNKNOWN:
+            return _UNKNOWN_SIX, True
+        raise OdokitInputError(
+            f"Expected `cov0` to be a 3 x 3 covariance, None or {UNKNOWN!r}, got {cov0!r}"
+        )
+    c = as_cov(cov0)  # type: ignore[arg-type]
+    return (c[0, 0], c[0, 1], c[0, 2], c[1, 1], c[1, 2], c[2, 2]), True
+
+
+def gate_limits(gate: object) -> tuple[float, float] | None:
+    """The NIS above which a position (2 dof) and a pose fix (3 dof) are rejected, for a
+    gate probability in (0, 1); None for no gate."""
+    if gate is None:
+        return None
+    if (
+        isinstance(gate, bool | np.bool_)
+        or not isinstance(gate, int | float | np.integer | np.floating)
+        or not 0.0 < float(gate) < 1.0
+    ):
+        raise OdokitInputError(
+            f"Expected `gate` to be a probability in (0, 1) (the chi-square quantile of the "
+            f"innovation's NIS, e.g. 0.999) or None for no gate, got {_short(gate)}"
+        )
+    from odokit.core.stats import chi2_quantile  # scipy.special, only with a gate
+
+    return chi2_quantile(float(gate), 2), chi2_quantile(float(gate), 3)
+
+
+def innovation_nis(x: Pose, p: Six, fix: Fix) -> float:
+    """The fix's normalized innovation squared ``y^T S^-1 y``, ``S = H P H^T + R`` (heading
+    innovation wrapped); ``S`` scaled to unit diagonal first, so that the diffuse prior
+    and fixes at the float64 extremes neither overflow nor lose it (inf if it overflows)."""
+    m = fix.z.size
+    z = fix.z.tolist()
+    with overflow_guard():
+        y = np.array([z[0] - x[0], z[1] - x[1], math.remainder(z[2] - x[2], 2 * math.pi)][:m])
+        s = matrix(p)[:m, :m] + fix.cov
+        d = np.sqrt(np.diag(s))
+        yn = y / d
+        v = float(yn @ np.linalg.solve(s / d[:, None] / d[None, :], yn))
+    return v if v >= 0.0 else (math.inf if math.isnan(v) else 0.0)
+
+
+APPLIED, REJECTED, NO_EFFECT = "applied", "rejected", "no effect"
+
+
+def _update(x: Pose, p: Six, fix: Fix, limits: tuple[float, float] | None) -> tuple[Pose, Six, str]:
+    """One fix: rejected by the gate (the state kept), applied, or of no effect (a gain
+    that changes nothing, e.g. a variance of 1e308 or a prior of zero covariance)."""
+    if limits is not None and not innovation_nis(x, p, fix) <= limits[fix.z.size - 2]:
+        return x, p, REJECTED
+    x1, p1 = correct_pose(x, p, fix.z, fix.cov)
+    if x1 == x and p1 == p:
+        return x, p, NO_EFFECT
+    return x1, p1, APPLIED
+
+
+class FixCounts:
+    """What became of the fixes: ``applied`` (a gain that changed the state),
+    ``rejected`` (beyond the gate), ``no_effect`` (applied, but the state is unchanged:
+    no information), ``outside`` (outside the log's time span, :class:`LogFilter`)."""
+
+    def __init__(self) -> None:
+        self.applied = self.rejected = self.no_effect = self.outside = 0
+
+    def count(self, outcome: str) -> None:
+        if outcome == APPLIED:
+            self.applied += 1
+        elif outcome == REJECTED:
+            self.rejected += 1
+        else:
+            self.no_effect += 1
+
+    def as_dict(self) -> dict[str, int]:
+        return {
+            "fixes_applied": self.applied,
+            "fixes_rejected": self.rejected,
+            "fixes_no_effect": self.no_effect,
+            "fixes_outside": self.outside,
+        }
+
+
+def _robot(robot: object) -> DiffDrive:
+    if not isinstance(robot, DiffDrive):
+        raise OdokitInputError(f"Expected `robot` to be a DiffDrive, got {type(robot).__name__}")
+    return robot
 
 
 _ZEROS = np.broadcast_to(0.0, (3, 3))  # read-only: no quantization in the filter
@@ -124,13 +306,19 @@ class PoseEKF:
     """Online EKF: ``update`` with encoder counts (an :class:`OdometryEstimator` inside),
     ``correct`` with fixes; ``noise`` a WheelNoise, a SlipNoise or their sum.
 
+    ``cov0``: the start's covariance; :data:`UNKNOWN` for the diffuse prior; None (not
+    given): known exactly (zero covariance) unless a fix falls in the first sample (at or
+    before the second reading), which then finds the start unknown and sets the pose (the
+    start rule, module docstring). ``gate``: reject a fix whose NIS exceeds this
+    chi-square quantile (None: no gate). :attr:`counts` says what became of the fixes.
+
     >>> from odokit.core.error_model import SlipNoise, WheelNoise
     >>> noise = WheelNoise(1e-3, 1e-3) + SlipNoise(turn_heading=0.01)  # SlipNoise optional
     >>> f = PoseEKF(DiffDrive(0.2, 0.084, 0.084, 2796.8), noise)
     >>> f.update(0.0, 0, 0); f.update(0.1, 500, 500)
     >>> f.correct(Fix(0.1, np.array([0.05, 0.0]), np.eye(2) * 1e-4))
-    >>> f.pose.shape, f.cov.shape
-    ((3,), (3, 3))
+    >>> f.pose.shape, f.cov.shape, f.counts.applied
+    ((3,), (3, 3), 1)
     """
 
     def __init__(
@@ -139,12 +327,21 @@ class PoseEKF:
         noise: RobotNoise,
         *,
         pose0: ArrayLike = (0, 0, 0),
-        cov0: ArrayLike | None = None,
+        cov0: ArrayLike | str | None = None,
         counter_bits: int | None = None,
+        gate: float | None = None,
     ) -> None:
-        self.odo = _Odometry(robot, noise, counter_bits=counter_bits, pose0=pose0, cov0=cov0)
+        six, given = _start(cov0)
+        self.odo = _Odometry(_robot(robot), noise, counter_bits=counter_bits, pose0=pose0)
+        self.odo.set_state(self.odo.state()[0], six)
+        self._limits = gate_limits(gate)
         self._t: float | None = None
         self._pending: list[Fix] = []
+        self.counts = FixCounts()
+        # the start rule: "start" (no sample yet), "first" (the first sample just ended),
+        # None (decided: cov0 given, or a fix seen, or a second sample)
+        self._open: str | None = None if given else "start"
+        self._first: tuple[Pose, float] = (self.odo.state()[0], 0.0)
 
     @property
     def pending(self) -> tuple[Fix, ...]:
@@ -162,19 +359,29 @@ class PoseEKF:
     def update(self, t: float, left_count: int, right_count: int) -> None:
         """One encoder reading (:meth:`OdometryEstimator.update`); the fixes held for times
         up to ``t`` are applied on the way, each at its own time (module docstring)."""
-        if not self._pending:  # the common case: the estimator's update, nothing else
+        if not self._pending and self._open is None:  # the common case: the estimator's
             self.odo.update(t, left_count, right_count)
             self._t = float(t)
             return
         (x0, p0), t0 = self.odo.state(), self._t
         self.odo.update(t, left_count, right_count)  # checks; raises with nothing changed
         self._t = float(t)
+        if t0 is None:  # the first reading: the counters' reference, no sample
+            return
+        if self._open == "start":
+            self._open, self._first = "first", (x0, t0)
+        elif self._open == "first":
+            self._open = None  # a second sample without a fix: the start stays known
         due = [f for f in self._pending if f.t <= self._t or same_time(f.t, self._t)]
         if not due:
             return
         self._pending = self._pending[len(due) :]
         inside = [f for f in due if not same_time(f.t, self._t)]
-        if inside and t0 is not None:
+        if self._open == "first":  # a fix in the first sample: the start was unknown
+            p0, self._open = _UNKNOWN_SIX, None
+            if not inside:
+                self._split(x0, p0, t0, [])
+        if inside:
             self._split(x0, p0, t0, inside)
         for f in due[len(inside) :]:
             self._apply(f)
@@ -203,10 +410,15 @@ class PoseEKF:
     def correct(self, fix: Fix) -> None:
         """Apply a fix now if it is at the state's time (or before the first reading),
         hold it if it is newer (applied by :meth:`update` at its time), refuse it if it is
-        older."""
+        older. A fix at the start (the start rule) first makes the start unknown."""
         if not isinstance(fix, Fix):
             raise OdokitInputError(f"Expected `fix` to be a Fix, got {type(fix).__name__}")
         if self._t is None or same_time(fix.t, self._t):
+            if self._open == "start":
+                self.odo.set_state(self.odo.state()[0], _UNKNOWN_SIX)
+            elif self._open == "first":  # redo the first sample from the unknown start
+                self._split(*self._first[:1], _UNKNOWN_SIX, self._first[1], [])
+            self._open = None
             self._apply(fix)
         elif fix.t < self._t:
             raise OdokitInputError(
@@ -217,7 +429,10 @@ class PoseEKF:
             self._pending.insert(k, fix)
 
     def _apply(self, fix: Fix) -> None:
-        self.odo.set_state(*correct_pose(*self.odo.state(), fix.z, fix.cov))
+        x, p, outcome = _update(*self.odo.state(), fix, self._limits)
+        if outcome == APPLIED:
+            self.odo.set_state(x, p)
+        self.counts.count(outcome)
 
 
 def same_time(a: float, b: float) -> bool:
@@ -225,15 +440,21 @@ def same_time(a: float, b: float) -> bool:
     return abs(a - b) <= 1e-12 * max(abs(a), abs(b))
 
 
-class FilterRun(NamedTuple):
+@dataclass(frozen=True)
+class FilterRun:
     """The filter's poses and covariances over a log (unpacks as ``poses, covs``).
 
     ``poses`` shape (N + 1, 3) and ``covs`` shape (N + 1, 3, 3): the prediction before the
-    first sample and after each sample, before any fixes applied there.
+    first sample and after each sample, before any fixes applied there; ``counts`` what
+    became of the fixes (:class:`FixCounts`).
     """
 
     poses: FloatArray
     covs: FloatArray
+    counts: FixCounts
+
+    def __iter__(self) -> Iterator[FloatArray]:
+        return iter((self.poses, self.covs))
 
 
 def _segment(
@@ -247,27 +468,64 @@ def _segment(
     constant_q: tuple[float, float] | None,
 ) -> tuple[FloatArray, FloatArray]:
     """Prediction over samples between fixes: the wheel model or a constant diagonal."""
-    if noise is not None:
+    if constant_q is None:
         r = dead_reckon(dl, dr, robot, pose0=x, cov0=p, noise=noise, engine="numpy")
         return r.poses, r.covs
     poses = integrate(dl, dr, robot.wheel_base, x)
-    qp, qt = constant_q  # type: ignore[misc]
+    qp, qt = constant_q
     z = np.zeros_like(dt)
     u = np.array((qp * dt, z, z, qp * dt, z, qt * dt))
-    return poses, accumulate_covariance(poses, u, p)
+    with overflow_guard():
+        covs = accumulate_covariance(poses, u, p)
+    finite_result(covs[-1], "covariance", named("constant_q", "dt", "cov0"))
+    return poses, covs
+
+
+def _indexed_fixes(fixes: object, n: int) -> dict[int, list[Fix]]:
+    """``fixes`` checked: ``(k, Fix)`` pairs with whole ``0 <= k <= n``, grouped by ``k``."""
+    what = "Expected `fixes` to be a sequence of (k, Fix) pairs (a Fix applied after sample k)"
+    if isinstance(fixes, Fix | str | bytes | dict):
+        raise OdokitInputError(f"{what}, got {type(fixes).__name__}")
+    try:
+        items = list(fixes)  # type: ignore[call-overload]
+    except TypeError:
+        raise OdokitInputError(f"{what}, got {type(fixes).__name__}") from None
+    pairs = []
+    for i, item in enumerate(items):
+        if not isinstance(item, tuple | list) or len(item) != 2:
+            raise OdokitInputError(f"{what}, got {_short(item)} at position {i}")
+        k, fix = item
+        if isinstance(k, bool | np.bool_) or not isinstance(k, int | np.integer):
+            raise OdokitInputError(
+                f"Expected every fix's sample index `k` to be a whole number, got {_short(k)} "
+                f"at position {i}"
+            )
+        if not isinstance(fix, Fix):
+            raise OdokitInputError(
+                f"Expected `fixes` to pair each index with a Fix, got {type(fix).__name__} at "
+                f"position {i}"
+            )
+        if not 0 <= k <= n:
+            raise OdokitInputError(f"Expected every fix's sample index in [0, {n}], got {k}")
+        pairs.append((int(k), fix))
+    at: dict[int, list[Fix]] = {}
+    for k, fix in sorted(pairs, key=lambda kf: kf[0]):  # stable: same-sample order kept
+        at.setdefault(k, []).append(fix)
+    return at
 
 
 def run_with_fixes(
-    dl: FloatArray,
-    dr: FloatArray,
-    dt: FloatArray,
+    dl: ArrayLike,
+    dr: ArrayLike,
+    dt: ArrayLike,
     robot: DiffDrive,
     fixes: Sequence[tuple[int, Fix]],
     *,
     noise: RobotNoise = None,
     constant_q: tuple[float, float] | None = None,
     pose0: ArrayLike = (0.0, 0.0, 0.0),
-    cov0: ArrayLike | None = None,
+    cov0: ArrayLike | str | None = None,
+    gate: float | None = None,
 ) -> FilterRun:
     """The EKF over a log, fixes applied after the samples given.
 
@@ -275,33 +533,82 @@ def run_with_fixes(
     0 is before the first sample). Several fixes at one sample are applied one after the
     other, in the order given. Process noise: odokit's wheel model (``noise``: WheelNoise,
     SlipNoise or their sum, as :func:`odokit.dead_reckon`) or a constant diagonal
-    ``(q_position, q_heading)`` per second (``constant_q``).
+    ``(q_position, q_heading)`` per second (``constant_q``, each >= 0); ``dt`` the samples'
+    durations (> 0). ``cov0``: as :class:`PoseEKF` (None: zero, unless a fix is at or
+    before the end of the first sample, ``k <= 1``, which then sets the pose from the
+    unknown start; :data:`UNKNOWN`: the diffuse prior). ``gate``: as :class:`PoseEKF`.
     """
+    robot = _robot(robot)
+    d_left, d_right = as_wheel_log(dl, dr)
+    n = d_left.shape[0]
+    steps = as_finite(dt, "dt", ndim=1)
+    if steps.shape != (n,):
+        raise OdokitInputError(
+            f"Expected `dt` to have one duration per sample ({n}), got {steps.shape[0]}"
+        )
+    if n and not steps.min() > 0.0:
+        raise OdokitInputError(f"Expected every `dt` to be > 0, got {steps.min()}")
     if (noise is None) == (constant_q is None):
         raise OdokitInputError("give exactly one of `noise` and `constant_q`")
-    n = dl.shape[0]
-    at: dict[int, list[Fix]] = {}
-    for k, fix in sorted(fixes, key=lambda kf: kf[0]):  # stable: same-sample order kept
-        if not 0 <= k <= n:
-            raise OdokitInputError(f"Expected every fix's sample index in [0, {n}], got {k}")
-        at.setdefault(k, []).append(fix)
+    q: tuple[float, float] | None = None
+    if constant_q is not None:
+        qa = as_finite(constant_q, "constant_q", ndim=1)
+        if qa.shape != (2,) or not qa.min() >= 0.0:
+            raise OdokitInputError(
+                "Expected `constant_q` to be (q_position, q_heading), two numbers >= 0 (m^2/s, "
+                f"rad^2/s), got {qa.tolist()}"
+            )
+        q = (float(qa[0]), float(qa[1]))
+    limits = gate_limits(gate)
+    at = _indexed_fixes(fixes, n)
+    six, given = _start(cov0)
+    if not given and any(k <= 1 for k in at):
+        six = _UNKNOWN_SIX  # the start rule
+    counts = FixCounts()
     poses = np.empty((n + 1, 3))
     covs = np.empty((n + 1, 3, 3))
-    x, p = as_pose(pose0).copy(), as_cov(cov0)
+    x, p = as_pose(pose0).copy(), matrix(six)
     poses[0], covs[0] = x, p
     start = 0
     for stop in sorted(set(at) | {n}):
         if stop > start:
             sp, sc = _segment(
-                dl[start:stop], dr[start:stop], dt[start:stop], robot, x, p, noise, constant_q
+                d_left[start:stop],
+                d_right[start:stop],
+                steps[start:stop],
+                robot,
+                x,
+                p,
+                noise,
+                q,
             )
             poses[start + 1 : stop + 1] = sp[1:]
             covs[start + 1 : stop + 1] = sc[1:]
             x, p = sp[-1].copy(), np.array(sc[-1])
-        for fix in at.get(stop, []):
-            x, p = correct_reference(x, p, fix.z, fix.cov)
+        if stop in at:
+            xt: Pose = (float(x[0]), float(x[1]), float(x[2]))
+            pt = six_of(p)
+            for fix in at[stop]:
+                xt, pt, outcome = _update(xt, pt, fix, limits)
+                counts.count(outcome)
+            x, p = np.array(xt), matrix(pt)
         start = stop
-    return FilterRun(poses, covs)
+    return FilterRun(poses, covs, counts)
+
+
+def _time(t: object, name: str) -> float:
+    """A finite real number (not bool), as a float."""
+    try:
+        ok = (
+            not isinstance(t, bool | np.bool_)
+            and isinstance(t, int | float | np.integer | np.floating)
+            and math.isfinite(float(t))
+        )
+    except OverflowError:
+        ok = False
+    if not ok:
+        raise OdokitInputError(f"Expected `{name}` to be a finite number, got {_short(t)}")
+    return float(t)  # type: ignore[arg-type]
 
 
 class LogFilter:
@@ -313,10 +620,14 @@ class LogFilter:
     the time), one within ``1e-12`` of a row's time after that row.
 
     ``t_ref``: the time of the start pose (the first row's cycle starts there; the fixes
-    at or before it are applied to it). :meth:`run` takes each chunk
-    ``(t, d_left, d_right)`` in turn and returns ``(poses, covs, predicted_poses,
-    predicted_covs)`` at its rows, after and before the fixes at each row's time;
-    :attr:`applied` counts the fixes applied so far.
+    at it are applied to it, those before it are outside the log and not applied).
+    ``cov0``, ``gate``: as :class:`PoseEKF` (None: zero covariance unless a fix is at or
+    before the first row's time, which then sets the pose from the unknown start).
+    :meth:`run` takes each chunk ``(t, d_left, d_right)`` in turn and returns ``(poses,
+    covs, predicted_poses, predicted_covs)`` at its rows, after and before the fixes at
+    each row's time; :attr:`counts` says what became of the fixes so far (``outside``:
+    before ``t_ref``, or after the last row run so far), :attr:`applied` how many were
+    applied.
     """
 
     def __init__(
@@ -327,38 +638,85 @@ class LogFilter:
         t_ref: float,
         *,
         pose0: ArrayLike = (0.0, 0.0, 0.0),
-        cov0: ArrayLike | None = None,
+        cov0: ArrayLike | str | None = None,
+        gate: float | None = None,
     ) -> None:
-        b, kl, kr, slip = noise_model(robot, 0.0, 0.0, noise)  # WheelNoise + SlipNoise
+        b, kl, kr, slip = noise_model(_robot(robot), 0.0, 0.0, noise)  # WheelNoise + SlipNoise
         self._b, self._body = b, body_covariance(kl, kr, b, slip)
-        self._fixes = sorted(fixes, key=lambda f: f.t)  # stable: equal times in order
+        if isinstance(fixes, Fix | str | bytes) or not isinstance(fixes, Iterable):
+            raise OdokitInputError(
+                f"Expected `fixes` to be a sequence of Fix, got {type(fixes).__name__}"
+            )
+        given = list(fixes)
+        for i, f in enumerate(given):
+            if not isinstance(f, Fix):
+                raise OdokitInputError(
+                    f"Expected `fixes` to hold Fix objects, got {type(f).__name__} at position {i}"
+                )
+        self._t = _time(t_ref, "t_ref")
+        ordered = sorted(given, key=lambda f: f.t)  # stable: equal times in order
+        inside = [f for f in ordered if f.t >= self._t or same_time(f.t, self._t)]
+        self._before = len(ordered) - len(inside)
+        self._fixes = inside
+        self._next = 0  # the next fix to apply
+        self._limits = gate_limits(gate)
         x = as_pose(pose0).tolist()
         self._x: Pose = (x[0], x[1], x[2])
-        c = as_cov(cov0)
-        self._p: Six = (c[0, 0], c[0, 1], c[0, 2], c[1, 1], c[1, 2], c[2, 2])
-        self._t = float(t_ref)
-        self.applied = 0
+        self._p, known = _start(cov0)
+        self._open = not known  # the start rule, decided by the first chunk
+        self._counts = FixCounts()
         self._row, self._done, self._last = 0, 0.0, -1  # cursor; last row recorded
-        while self._due(self._t):
-            self._fix()
+
+    @property
+    def counts(self) -> FixCounts:
+        """What became of the fixes (:class:`FixCounts`); ``outside`` counts those before
+        ``t_ref`` and those after the last row run so far."""
+        c = FixCounts()
+        c.applied, c.rejected = self._counts.applied, self._counts.rejected
+        c.no_effect = self._counts.no_effect
+        c.outside = self._before + len(self._fixes) - self._next
+        return c
+
+    @property
+    def applied(self) -> int:
+        """How many fixes were applied (a gain that changed the state)."""
+        return self._counts.applied
 
     def _due(self, t: float) -> bool:
-        f = self._fixes[self.applied] if self.applied < len(self._fixes) else None
+        f = self._fixes[self._next] if self._next < len(self._fixes) else None
         return f is not None and (f.t <= t or same_time(f.t, t))
 
     def _fix(self) -> None:
-        f = self._fixes[self.applied]
-        self._x, self._p = correct_pose(self._x, self._p, f.z, f.cov)
-        self.applied += 1
+        f = self._fixes[self._next]
+        self._x, self._p, outcome = _update(self._x, self._p, f, self._limits)
+        self._counts.count(outcome)
+        self._next += 1
 
     def run(
         self, t: FloatArray, dl: FloatArray, dr: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        t = as_finite(t, "t", ndim=1)
+        dl, dr = as_wheel_log(dl, dr)
         n = t.shape[0]
+        if dl.shape != t.shape or n == 0:
+            raise OdokitInputError(
+                f"Expected `t`, `d_left` and `d_right` of one length >= 1, got {n} and "
+                f"{dl.shape[0]}"
+            )
+        if not (t[0] > self._t and (n == 1 or np.diff(t).min() > 0)):
+            raise OdokitInputError(
+                f"Expected `t` to increase, from after the previous time {self._t}"
+            )
+        if self._open:  # the start rule: a fix at or before the first row finds it unknown
+            if self._due(float(t[0])):
+                self._p = _UNKNOWN_SIX
+            self._open = False
+        while self._due(self._t):  # the fixes at the start
+            self._fix()
         out = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)))
         self._row, self._done, self._last = 0, 0.0, -1
         while self._due(float(t[-1])):
-            ft = self._fixes[self.applied].t
+            ft = self._fixes[self._next].t
             i = int(np.searchsorted(t, ft))  # the first row at or after the fix
             if i > 0 and same_time(ft, float(t[i - 1])):
                 i -= 1  # just after a row's time: at it

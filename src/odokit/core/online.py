@@ -118,6 +118,10 @@ class OdometryEstimator:
             or not 2 <= counter_bits <= 64
         ):
             raise OdokitInputError(f"Expected `counter_bits` in 2..64, got {counter_bits!r}")
+        if not isinstance(robot, DiffDrive):
+            raise OdokitInputError(
+                f"Expected `robot` to be a DiffDrive, got {type(robot).__name__}"
+            )
         self.robot = robot
         self.noise, self.slip = robot_noise(noise)
         sl = self.slip  # squared, for the float update; None when zero (skipped)
@@ -231,34 +235,44 @@ class OdometryEstimator:
                 f"{self.max_step}; reading rejected"
             )
         dt = float(t) - self._t  # type: ignore[operator]
-        self._step(dtl * self._tick[0], dtr * self._tick[1], dt)
+        self._guarded_step(dtl * self._tick[0], dtr * self._tick[1], dt, "t")
         self._t, self._counts = float(t), (left_count, right_count)
 
     def update_distances(self, dt: float, d_left: float, d_right: float) -> None:
         """One sample given as wheel distances (no counters), ``dt`` > 0."""
-        if not (math.isfinite(dt) and dt > 0):
+        for name, v in (("dt", dt), ("d_left", d_left), ("d_right", d_right)):
+            if (
+                isinstance(v, bool | np.bool_)
+                or not isinstance(v, int | float | np.integer | np.floating)
+                or not math.isfinite(v)
+            ):
+                raise OdokitInputError(f"Expected `{name}` to be a finite number, got {v!r}")
+        if not dt > 0:
             raise OdokitInputError(f"Expected `dt` > 0, got {dt}")
-        for name, d in (("d_left", d_left), ("d_right", d_right)):
-            if isinstance(d, bool | np.bool_) or not math.isfinite(d):
-                raise OdokitInputError(f"Expected `{name}` to be a finite number, got {d!r}")
+        self._guarded_step(float(d_left), float(d_right), float(dt), "dt")
+
+    def _guarded_step(self, dl: float, dr: float, dt: float, time_name: str) -> None:
+        """:meth:`_step`, its result checked: a state that is not finite (a time step of
+        5e-324 s: a twist of 1e320 m/s) or a heading beyond the kinematics' limit is
+        refused, naming the inputs, and the state restored."""
         from odokit.core.checks import finite_result, named, overflow_guard
         from odokit.core.kinematics import MAX_HEADING, check_headings
 
         saved = dict(vars(self))  # _step rebinds the state; on a refusal restore it
         try:
             with overflow_guard():
-                self._step(float(d_left), float(d_right), float(dt))
+                self._step(dl, dr, dt)
             state = (*self._pose, *self._acc, *self._twist, *self._twist_cov, *self._cur.flat)
         except (ArithmeticError, ValueError):  # math.sin(inf), 1.0 / (dt * dt) == 1 / 0.0
             state = (math.inf,)
-        turn = np.array([(float(d_right) - float(d_left)) / self.robot.wheel_base])
+        turn = np.array([(dr - dl) / self.robot.wheel_base])
         heading = np.array([self._pose[2]])
         if not (
             all(math.isfinite(v) for v in state)
             and max(abs(turn[0]), abs(heading[0])) <= MAX_HEADING
         ):
             vars(self).update(saved)
-            names = named("dt", "d_left", "d_right", "cov", "k_left", "k_right")
+            names = named(time_name, "d_left", "d_right", "cov", "k_left", "k_right")
             finite_result(state, "pose, covariance and twist", names, " (the state is unchanged)")
             check_headings(turn, heading, named("pose", "d_left", "d_right"))
 
@@ -279,7 +293,9 @@ class OdometryEstimator:
         self._pose = (x1, y1, th1)
         # twist() on floats: J diag(var_L, var_R) J^T / dt^2, J = [[1/2, 1/2], [-1/B, 1/B]]
         dt2 = dt * dt
-        self._twist = (0.5 * (dl + dr) / dt, (dr - dl) / (b * dt))
+        if dt2 == 0.0:  # a time step below 1e-162 s: 1 / dt^2 overflows (refused unless 0)
+            dt2 = 5e-324
+        self._twist = (0.5 * (dl + dr) / dt, (dr - dl) / b / dt)  # b * dt may underflow
         self._twist_cov = (
             0.25 * (var_l + var_r) / dt2,
             0.5 * (var_r - var_l) / b / dt2,
