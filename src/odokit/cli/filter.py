@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from odokit.cli._inputs import add_counter_bits, robot_and_noise
-from odokit.cli._options import CliError, Parents, Subparsers, add_command, show_progress
+from odokit.cli._options import (
+    CliError,
+    Parents,
+    Subparsers,
+    _add_cov0,
+    add_command,
+    cov0_matrix,
+    show_progress,
+)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -34,11 +43,23 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "Writes the filtered trajectory (.csv, .npz, .tum). With --json, prints the "
         "normalized estimation error squared against the ground truth when present (mean, "
         "median, share inside the 95 % bound; the ground truth's own error, --gt-sigma, "
-        "added to the filter's covariance, headings wrapped).",
+        "added to the filter's covariance, headings wrapped; rows before the first fix of "
+        "an unknown start left out). The start: --pose0 and --cov0 (or --cov0-diag); with "
+        "fixes and no --cov0 the start is unknown (x, y variances 1e30 m^2, heading pi^2 "
+        "rad^2) and the first fix sets the pose. A fix whose innovation exceeds the gate "
+        "(--gate) is rejected; the fixes applied, rejected, without effect and outside the "
+        "log's time span are counted.",
         epilog="example:\n  odokit filter log.csv --robot robot.toml --fixes fixes.csv "
         "-o filtered.csv --json",
-        parents=[parents.robot_file, parents.output, parents.json, parents.progress],
+        parents=[
+            parents.robot_file,
+            parents.output,
+            parents.pose0,
+            parents.json,
+            parents.progress,
+        ],
     )
+    _add_cov0(p)
     p.add_argument("log", help="CSV encoder log")
     p.add_argument("--distances", action="store_true", help="columns are metres")
     p.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
@@ -53,13 +74,38 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "added to the filter's covariance in the NEES (default: the motion-capture values "
         "of odokit.calibration.runs.GROUND_TRUTH_SIGMA, 1e-3,1e-3,2e-3)",
     )
+    p.add_argument(
+        "--gate",
+        type=_gate,
+        default=DEFAULT_GATE,
+        metavar="P",
+        help="reject a fix whose normalized innovation squared exceeds the P quantile of "
+        "chi-square with the fix's degrees of freedom (2 or 3); P in (0, 1), or none for "
+        f"no gate (default {DEFAULT_GATE})",
+    )
     return p
+
+
+DEFAULT_GATE = 0.999  # odokit.core.ekf.DEFAULT_GATE, without importing numpy for --help
+
+
+def _gate(text: str) -> float | None:
+    """``P`` in (0, 1), or ``none``."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not 0.0 < v < 1.0:
+        raise argparse.ArgumentTypeError(
+            f"expected a probability in (0, 1) (e.g. 0.999) or none, got {text!r}"
+        )
+    return v
 
 
 def _sigmas(text: str) -> tuple[float, float, float]:
     """``SX,SY,STHETA``: three finite numbers > 0."""
-    import math
-
     parts = text.split(",")
     try:
         vals = [float(p) for p in parts]
@@ -78,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA
-    from odokit.core.ekf import LogFilter
+    from odokit.core.ekf import UNKNOWN, FixCounts, LogFilter, position_unknown
     from odokit.io.fixes import read_fixes
     from odokit.io.logs import read_columns
     from odokit.io.trajectories import TrajectoryWriter
@@ -103,7 +149,12 @@ def run(args: argparse.Namespace) -> int:
             for t, left, right in _chunks(args, robot):
                 if ekf is None:  # counters at zero one cycle before the first row (_chunks)
                     t_ref = float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 1.0)
-                    ekf = LogFilter(robot, noise, fixes, t_ref)
+                    # with fixes and no --cov0 the start is unknown: the first fix sets it
+                    cov0 = cov0_matrix(args)
+                    start = UNKNOWN if cov0 is None and fixes else cov0
+                    ekf = LogFilter(
+                        robot, noise, fixes, t_ref, pose0=args.pose0, cov0=start, gate=args.gate
+                    )
                 poses, covs, p, c = ekf.run(t, left, right)
                 writer.write(t, poses, covs)
                 if gt is not None:
@@ -112,7 +163,11 @@ def run(args: argparse.Namespace) -> int:
                     # the ground truth has its own error: its covariance adds to the
                     # filter's (else the first samples' near-zero covariance makes the
                     # mean NEES meaningless); heading error wrapped
-                    values.append(nees(gt[n : n + t.size] - p, c + np.diag(sigma**2)))
+                    # rows of an unknown start before its first fix: no NEES to score
+                    known = ~position_unknown(c)
+                    v = nees(gt[n : n + t.size][known] - p[known], c[known] + np.diag(sigma**2))
+                    _finite_nees(v, n + np.flatnonzero(known))
+                    values.append(v)
                 n += t.size
                 del poses, covs, p, c  # not alive while the next chunk is read and run
                 if bar is not None:
@@ -120,15 +175,36 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    applied = 0 if ekf is None else ekf.applied
+    counts = FixCounts() if ekf is None else ekf.counts
+    if ekf is None:
+        counts.outside = len(fixes)
     if not args.json:
-        print(f"wrote {n} filtered poses to {args.output} ({applied} fixes applied)")
+        print(
+            f"wrote {n} filtered poses to {args.output} ({counts.applied} fixes applied, "
+            f"{counts.rejected} rejected by the gate, {counts.no_effect} without effect, "
+            f"{counts.outside} outside the log's time span)"
+        )
         return 0
-    out: dict[str, object] = {"samples": n, "fixes_applied": applied}
+    out: dict[str, object] = {"samples": n, **counts.as_dict()}
     if values:
         out |= _nees_summary(np.concatenate(values), sigma)
-    print(json.dumps(out))
+    print(json.dumps(out, allow_nan=False))
     return 0
+
+
+def _finite_nees(v: np.ndarray, rows: np.ndarray) -> None:
+    """Refuse a NEES that overflows float64 (ground truth near 1e160 and beyond)."""
+    import numpy as np
+
+    from odokit.errors import OdokitInputError
+
+    bad = np.flatnonzero(~np.isfinite(v))
+    if bad.size:
+        raise OdokitInputError(
+            "Expected the ground truth `gt_x`, `gt_y`, `gt_theta` to give a finite NEES "
+            f"against the filter, got {v[bad[0]]} at data row {int(rows[bad[0]]) + 1} (an "
+            "error beyond 1e154 m squared overflows float64)"
+        )
 
 
 def _nees_summary(v: np.ndarray, sigma: np.ndarray) -> dict[str, object]:
@@ -136,8 +212,11 @@ def _nees_summary(v: np.ndarray, sigma: np.ndarray) -> dict[str, object]:
 
     from odokit.core.stats import CHI2_3DOF_95
 
+    if v.size == 0:
+        return {"nees_samples": 0, "gt_sigma": sigma.tolist()}
     return {
-        "nees_mean": float(v.mean()),
+        "nees_samples": int(v.size),
+        "nees_mean": float(np.sum(v / v.size)),  # not v.mean(): its sum may overflow
         "nees_median": float(np.median(v)),
         "inside_95": float(np.mean(v <= CHI2_3DOF_95)),
         "gt_sigma": sigma.tolist(),

@@ -230,7 +230,10 @@ def innovation_nis(x: Pose, p: Six, fix: Fix) -> float:
     m = fix.z.size
     z = fix.z.tolist()
     with overflow_guard():
-        y = np.array([z[0] - x[0], z[1] - x[1], math.remainder(z[2] - x[2], 2 * math.pi)][:m])
+        yl = [z[0] - x[0], z[1] - x[1]]
+        if m == 3:
+            yl.append(math.remainder(z[2] - x[2], 2 * math.pi))
+        y = np.array(yl)
         s = matrix(p)[:m, :m] + fix.cov
         d = np.sqrt(np.diag(s))
         yn = y / d
