@@ -103,7 +103,13 @@ def test_filter_bad_fixes_one_line(capsys: pytest.CaptureFixture[str], tmp_path:
     assert f"{fixes}: row 3, column x is not a number" in err
     fixes.write_text("t,x,y,var_x,var_y\n0.1,0,0,1e-4,1e-4\n")
     code, out, err = cli(capsys, *args, "-o", str(tmp_path / "f.csv"), "--json")
-    assert code == 0 and json.loads(out) == {"samples": 3, "fixes_applied": 1}
+    assert code == 0 and json.loads(out) == {
+        "samples": 3,
+        "fixes_applied": 1,
+        "fixes_rejected": 0,
+        "fixes_no_effect": 0,
+        "fixes_outside": 0,
+    }
     log.write_text("t,ticks_left\n0,0\n")
     code, _, err = cli(capsys, *args, "-o", str(tmp_path / "g.csv"))
     assert code == 2 and "lacks column(s) ticks_right" in err

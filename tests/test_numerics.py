@@ -208,7 +208,10 @@ def test_cli_filter_fix_between_rows_and_nees(
     _write_log(log, n, 3, gt)
     robot, fx = _filter_files(tmp_path, "5.01,0.5,0.2,,1e-2,1e-2,\n")
     args = ("filter", str(log), "--robot", str(robot), "--fixes", str(fx), "--json")
-    status, out, err = cli(capsys, *args, "-o", str(tmp_path / "f.csv"))
+    # a known start (without it: unknown until the fix), the fix not gated (it is 0.4 m
+    # from the odometry)
+    known = ("--cov0-diag", "0,0,0", "--gate", "none")
+    status, out, err = cli(capsys, *args, *known, "-o", str(tmp_path / "f.csv"))
     assert status == 0, err
     d = json.loads(out)
     assert status == 0 and d["fixes_applied"] == 1

@@ -20,9 +20,12 @@ as ``0.05 * i`` differ from ``5.0`` in the last bits).
 The start (``docs/filters.md``). ``cov0=UNKNOWN`` is the diffuse prior: x and y of
 variance :data:`UNKNOWN_POSITION_VARIANCE` (1e30 m^2), the heading of variance
 :data:`UNKNOWN_HEADING_VARIANCE` (pi^2), no correlations; the first fix then sets the
-pose: a pose fix gives its ``z`` and ``R`` (to 1e-30 relative), a position fix its
-position and ``R``, the heading staying at pi^2 until a heading fix, or motion between
-position fixes, tells it. ``cov0=None`` (not given) is a start known exactly (zero
+pose: at the start itself a pose fix gives exactly its ``z`` and ``R``, a position fix
+its position and ``R`` with the heading kept at pi^2 until a heading fix, or motion
+between position fixes, tells it; after motion from the unknown start (a first fix
+later in the log) the Kalman update with these variances gives the position of the fix
+to 1e-30 relative and weighs a heading fix against the pi^2 prior (its variance times
+``1 - R_tt / pi^2``). ``cov0=None`` (not given) is a start known exactly (zero
 covariance, dead reckoning) unless a fix falls at or before the end of the first sample:
 then the start is taken as unknown, so that the fix initialises the filter instead of
 meeting a zero covariance with zero gain.
@@ -200,8 +203,7 @@ def _start(cov0: object) -> tuple[Six, bool]:
         raise OdokitInputError(
             f"Expected `cov0` to be a 3 x 3 covariance, None or {UNKNOWN!r}, got {cov0!r}"
         )
-    c = as_cov(cov0)  # type: ignore[arg-type]
-    return (c[0, 0], c[0, 1], c[0, 2], c[1, 1], c[1, 2], c[2, 2]), True
+    return six_of(as_cov(cov0)), True  # type: ignore[arg-type]
 
 
 def gate_limits(gate: object) -> tuple[float, float] | None:
@@ -247,12 +249,35 @@ APPLIED, REJECTED, NO_EFFECT = "applied", "rejected", "no effect"
 def _update(x: Pose, p: Six, fix: Fix, limits: tuple[float, float] | None) -> tuple[Pose, Six, str]:
     """One fix: rejected by the gate (the state kept), applied, or of no effect (a gain
     that changes nothing, e.g. a variance of 1e308 or a prior of zero covariance)."""
+    if p == _UNKNOWN_SIX:  # the unknown start itself: the fix sets the pose (the limit)
+        z, c = fix.z.tolist(), fix.cov.tolist()
+        if len(z) == 3:
+            return (z[0], z[1], z[2]), six_of(fix.cov), APPLIED
+        return (z[0], z[1], x[2]), (c[0][0], c[0][1], 0.0, c[1][1], 0.0, p[5]), APPLIED
     if limits is not None and not innovation_nis(x, p, fix) <= limits[fix.z.size - 2]:
         return x, p, REJECTED
     x1, p1 = correct_pose(x, p, fix.z, fix.cov)
-    if x1 == x and p1 == p:
+    if _below_rounding(x, p, x1, p1):
         return x, p, NO_EFFECT
     return x1, p1, APPLIED
+
+
+_EPS4 = 4.0 * 2.220446049250313e-16
+
+
+def _below_rounding(x: Pose, p: Six, x1: Pose, p1: Six) -> bool:
+    """Whether a correction changed the state by no more than rounding: each coordinate by
+    at most 4 eps of its size and standard deviation, each covariance entry by at most
+    4 eps of ``sqrt(P_ii P_jj)`` (a fix of variance 1e308 gives gains of 1e-312, whose
+    products leave changes of that order in entries that were zero)."""
+    sd = [math.sqrt(p[0]), math.sqrt(p[3]), math.sqrt(p[5])]
+    for i in range(3):
+        if abs(x1[i] - x[i]) > _EPS4 * (abs(x[i]) + sd[i]):
+            return False
+    for k, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        if abs(p1[k] - p[k]) > _EPS4 * sd[i] * sd[j]:
+            return False
+    return True
 
 
 class FixCounts:
