@@ -124,7 +124,9 @@ def _add_pose0(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_cov0(p: argparse.ArgumentParser) -> None:
+def add_cov0(p: argparse.ArgumentParser) -> None:
+    """``--cov0-diag`` or ``--cov0`` (read by :func:`cov0_matrix`), for a command whose
+    parents do not include ``motion`` (``filter``)."""
     g = p.add_mutually_exclusive_group()
     g.add_argument(
         "--cov0-diag", type=_diag, metavar="vx,vy,vtheta", help="initial variances: m^2, m^2, rad^2"
@@ -175,7 +177,7 @@ def build_parents() -> Parents:
     for p in (motion, path):
         _add_move(p, required=True)
         _add_pose0(p)
-    _add_cov0(motion)
+    add_cov0(motion)
     _add_pose0(pose0)
     force, js, progress = _parent(), _parent(), _parent()
     _add_force(force)

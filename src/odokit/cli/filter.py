@@ -12,8 +12,8 @@ from odokit.cli._options import (
     CliError,
     Parents,
     Subparsers,
-    _add_cov0,
     add_command,
+    add_cov0,
     cov0_matrix,
     show_progress,
 )
@@ -21,6 +21,7 @@ from odokit.cli._options import (
 if TYPE_CHECKING:
     import numpy as np
 
+    from odokit.core.ekf import Fix, FixCounts, LogFilter
     from odokit.core.robot import DiffDrive
 
 NAME = "filter"
@@ -59,7 +60,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
             parents.progress,
         ],
     )
-    _add_cov0(p)
+    add_cov0(p)
     p.add_argument("log", help="CSV encoder log")
     p.add_argument("--distances", action="store_true", help="columns are metres")
     p.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
@@ -119,12 +120,10 @@ def _sigmas(text: str) -> tuple[float, float, float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-
     import numpy as np
 
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA
-    from odokit.core.ekf import UNKNOWN, FixCounts, LogFilter, position_unknown
+    from odokit.core.ekf import FixCounts
     from odokit.io.fixes import read_fixes
     from odokit.io.logs import read_columns
     from odokit.io.trajectories import TrajectoryWriter
@@ -148,26 +147,11 @@ def run(args: argparse.Namespace) -> int:
         with writer:  # the output appears only if every chunk was written
             for t, left, right in _chunks(args, robot):
                 if ekf is None:  # counters at zero one cycle before the first row (_chunks)
-                    t_ref = float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 1.0)
-                    # with fixes and no --cov0 the start is unknown: the first fix sets it
-                    cov0 = cov0_matrix(args)
-                    start = UNKNOWN if cov0 is None and fixes else cov0
-                    ekf = LogFilter(
-                        robot, noise, fixes, t_ref, pose0=args.pose0, cov0=start, gate=args.gate
-                    )
+                    ekf = _log_filter(args, robot, noise, fixes, t)
                 poses, covs, p, c = ekf.run(t, left, right)
                 writer.write(t, poses, covs)
                 if gt is not None:
-                    from odokit.core.stats import nees  # scipy: only for the NEES
-
-                    # the ground truth has its own error: its covariance adds to the
-                    # filter's (else the first samples' near-zero covariance makes the
-                    # mean NEES meaningless); heading error wrapped
-                    # rows of an unknown start before its first fix: no NEES to score
-                    known = ~position_unknown(c)
-                    v = nees(gt[n : n + t.size][known] - p[known], c[known] + np.diag(sigma**2))
-                    _finite_nees(v, n + np.flatnonzero(known))
-                    values.append(v)
+                    values.append(_chunk_nees(gt[n : n + t.size], p, c, sigma, n))
                 n += t.size
                 del poses, covs, p, c  # not alive while the next chunk is read and run
                 if bar is not None:
@@ -178,6 +162,52 @@ def run(args: argparse.Namespace) -> int:
     counts = FixCounts() if ekf is None else ekf.counts
     if ekf is None:
         counts.outside = len(fixes)
+    return _report(args, n, counts, values, sigma)
+
+
+def _log_filter(
+    args: argparse.Namespace, robot: DiffDrive, noise: Any, fixes: list[Fix], t: np.ndarray
+) -> LogFilter:
+    """The filter, from one cycle before the first row (the second row's cycle length, 1 s
+    for a one-row log); with fixes and no --cov0 the start is unknown: the first fix sets
+    it."""
+    from odokit.core.ekf import UNKNOWN, LogFilter
+
+    t_ref = float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 1.0)
+    cov0 = cov0_matrix(args)
+    start = UNKNOWN if cov0 is None and fixes else cov0
+    return LogFilter(robot, noise, fixes, t_ref, pose0=args.pose0, cov0=start, gate=args.gate)
+
+
+def _chunk_nees(
+    gt: np.ndarray, p: np.ndarray, c: np.ndarray, sigma: np.ndarray, n: int
+) -> np.ndarray:
+    """The NEES of a chunk's predictions. The ground truth has its own error: its
+    covariance adds to the filter's (else the first samples' near-zero covariance makes
+    the mean NEES meaningless); heading error wrapped; the rows of an unknown start before
+    its first fix left out (nothing to score)."""
+    import numpy as np
+
+    from odokit.core.ekf import position_unknown
+    from odokit.core.stats import nees  # scipy: only for the NEES
+
+    known = ~position_unknown(c)
+    v = nees(gt[known] - p[known], c[known] + np.diag(sigma**2))
+    _finite_nees(v, n + np.flatnonzero(known))
+    return v
+
+
+def _report(
+    args: argparse.Namespace,
+    n: int,
+    counts: FixCounts,
+    values: list[np.ndarray],
+    sigma: np.ndarray,
+) -> int:
+    import json
+
+    import numpy as np
+
     if not args.json:
         print(
             f"wrote {n} filtered poses to {args.output} ({counts.applied} fixes applied, "
