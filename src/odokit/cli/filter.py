@@ -80,8 +80,9 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         type=_gate,
         default=DEFAULT_GATE,
         metavar="P",
-        help="reject a fix whose normalized innovation squared exceeds the P quantile of "
-        "chi-square with the fix's degrees of freedom (2 or 3); P in (0, 1), or none for "
+        help="reject a fix whose normalized innovation squared exceeds the P quantile "
+        "(a probability, dimensionless) of chi-square with the fix's degrees of freedom (2 or 3); "
+        "P in (0, 1), or none for "
         f"no gate (default {DEFAULT_GATE})",
     )
     return p
