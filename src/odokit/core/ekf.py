@@ -17,6 +17,16 @@ sample, the model of every sample), predicted to the fix, corrected, and predict
 A fix within ``1e-12`` relative of the state's time counts as at it (timestamps computed
 as ``0.05 * i`` differ from ``5.0`` in the last bits).
 
+The start, the gate and the counts (``docs/filters.md``). ``cov0=UNKNOWN`` is the
+diffuse prior, ``diag(1e30 m^2, 1e30 m^2, pi^2)``: the first fix sets the pose (at the
+start itself exactly its ``z`` and ``R``; a position fix leaves the heading at pi^2).
+``cov0=None`` is a start known exactly (zero covariance) unless a fix falls at or before
+the end of the first sample, which then finds the start unknown and initialises the
+filter. ``gate=p`` rejects a fix whose innovation's NIS exceeds the ``p`` quantile of
+chi-square with its dof (``odokit filter``: :data:`DEFAULT_GATE`; the library: no gate
+unless asked). :class:`FixCounts`: applied (a gain that changed the state), rejected,
+of no effect (a variance of 1e308, a start known exactly), outside the log's span.
+
 :func:`run_with_fixes` runs a whole log with fixes at given samples, vectorized between
 fixes, with either odokit's covariance or a constant diagonal process noise per second
 (what ROS drivers publish), for the consistency study of :mod:`odokit.studies.consistency`.
@@ -24,81 +34,65 @@ fixes, with either odokit's covariance or a constant diagonal process noise per 
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import NamedTuple
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
-from odokit.core._scalar import (
-    Pose,
-    Six,
-    correct_pose,
-    correct_reference,
-    matrix,
-    six_of,
-    valid_fix_floats,
+from odokit.core._batch_filter import FilterRun, run_with_fixes
+from odokit.core._fix_update import (
+    APPLIED,
+    DEFAULT_GATE,
+    UNKNOWN,
+    UNKNOWN_HEADING_VARIANCE,
+    UNKNOWN_POSITION_VARIANCE,
+    UNKNOWN_SIX,
+    Fix,
+    FixCounts,
+    as_robot,
+    as_time,
+    gate_limits,
+    innovation_nis,
+    position_unknown,
+    same_time,
+    start_cov,
+    unknown_cov,
+    update_with_fix,
 )
+from odokit.core._noise_args import RobotNoise, body_covariance, noise_model
+from odokit.core._scalar import Pose, Six, matrix, six_of
 from odokit.core.checks import (
     FloatArray,
-    as_cov,
     as_finite,
     as_pose,
+    as_wheel_log,
     finite_result,
     named,
     overflow_guard,
 )
 from odokit.core.chong_kleeman import COV_GROWTH, WHEEL_NAMES
-from odokit.core.dead_reckoning import dead_reckon
-from odokit.core.engine import accumulate_covariance, history_in_chunks
-from odokit.core.kinematics import integrate
+from odokit.core.engine import history_in_chunks
 from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
-__all__ = ["FilterRun", "Fix", "LogFilter", "PoseEKF", "run_with_fixes"]
-
-
-@dataclass(frozen=True)
-class Fix:
-    """An absolute measurement: ``z`` shape (3,) (pose) or (2,) (position), ``cov`` to match."""
-
-    t: float
-    z: FloatArray
-    cov: FloatArray
-
-    def __post_init__(self) -> None:
-        t = self.t
-        if (
-            isinstance(t, bool | np.bool_)
-            or not isinstance(t, int | float | np.integer | np.floating)
-            or not math.isfinite(float(t))
-        ):
-            raise OdokitInputError(f"Expected the fix time `t` to be a finite number, got {t!r}")
-        object.__setattr__(self, "t", float(t))
-        sym = valid_fix_floats(self.z, self.cov)  # most fixes: the checks below, on floats
-        if sym is None:
-            self._checks()
-        else:
-            object.__setattr__(self, "cov", np.array(sym))
-
-    def _checks(self) -> None:
-        z = as_finite(self.z, "fix z")
-        c = as_finite(self.cov, "fix cov")
-        if z.shape not in ((2,), (3,)) or c.shape != (z.size, z.size):
-            raise OdokitInputError(
-                f"Expected a fix z of shape (3,) or (2,) with cov ({z.size}, {z.size}), got "
-                f"{z.shape} and {c.shape}"
-            )
-        if not np.allclose(c, c.T, rtol=1e-12, atol=0):
-            raise OdokitInputError("Expected the fix covariance to be symmetric")
-        if np.linalg.eigvalsh(0.5 * (c + c.T)).min() <= 0:
-            raise OdokitInputError("Expected the fix covariance to be positive definite")
-        object.__setattr__(self, "z", z)
-        object.__setattr__(self, "cov", 0.5 * (c + c.T))
+__all__ = [
+    "DEFAULT_GATE",
+    "UNKNOWN",
+    "UNKNOWN_HEADING_VARIANCE",
+    "UNKNOWN_POSITION_VARIANCE",
+    "FilterRun",
+    "Fix",
+    "FixCounts",
+    "LogFilter",
+    "PoseEKF",
+    "gate_limits",
+    "innovation_nis",
+    "position_unknown",
+    "run_with_fixes",
+    "same_time",
+    "unknown_cov",
+]
 
 
 _ZEROS = np.broadcast_to(0.0, (3, 3))  # read-only: no quantization in the filter
@@ -124,13 +118,19 @@ class PoseEKF:
     """Online EKF: ``update`` with encoder counts (an :class:`OdometryEstimator` inside),
     ``correct`` with fixes; ``noise`` a WheelNoise, a SlipNoise or their sum.
 
+    ``cov0``: the start's covariance; :data:`UNKNOWN` for the diffuse prior; None (not
+    given): known exactly (zero covariance) unless a fix falls in the first sample (at or
+    before the second reading), which then finds the start unknown and sets the pose (the
+    start rule, module docstring). ``gate``: reject a fix whose NIS exceeds this
+    chi-square quantile (None: no gate). :attr:`counts` says what became of the fixes.
+
     >>> from odokit.core.error_model import SlipNoise, WheelNoise
     >>> noise = WheelNoise(1e-3, 1e-3) + SlipNoise(turn_heading=0.01)  # SlipNoise optional
     >>> f = PoseEKF(DiffDrive(0.2, 0.084, 0.084, 2796.8), noise)
     >>> f.update(0.0, 0, 0); f.update(0.1, 500, 500)
     >>> f.correct(Fix(0.1, np.array([0.05, 0.0]), np.eye(2) * 1e-4))
-    >>> f.pose.shape, f.cov.shape
-    ((3,), (3, 3))
+    >>> f.pose.shape, f.cov.shape, f.counts.applied
+    ((3,), (3, 3), 1)
     """
 
     def __init__(
@@ -139,12 +139,21 @@ class PoseEKF:
         noise: RobotNoise,
         *,
         pose0: ArrayLike = (0, 0, 0),
-        cov0: ArrayLike | None = None,
+        cov0: ArrayLike | str | None = None,
         counter_bits: int | None = None,
+        gate: float | None = None,
     ) -> None:
-        self.odo = _Odometry(robot, noise, counter_bits=counter_bits, pose0=pose0, cov0=cov0)
+        six, given = start_cov(cov0)
+        self.odo = _Odometry(as_robot(robot), noise, counter_bits=counter_bits, pose0=pose0)
+        self.odo.set_state(self.odo.state()[0], six)
+        self._limits = gate_limits(gate)
         self._t: float | None = None
         self._pending: list[Fix] = []
+        self.counts = FixCounts()
+        # the start rule: "start" (no sample yet), "first" (the first sample just ended),
+        # None (decided: cov0 given, or a fix seen, or a second sample)
+        self._open: str | None = None if given else "start"
+        self._first: tuple[Pose, float] = (self.odo.state()[0], 0.0)
 
     @property
     def pending(self) -> tuple[Fix, ...]:
@@ -162,19 +171,29 @@ class PoseEKF:
     def update(self, t: float, left_count: int, right_count: int) -> None:
         """One encoder reading (:meth:`OdometryEstimator.update`); the fixes held for times
         up to ``t`` are applied on the way, each at its own time (module docstring)."""
-        if not self._pending:  # the common case: the estimator's update, nothing else
+        if not self._pending and self._open is None:  # the common case: the estimator's
             self.odo.update(t, left_count, right_count)
             self._t = float(t)
             return
         (x0, p0), t0 = self.odo.state(), self._t
         self.odo.update(t, left_count, right_count)  # checks; raises with nothing changed
         self._t = float(t)
+        if t0 is None:  # the first reading: the counters' reference, no sample
+            return
+        if self._open == "start":
+            self._open, self._first = "first", (x0, t0)
+        elif self._open == "first":
+            self._open = None  # a second sample without a fix: the start stays known
         due = [f for f in self._pending if f.t <= self._t or same_time(f.t, self._t)]
         if not due:
             return
         self._pending = self._pending[len(due) :]
         inside = [f for f in due if not same_time(f.t, self._t)]
-        if inside and t0 is not None:
+        if self._open == "first":  # a fix in the first sample: the start was unknown
+            p0, self._open = UNKNOWN_SIX, None
+            if not inside:
+                self._split(x0, p0, t0, [])
+        if inside:
             self._split(x0, p0, t0, inside)
         for f in due[len(inside) :]:
             self._apply(f)
@@ -203,10 +222,15 @@ class PoseEKF:
     def correct(self, fix: Fix) -> None:
         """Apply a fix now if it is at the state's time (or before the first reading),
         hold it if it is newer (applied by :meth:`update` at its time), refuse it if it is
-        older."""
+        older. A fix at the start (the start rule) first makes the start unknown."""
         if not isinstance(fix, Fix):
             raise OdokitInputError(f"Expected `fix` to be a Fix, got {type(fix).__name__}")
         if self._t is None or same_time(fix.t, self._t):
+            if self._open == "start":
+                self.odo.set_state(self.odo.state()[0], UNKNOWN_SIX)
+            elif self._open == "first":  # redo the first sample from the unknown start
+                self._split(*self._first[:1], UNKNOWN_SIX, self._first[1], [])
+            self._open = None
             self._apply(fix)
         elif fix.t < self._t:
             raise OdokitInputError(
@@ -217,91 +241,10 @@ class PoseEKF:
             self._pending.insert(k, fix)
 
     def _apply(self, fix: Fix) -> None:
-        self.odo.set_state(*correct_pose(*self.odo.state(), fix.z, fix.cov))
-
-
-def same_time(a: float, b: float) -> bool:
-    """Whether two times are equal to ``1e-12`` relative (a fix at a reading's time)."""
-    return abs(a - b) <= 1e-12 * max(abs(a), abs(b))
-
-
-class FilterRun(NamedTuple):
-    """The filter's poses and covariances over a log (unpacks as ``poses, covs``).
-
-    ``poses`` shape (N + 1, 3) and ``covs`` shape (N + 1, 3, 3): the prediction before the
-    first sample and after each sample, before any fixes applied there.
-    """
-
-    poses: FloatArray
-    covs: FloatArray
-
-
-def _segment(
-    dl: FloatArray,
-    dr: FloatArray,
-    dt: FloatArray,
-    robot: DiffDrive,
-    x: FloatArray,
-    p: FloatArray,
-    noise: RobotNoise,
-    constant_q: tuple[float, float] | None,
-) -> tuple[FloatArray, FloatArray]:
-    """Prediction over samples between fixes: the wheel model or a constant diagonal."""
-    if noise is not None:
-        r = dead_reckon(dl, dr, robot, pose0=x, cov0=p, noise=noise, engine="numpy")
-        return r.poses, r.covs
-    poses = integrate(dl, dr, robot.wheel_base, x)
-    qp, qt = constant_q  # type: ignore[misc]
-    z = np.zeros_like(dt)
-    u = np.array((qp * dt, z, z, qp * dt, z, qt * dt))
-    return poses, accumulate_covariance(poses, u, p)
-
-
-def run_with_fixes(
-    dl: FloatArray,
-    dr: FloatArray,
-    dt: FloatArray,
-    robot: DiffDrive,
-    fixes: Sequence[tuple[int, Fix]],
-    *,
-    noise: RobotNoise = None,
-    constant_q: tuple[float, float] | None = None,
-    pose0: ArrayLike = (0.0, 0.0, 0.0),
-    cov0: ArrayLike | None = None,
-) -> FilterRun:
-    """The EKF over a log, fixes applied after the samples given.
-
-    ``fixes`` holds ``(k, fix)`` pairs: ``fix`` is applied after sample ``k`` (0 <= k <= N;
-    0 is before the first sample). Several fixes at one sample are applied one after the
-    other, in the order given. Process noise: odokit's wheel model (``noise``: WheelNoise,
-    SlipNoise or their sum, as :func:`odokit.dead_reckon`) or a constant diagonal
-    ``(q_position, q_heading)`` per second (``constant_q``).
-    """
-    if (noise is None) == (constant_q is None):
-        raise OdokitInputError("give exactly one of `noise` and `constant_q`")
-    n = dl.shape[0]
-    at: dict[int, list[Fix]] = {}
-    for k, fix in sorted(fixes, key=lambda kf: kf[0]):  # stable: same-sample order kept
-        if not 0 <= k <= n:
-            raise OdokitInputError(f"Expected every fix's sample index in [0, {n}], got {k}")
-        at.setdefault(k, []).append(fix)
-    poses = np.empty((n + 1, 3))
-    covs = np.empty((n + 1, 3, 3))
-    x, p = as_pose(pose0).copy(), as_cov(cov0)
-    poses[0], covs[0] = x, p
-    start = 0
-    for stop in sorted(set(at) | {n}):
-        if stop > start:
-            sp, sc = _segment(
-                dl[start:stop], dr[start:stop], dt[start:stop], robot, x, p, noise, constant_q
-            )
-            poses[start + 1 : stop + 1] = sp[1:]
-            covs[start + 1 : stop + 1] = sc[1:]
-            x, p = sp[-1].copy(), np.array(sc[-1])
-        for fix in at.get(stop, []):
-            x, p = correct_reference(x, p, fix.z, fix.cov)
-        start = stop
-    return FilterRun(poses, covs)
+        x, p, outcome = update_with_fix(*self.odo.state(), fix, self._limits)
+        if outcome == APPLIED:
+            self.odo.set_state(x, p)
+        self.counts.count(outcome)
 
 
 class LogFilter:
@@ -313,10 +256,14 @@ class LogFilter:
     the time), one within ``1e-12`` of a row's time after that row.
 
     ``t_ref``: the time of the start pose (the first row's cycle starts there; the fixes
-    at or before it are applied to it). :meth:`run` takes each chunk
-    ``(t, d_left, d_right)`` in turn and returns ``(poses, covs, predicted_poses,
-    predicted_covs)`` at its rows, after and before the fixes at each row's time;
-    :attr:`applied` counts the fixes applied so far.
+    at it are applied to it, those before it are outside the log and not applied).
+    ``cov0``, ``gate``: as :class:`PoseEKF` (None: zero covariance unless a fix is at or
+    before the first row's time, which then sets the pose from the unknown start).
+    :meth:`run` takes each chunk ``(t, d_left, d_right)`` in turn and returns ``(poses,
+    covs, predicted_poses, predicted_covs)`` at its rows, after and before the fixes at
+    each row's time; :attr:`counts` says what became of the fixes so far (``outside``:
+    before ``t_ref``, or after the last row run so far), :attr:`applied` how many were
+    applied.
     """
 
     def __init__(
@@ -327,38 +274,85 @@ class LogFilter:
         t_ref: float,
         *,
         pose0: ArrayLike = (0.0, 0.0, 0.0),
-        cov0: ArrayLike | None = None,
+        cov0: ArrayLike | str | None = None,
+        gate: float | None = None,
     ) -> None:
-        b, kl, kr, slip = noise_model(robot, 0.0, 0.0, noise)  # WheelNoise + SlipNoise
+        b, kl, kr, slip = noise_model(as_robot(robot), 0.0, 0.0, noise)  # WheelNoise + SlipNoise
         self._b, self._body = b, body_covariance(kl, kr, b, slip)
-        self._fixes = sorted(fixes, key=lambda f: f.t)  # stable: equal times in order
+        if isinstance(fixes, Fix | str | bytes) or not isinstance(fixes, Iterable):
+            raise OdokitInputError(
+                f"Expected `fixes` to be a sequence of Fix, got {type(fixes).__name__}"
+            )
+        given = list(fixes)
+        for i, f in enumerate(given):
+            if not isinstance(f, Fix):
+                raise OdokitInputError(
+                    f"Expected `fixes` to hold Fix objects, got {type(f).__name__} at position {i}"
+                )
+        self._t = as_time(t_ref, "t_ref")
+        ordered = sorted(given, key=lambda f: f.t)  # stable: equal times in order
+        inside = [f for f in ordered if f.t >= self._t or same_time(f.t, self._t)]
+        self._before = len(ordered) - len(inside)
+        self._fixes = inside
+        self._next = 0  # the next fix to apply
+        self._limits = gate_limits(gate)
         x = as_pose(pose0).tolist()
         self._x: Pose = (x[0], x[1], x[2])
-        c = as_cov(cov0)
-        self._p: Six = (c[0, 0], c[0, 1], c[0, 2], c[1, 1], c[1, 2], c[2, 2])
-        self._t = float(t_ref)
-        self.applied = 0
+        self._p, known = start_cov(cov0)
+        self._open = not known  # the start rule, decided by the first chunk
+        self._counts = FixCounts()
         self._row, self._done, self._last = 0, 0.0, -1  # cursor; last row recorded
-        while self._due(self._t):
-            self._fix()
+
+    @property
+    def counts(self) -> FixCounts:
+        """What became of the fixes (:class:`FixCounts`); ``outside`` counts those before
+        ``t_ref`` and those after the last row run so far."""
+        c = FixCounts()
+        c.applied, c.rejected = self._counts.applied, self._counts.rejected
+        c.no_effect = self._counts.no_effect
+        c.outside = self._before + len(self._fixes) - self._next
+        return c
+
+    @property
+    def applied(self) -> int:
+        """How many fixes were applied (a gain that changed the state)."""
+        return self._counts.applied
 
     def _due(self, t: float) -> bool:
-        f = self._fixes[self.applied] if self.applied < len(self._fixes) else None
+        f = self._fixes[self._next] if self._next < len(self._fixes) else None
         return f is not None and (f.t <= t or same_time(f.t, t))
 
     def _fix(self) -> None:
-        f = self._fixes[self.applied]
-        self._x, self._p = correct_pose(self._x, self._p, f.z, f.cov)
-        self.applied += 1
+        f = self._fixes[self._next]
+        self._x, self._p, outcome = update_with_fix(self._x, self._p, f, self._limits)
+        self._counts.count(outcome)
+        self._next += 1
 
     def run(
         self, t: FloatArray, dl: FloatArray, dr: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        t = as_finite(t, "t", ndim=1)
+        dl, dr = as_wheel_log(dl, dr)
         n = t.shape[0]
+        if dl.shape != t.shape or n == 0:
+            raise OdokitInputError(
+                f"Expected `t`, `d_left` and `d_right` of one length >= 1, got {n} and "
+                f"{dl.shape[0]}"
+            )
+        if not (t[0] > self._t and (n == 1 or np.diff(t).min() > 0)):
+            raise OdokitInputError(
+                f"Expected `t` to increase, from after the previous time {self._t}"
+            )
+        if self._open:  # the start rule: a fix at or before the first row finds it unknown
+            if self._due(float(t[0])):
+                self._p = UNKNOWN_SIX
+            self._open = False
+        while self._due(self._t):  # the fixes at the start
+            self._fix()
         out = (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)))
         self._row, self._done, self._last = 0, 0.0, -1
         while self._due(float(t[-1])):
-            ft = self._fixes[self.applied].t
+            ft = self._fixes[self._next].t
             i = int(np.searchsorted(t, ft))  # the first row at or after the fix
             if i > 0 and same_time(ft, float(t[i - 1])):
                 i -= 1  # just after a row's time: at it
