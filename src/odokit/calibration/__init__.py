@@ -10,41 +10,55 @@ from __future__ import annotations
 # what the lazy table resolves to, for type checkers (``X as X``: an explicit re-export)
 TYPE_CHECKING = False
 if TYPE_CHECKING:
-    from odokit.calibration.between_sets import BetweenSets as BetweenSets
-    from odokit.calibration.between_sets import SetEstimate as SetEstimate
-    from odokit.calibration.between_sets import between_set_moments as between_set_moments
-    from odokit.calibration.between_sets import fit_between_sets as fit_between_sets
-    from odokit.calibration.between_sets import predictive_inflation as predictive_inflation
-    from odokit.calibration.clock import AlignedRun as AlignedRun
-    from odokit.calibration.clock import ClockFit as ClockFit
-    from odokit.calibration.clock import align_run as align_run
-    from odokit.calibration.clock import estimate_clock as estimate_clock
-    from odokit.calibration.error_fit import TERMS as TERMS
-    from odokit.calibration.error_fit import ErrorModelFit as ErrorModelFit
-    from odokit.calibration.error_fit import SelectionStep as SelectionStep
-    from odokit.calibration.error_fit import end_error as end_error
-    from odokit.calibration.error_fit import end_prediction as end_prediction
-    from odokit.calibration.error_fit import fit_error_model as fit_error_model
-    from odokit.calibration.noise import NoiseFit as NoiseFit
-    from odokit.calibration.noise import NoiseGroup as NoiseGroup
-    from odokit.calibration.noise import fit_noise as fit_noise
-    from odokit.calibration.noise import group_from_runs as group_from_runs
-    from odokit.calibration.runs import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
-    from odokit.calibration.runs import RunWithTruth as RunWithTruth
-    from odokit.calibration.runs import as_gt_sigma as as_gt_sigma
-    from odokit.calibration.runs import check_robot as check_robot
-    from odokit.calibration.runs import check_runs as check_runs
-    from odokit.calibration.runs import wheel_distances as wheel_distances
-    from odokit.calibration.trajectory import GEOMETRY_PARAMETERS as GEOMETRY_PARAMETERS
-    from odokit.calibration.trajectory import TrajectoryCalibration as TrajectoryCalibration
-    from odokit.calibration.trajectory import calibrate_trajectory as calibrate_trajectory
-    from odokit.calibration.trajectory import window_residuals as window_residuals
-    from odokit.calibration.umbmark import UMBmarkResult as UMBmarkResult
-    from odokit.calibration.umbmark import check_square as check_square
-    from odokit.calibration.umbmark import endpoint_errors as endpoint_errors
-    from odokit.calibration.umbmark import square_moves as square_moves
-    from odokit.calibration.umbmark import umbmark as umbmark
-    from odokit.calibration.umbmark import umbmark_from_errors as umbmark_from_errors
+    from odokit.calibration.between_sets import (
+        BetweenSets as BetweenSets,
+        SetEstimate as SetEstimate,
+        between_set_moments as between_set_moments,
+        fit_between_sets as fit_between_sets,
+        predictive_inflation as predictive_inflation,
+    )
+    from odokit.calibration.clock import (
+        AlignedRun as AlignedRun,
+        ClockFit as ClockFit,
+        align_run as align_run,
+        estimate_clock as estimate_clock,
+    )
+    from odokit.calibration.error_fit import (
+        ErrorModelFit as ErrorModelFit,
+        SelectionStep as SelectionStep,
+        TERMS as TERMS,
+        end_error as end_error,
+        end_prediction as end_prediction,
+        fit_error_model as fit_error_model,
+    )
+    from odokit.calibration.noise import (
+        NoiseFit as NoiseFit,
+        NoiseGroup as NoiseGroup,
+        fit_noise as fit_noise,
+        group_from_runs as group_from_runs,
+    )
+    from odokit.calibration.runs import (
+        GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA,
+        RunWithTruth as RunWithTruth,
+        as_gt_sigma as as_gt_sigma,
+        check_robot as check_robot,
+        check_runs as check_runs,
+        wheel_distances as wheel_distances,
+    )
+    from odokit.calibration.trajectory import (
+        GEOMETRY_PARAMETERS as GEOMETRY_PARAMETERS,
+        TrajectoryCalibration as TrajectoryCalibration,
+        calibrate_trajectory as calibrate_trajectory,
+        window_residuals as window_residuals,
+    )
+    from odokit.calibration.umbmark import (
+        UMBmarkResult as UMBmarkResult,
+        check_square as check_square,
+        endpoint_errors as endpoint_errors,
+        square_moves as square_moves,
+        umbmark as umbmark,
+        umbmark_from_errors as umbmark_from_errors,
+    )
 
 # public name -> the module that defines it (imported on first access)
 _LAZY = {

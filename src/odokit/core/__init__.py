@@ -12,84 +12,126 @@ from __future__ import annotations
 # what the lazy table resolves to, for type checkers (``X as X``: an explicit re-export)
 TYPE_CHECKING = False
 if TYPE_CHECKING:
-    from odokit.core.banana import Banana as Banana
-    from odokit.core.banana import fit_banana as fit_banana
-    from odokit.core.chong_kleeman import COV_GROWTH as COV_GROWTH
-    from odokit.core.chong_kleeman import WHEEL_INPUTS as WHEEL_INPUTS
-    from odokit.core.chong_kleeman import WHEEL_NAMES as WHEEL_NAMES
-    from odokit.core.chong_kleeman import PoseCov as PoseCov
-    from odokit.core.chong_kleeman import arc_covariance as arc_covariance
-    from odokit.core.chong_kleeman import eq25_printed as eq25_printed
-    from odokit.core.chong_kleeman import propagate_arc as propagate_arc
-    from odokit.core.chong_kleeman import spot_turn_covariance as spot_turn_covariance
-    from odokit.core.chong_kleeman import straight_line_covariance as straight_line_covariance
-    from odokit.core.chong_kleeman import wheel_variances as wheel_variances
-    from odokit.core.classical import classical_jacobians as classical_jacobians
-    from odokit.core.classical import classical_predict as classical_predict
-    from odokit.core.classical import classical_step as classical_step
-    from odokit.core.counters import counter_increments as counter_increments
-    from odokit.core.counters import wrap_increment as wrap_increment
-    from odokit.core.dead_reckoning import DeadReckoning as DeadReckoning
-    from odokit.core.dead_reckoning import dead_reckon as dead_reckon
-    from odokit.core.ekf import FilterRun as FilterRun
-    from odokit.core.ekf import Fix as Fix
-    from odokit.core.ekf import LogFilter as LogFilter
-    from odokit.core.ekf import PoseEKF as PoseEKF
-    from odokit.core.ekf import run_with_fixes as run_with_fixes
+    from odokit.core.banana import (
+        Banana as Banana,
+        fit_banana as fit_banana,
+    )
+    from odokit.core.chong_kleeman import (
+        COV_GROWTH as COV_GROWTH,
+        PoseCov as PoseCov,
+        WHEEL_INPUTS as WHEEL_INPUTS,
+        WHEEL_NAMES as WHEEL_NAMES,
+        arc_covariance as arc_covariance,
+        eq25_printed as eq25_printed,
+        propagate_arc as propagate_arc,
+        spot_turn_covariance as spot_turn_covariance,
+        straight_line_covariance as straight_line_covariance,
+        wheel_variances as wheel_variances,
+    )
+    from odokit.core.classical import (
+        classical_jacobians as classical_jacobians,
+        classical_predict as classical_predict,
+        classical_step as classical_step,
+    )
+    from odokit.core.counters import (
+        counter_increments as counter_increments,
+        wrap_increment as wrap_increment,
+    )
+    from odokit.core.dead_reckoning import (
+        DeadReckoning as DeadReckoning,
+        dead_reckon as dead_reckon,
+    )
+    from odokit.core.ekf import (
+        DEFAULT_GATE as DEFAULT_GATE,
+        FilterRun as FilterRun,
+        Fix as Fix,
+        FixCounts as FixCounts,
+        LogFilter as LogFilter,
+        PoseEKF as PoseEKF,
+        UNKNOWN as UNKNOWN,
+        UNKNOWN_HEADING_VARIANCE as UNKNOWN_HEADING_VARIANCE,
+        UNKNOWN_POSITION_VARIANCE as UNKNOWN_POSITION_VARIANCE,
+        gate_limits as gate_limits,
+        innovation_nis as innovation_nis,
+        position_unknown as position_unknown,
+        run_with_fixes as run_with_fixes,
+        same_time as same_time,
+        unknown_cov as unknown_cov,
+    )
     from odokit.core.engine import (
         ENGINES as ENGINES,
     )
-    from odokit.core.error_model import DensitySource as DensitySource
-    from odokit.core.error_model import ErrorModel as ErrorModel
-    from odokit.core.error_model import ErrorSource as ErrorSource
-    from odokit.core.error_model import SlipNoise as SlipNoise
-    from odokit.core.error_model import WheelNoise as WheelNoise
-    from odokit.core.error_model import as_error_model as as_error_model
-    from odokit.core.error_model import robot_noise as robot_noise
-    from odokit.core.error_model import wheel_model as wheel_model
-    from odokit.core.exact import ExactMoments as ExactMoments
-    from odokit.core.exact import exact_moments as exact_moments
-    from odokit.core.kinematics import MAX_HEADING as MAX_HEADING
-    from odokit.core.kinematics import arc_input_jacobians as arc_input_jacobians
-    from odokit.core.kinematics import arc_jacobians as arc_jacobians
-    from odokit.core.kinematics import arc_step as arc_step
-    from odokit.core.kinematics import arc_wheel_jacobians as arc_wheel_jacobians
-    from odokit.core.kinematics import integrate as integrate
-    from odokit.core.kinematics import transport as transport
-    from odokit.core.kinematics import wheel_increments as wheel_increments
-    from odokit.core.montecarlo import SimulationResult as SimulationResult
-    from odokit.core.montecarlo import simulate as simulate
-    from odokit.core.online import OdometryEstimator as OdometryEstimator
-    from odokit.core.online import twist as twist
-    from odokit.core.relative import between_factor_covariance as between_factor_covariance
-    from odokit.core.relative import body_to_world_covariance as body_to_world_covariance
-    from odokit.core.relative import compose as compose
-    from odokit.core.relative import compose_covariance as compose_covariance
-    from odokit.core.relative import relative_covariance as relative_covariance
-    from odokit.core.relative import relative_pose as relative_pose
-    from odokit.core.relative import rotate_covariance as rotate_covariance
+    from odokit.core.error_model import (
+        DensitySource as DensitySource,
+        ErrorModel as ErrorModel,
+        ErrorSource as ErrorSource,
+        SlipNoise as SlipNoise,
+        WheelNoise as WheelNoise,
+        as_error_model as as_error_model,
+        robot_noise as robot_noise,
+        wheel_model as wheel_model,
+    )
+    from odokit.core.exact import (
+        ExactMoments as ExactMoments,
+        exact_moments as exact_moments,
+    )
+    from odokit.core.kinematics import (
+        MAX_HEADING as MAX_HEADING,
+        arc_input_jacobians as arc_input_jacobians,
+        arc_jacobians as arc_jacobians,
+        arc_step as arc_step,
+        arc_wheel_jacobians as arc_wheel_jacobians,
+        integrate as integrate,
+        transport as transport,
+        wheel_increments as wheel_increments,
+    )
+    from odokit.core.montecarlo import (
+        SimulationResult as SimulationResult,
+        simulate as simulate,
+    )
+    from odokit.core.online import (
+        OdometryEstimator as OdometryEstimator,
+        twist as twist,
+    )
+    from odokit.core.relative import (
+        between_factor_covariance as between_factor_covariance,
+        body_to_world_covariance as body_to_world_covariance,
+        compose as compose,
+        compose_covariance as compose_covariance,
+        relative_covariance as relative_covariance,
+        relative_pose as relative_pose,
+        rotate_covariance as rotate_covariance,
+    )
     from odokit.core.robot import (
         DiffDrive as DiffDrive,
     )
-    from odokit.core.sizing import SizingResult as SizingResult
-    from odokit.core.sizing import ellipse_95_semi_major as ellipse_95_semi_major
-    from odokit.core.sizing import required_scale as required_scale
-    from odokit.core.stats import CHI2_1DOF_95 as CHI2_1DOF_95
-    from odokit.core.stats import CHI2_2DOF_95 as CHI2_2DOF_95
-    from odokit.core.stats import CHI2_3DOF_95 as CHI2_3DOF_95
-    from odokit.core.stats import chi2_quantile as chi2_quantile
-    from odokit.core.stats import nees as nees
-    from odokit.core.stats import wrap_angle as wrap_angle
-    from odokit.core.systematic import PARAMETERS as PARAMETERS
-    from odokit.core.systematic import SystematicErrors as SystematicErrors
-    from odokit.core.systematic import pose_error as pose_error
-    from odokit.core.systematic import sensitivities as sensitivities
-    from odokit.core.systematic_uncertainty import UNCERTAIN_PARAMETERS as UNCERTAIN_PARAMETERS
-    from odokit.core.systematic_uncertainty import SystematicUncertainty as SystematicUncertainty
-    from odokit.core.systematic_uncertainty import consider_update as consider_update
-    from odokit.core.systematic_uncertainty import continue_sensitivity as continue_sensitivity
-    from odokit.core.systematic_uncertainty import pose_sensitivity as pose_sensitivity
-    from odokit.core.systematic_uncertainty import systematic_covariance as systematic_covariance
+    from odokit.core.sizing import (
+        SizingResult as SizingResult,
+        ellipse_95_semi_major as ellipse_95_semi_major,
+        required_scale as required_scale,
+    )
+    from odokit.core.stats import (
+        CHI2_1DOF_95 as CHI2_1DOF_95,
+        CHI2_2DOF_95 as CHI2_2DOF_95,
+        CHI2_3DOF_95 as CHI2_3DOF_95,
+        chi2_quantile as chi2_quantile,
+        nees as nees,
+        wrap_angle as wrap_angle,
+    )
+    from odokit.core.systematic import (
+        PARAMETERS as PARAMETERS,
+        SystematicErrors as SystematicErrors,
+        pose_error as pose_error,
+        sensitivities as sensitivities,
+    )
+    from odokit.core.systematic_uncertainty import (
+        SystematicUncertainty as SystematicUncertainty,
+        UNCERTAIN_PARAMETERS as UNCERTAIN_PARAMETERS,
+        consider_update as consider_update,
+        continue_sensitivity as continue_sensitivity,
+        pose_sensitivity as pose_sensitivity,
+        systematic_covariance as systematic_covariance,
+    )
     from odokit.core.trajectory import (
         Trajectory as Trajectory,
     )
@@ -115,11 +157,21 @@ _LAZY = {
     "wrap_increment": "odokit.core.counters",
     "DeadReckoning": "odokit.core.dead_reckoning",
     "dead_reckon": "odokit.core.dead_reckoning",
+    "DEFAULT_GATE": "odokit.core.ekf",
     "FilterRun": "odokit.core.ekf",
     "Fix": "odokit.core.ekf",
+    "FixCounts": "odokit.core.ekf",
     "LogFilter": "odokit.core.ekf",
     "PoseEKF": "odokit.core.ekf",
+    "UNKNOWN": "odokit.core.ekf",
+    "UNKNOWN_HEADING_VARIANCE": "odokit.core.ekf",
+    "UNKNOWN_POSITION_VARIANCE": "odokit.core.ekf",
+    "gate_limits": "odokit.core.ekf",
+    "innovation_nis": "odokit.core.ekf",
+    "position_unknown": "odokit.core.ekf",
     "run_with_fixes": "odokit.core.ekf",
+    "same_time": "odokit.core.ekf",
+    "unknown_cov": "odokit.core.ekf",
     "ENGINES": "odokit.core.engine",
     "DensitySource": "odokit.core.error_model",
     "ErrorModel": "odokit.core.error_model",

@@ -11,67 +11,87 @@ from __future__ import annotations
 # what the lazy table resolves to, for type checkers (``X as X``: an explicit re-export)
 TYPE_CHECKING = False
 if TYPE_CHECKING:
-    from odokit.io.example_data import EPOCH_NS as EPOCH_NS
-    from odokit.io.example_data import FILES as FILES
-    from odokit.io.example_data import ExampleFiles as ExampleFiles
-    from odokit.io.example_data import write_example as write_example
-    from odokit.io.fixes import FIX_COLUMNS as FIX_COLUMNS
-    from odokit.io.fixes import read_fixes as read_fixes
-    from odokit.io.logs import LogColumns as LogColumns
-    from odokit.io.logs import iter_log_chunks as iter_log_chunks
-    from odokit.io.logs import log_header as log_header
-    from odokit.io.logs import read_columns as read_columns
-    from odokit.io.optiodom import OptiOdomRun as OptiOdomRun
-    from odokit.io.optiodom import OptiOdomSet as OptiOdomSet
-    from odokit.io.optiodom import bundled_set_dirs as bundled_set_dirs
-    from odokit.io.optiodom import read_run_csv as read_run_csv
-    from odokit.io.optiodom import read_set as read_set
-    from odokit.io.outputs import CSV_HEADER as CSV_HEADER
-    from odokit.io.outputs import FIGURE_FORMATS as FIGURE_FORMATS
-    from odokit.io.outputs import FOLDER_KINDS as FOLDER_KINDS
-    from odokit.io.outputs import KINDS as KINDS
-    from odokit.io.outputs import MANIFEST as MANIFEST
-    from odokit.io.outputs import REPORT_FILES as REPORT_FILES
-    from odokit.io.outputs import REPRODUCE_FILES as REPRODUCE_FILES
-    from odokit.io.outputs import ROBOT_KEYS as ROBOT_KEYS
-    from odokit.io.outputs import ROS2_CONTROL_HEADER as ROS2_CONTROL_HEADER
-    from odokit.io.outputs import TRAJECTORY_FORMATS as TRAJECTORY_FORMATS
-    from odokit.io.outputs import VALIDATION_HEADER as VALIDATION_HEADER
-    from odokit.io.outputs import atomic_dir as atomic_dir
-    from odokit.io.outputs import atomic_file as atomic_file
-    from odokit.io.outputs import check_output as check_output
-    from odokit.io.outputs import is_output_of_kind as is_output_of_kind
-    from odokit.io.outputs import rename_noreplace as rename_noreplace
-    from odokit.io.outputs import write_manifest as write_manifest
-    from odokit.io.robot_file import RobotFile as RobotFile
-    from odokit.io.robot_file import read_robot as read_robot
-    from odokit.io.robot_file import write_robot as write_robot
-    from odokit.io.ros2_control import HEADER as HEADER
-    from odokit.io.ros2_control import DiffDriveParameters as DiffDriveParameters
-    from odokit.io.ros2_control import check_joint_name as check_joint_name
-    from odokit.io.ros2_control import check_node_name as check_node_name
-    from odokit.io.ros2_control import diff_drive_parameters as diff_drive_parameters
-    from odokit.io.ros2_control import geometry as geometry
-    from odokit.io.ros2_control import to_yaml as to_yaml
-    from odokit.io.ros2_control import write_diff_drive_yaml as write_diff_drive_yaml
-    from odokit.io.ros_messages import MESSAGE_TYPES as MESSAGE_TYPES
-    from odokit.io.ros_messages import TOPIC_MAX as TOPIC_MAX
-    from odokit.io.ros_messages import JointStateIncrements as JointStateIncrements
-    from odokit.io.ros_messages import WheelReading as WheelReading
-    from odokit.io.ros_messages import check_topic as check_topic
-    from odokit.io.ros_messages import joint_increment as joint_increment
-    from odokit.io.ros_messages import message_classes as message_classes
-    from odokit.io.ros_messages import odometry_message as odometry_message
-    from odokit.io.ros_messages import stamp_ns as stamp_ns
-    from odokit.io.ros_messages import tf_message as tf_message
-    from odokit.io.ros_messages import time_message as time_message
-    from odokit.io.ros_messages import wheel_reading as wheel_reading
-    from odokit.io.rosbag import JointLog as JointLog
-    from odokit.io.rosbag import read_joint_states as read_joint_states
-    from odokit.io.rosbag import write_joint_states as write_joint_states
-    from odokit.io.rosbag import write_odometry as write_odometry
-    from odokit.io.trajectories import TrajectoryWriter as TrajectoryWriter
-    from odokit.io.trajectories import format_rows as format_rows
+    from odokit.io.example_data import (
+        EPOCH_NS as EPOCH_NS,
+        ExampleFiles as ExampleFiles,
+        FILES as FILES,
+        write_example as write_example,
+    )
+    from odokit.io.fixes import (
+        FIX_COLUMNS as FIX_COLUMNS,
+        read_fixes as read_fixes,
+    )
+    from odokit.io.logs import (
+        LogColumns as LogColumns,
+        iter_log_chunks as iter_log_chunks,
+        log_header as log_header,
+        read_columns as read_columns,
+    )
+    from odokit.io.optiodom import (
+        OptiOdomRun as OptiOdomRun,
+        OptiOdomSet as OptiOdomSet,
+        bundled_set_dirs as bundled_set_dirs,
+        read_run_csv as read_run_csv,
+        read_set as read_set,
+    )
+    from odokit.io.outputs import (
+        CSV_HEADER as CSV_HEADER,
+        FIGURE_FORMATS as FIGURE_FORMATS,
+        FOLDER_KINDS as FOLDER_KINDS,
+        KINDS as KINDS,
+        MANIFEST as MANIFEST,
+        REPORT_FILES as REPORT_FILES,
+        REPRODUCE_FILES as REPRODUCE_FILES,
+        ROBOT_KEYS as ROBOT_KEYS,
+        ROS2_CONTROL_HEADER as ROS2_CONTROL_HEADER,
+        TRAJECTORY_FORMATS as TRAJECTORY_FORMATS,
+        VALIDATION_HEADER as VALIDATION_HEADER,
+        atomic_dir as atomic_dir,
+        atomic_file as atomic_file,
+        check_output as check_output,
+        is_output_of_kind as is_output_of_kind,
+        rename_noreplace as rename_noreplace,
+        write_manifest as write_manifest,
+    )
+    from odokit.io.robot_file import (
+        RobotFile as RobotFile,
+        read_robot as read_robot,
+        write_robot as write_robot,
+    )
+    from odokit.io.ros2_control import (
+        DiffDriveParameters as DiffDriveParameters,
+        HEADER as HEADER,
+        check_joint_name as check_joint_name,
+        check_node_name as check_node_name,
+        diff_drive_parameters as diff_drive_parameters,
+        geometry as geometry,
+        to_yaml as to_yaml,
+        write_diff_drive_yaml as write_diff_drive_yaml,
+    )
+    from odokit.io.ros_messages import (
+        JointStateIncrements as JointStateIncrements,
+        MESSAGE_TYPES as MESSAGE_TYPES,
+        TOPIC_MAX as TOPIC_MAX,
+        WheelReading as WheelReading,
+        check_topic as check_topic,
+        joint_increment as joint_increment,
+        message_classes as message_classes,
+        odometry_message as odometry_message,
+        stamp_ns as stamp_ns,
+        tf_message as tf_message,
+        time_message as time_message,
+        wheel_reading as wheel_reading,
+    )
+    from odokit.io.rosbag import (
+        JointLog as JointLog,
+        read_joint_states as read_joint_states,
+        write_joint_states as write_joint_states,
+        write_odometry as write_odometry,
+    )
+    from odokit.io.trajectories import (
+        TrajectoryWriter as TrajectoryWriter,
+        format_rows as format_rows,
+    )
 
 # public name -> the module that defines it (imported on first access)
 _LAZY = {
