@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from hang_guard import HANG_GUARD_S
 from odokit import DiffDrive, WheelNoise
 from odokit.cli import main
 from odokit.errors import OdokitInputError, OutputError
@@ -288,7 +289,8 @@ def test_concurrent_runs_to_one_output_only_one_writes(tmp_path: Path, robot_fil
         subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         for _ in range(3)
     ]
-    results = [(p.wait(), *p.communicate(timeout=600)) for p in procs]
+    outs = [p.communicate(timeout=HANG_GUARD_S) for p in procs]  # no pipe fills up
+    results = [(p.returncode, *o) for p, o in zip(procs, outs, strict=True)]
     codes = sorted(r[0] for r in results)
     assert codes == [0, 2, 2], results
     for code, stdout, err in results:
@@ -459,7 +461,7 @@ def _odokit(*argv: str) -> subprocess.CompletedProcess[str]:
         [sys.executable, "-m", "odokit", *argv],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=HANG_GUARD_S,
         env=env,
     )
 
@@ -594,7 +596,7 @@ def tiny_disk(tmp_path: Path) -> Any:
         res = subprocess.run(
             ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(d)],
             capture_output=True,
-            timeout=60,
+            timeout=HANG_GUARD_S,
         )
     except (OSError, subprocess.SubprocessError) as exc:
         pytest.skip(f"cannot mount a tmpfs: {exc}")
@@ -603,7 +605,7 @@ def tiny_disk(tmp_path: Path) -> Any:
     try:
         yield d
     finally:
-        subprocess.run(["umount", str(d)], capture_output=True, timeout=60)
+        subprocess.run(["umount", str(d)], capture_output=True, timeout=HANG_GUARD_S)
 
 
 def test_a_real_full_disk(
