@@ -15,15 +15,16 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from odokit.calibration.runs import run_kind
 from odokit.core.error_model import WheelNoise
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
-from odokit.studies.validation import run_kind, validate
+from odokit.studies.validation import validate
 
 ROBOT = DiffDrive(0.2, 0.084, 0.084, 2796.8)
 K = 2e-3  # m^1/2, large enough that the end heading spread is ~0.05 rad
-GT = (1e-3, 2e-3)
+GT = (1e-3, 1e-3, 2e-3)  # x, y (m), heading (rad)
 N_RUNS = 160
 
 
@@ -58,7 +59,7 @@ def _synthetic_run(rng: np.random.Generator, i: int, offset: float) -> Run:
     # GT row i is the pose at encoder time t_i + offset (linear in between)
     tq = np.clip(t + offset, 0.0, t[-1])
     gt = np.column_stack([np.interp(tq, t, true[:, j]) for j in range(3)])
-    gt = gt + rng.normal(0.0, 1.0, gt.shape) * np.array([GT[0], GT[0], GT[1]])
+    gt = gt + rng.normal(0.0, 1.0, gt.shape) * np.array(GT)
     per_m = ROBOT.ticks_per_rev / (math.pi * ROBOT.left_diameter)
     return Run(f"syn-{i}", t, _relative(gt[0], gt), dl * per_m, dr * per_m)
 
@@ -196,7 +197,7 @@ def test_cli_validate_refusals(tmp_path, capsys) -> None:
     cases = [
         ["validate", "--bundled", "turn", "--robot", robot],
         ["validate", "--bundled", "ivanjko", "--robot", robot, "--fix-every", "0"],
-        ["validate", "--bundled", "ivanjko", "--robot", robot, "--gt-sigma", "0", "0.002"],
+        ["validate", "--bundled", "ivanjko", "--robot", robot, "--gt-sigma", "0,0,0.002"],
         ["validate", "--bundled", "ivanjko", "--robot", robot, "--start-clock-sd", "-0.01"],
         ["validate", "--bundled", "ivanjko", "--robot", robot, "-o", str(other), "--force"],
         ["validate", "--bundled", "ivanjko", "--robot", _robot_file(tmp_path / "..", noise=False)],

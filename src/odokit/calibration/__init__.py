@@ -25,10 +25,13 @@ if TYPE_CHECKING:
     from odokit.calibration.noise import fit_noise as fit_noise
     from odokit.calibration.noise import group_from_runs as group_from_runs
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
+    from odokit.calibration.runs import START_VELOCITY_SAMPLES as START_VELOCITY_SAMPLES
     from odokit.calibration.runs import RunWithTruth as RunWithTruth
     from odokit.calibration.runs import as_gt_sigma as as_gt_sigma
     from odokit.calibration.runs import check_robot as check_robot
     from odokit.calibration.runs import check_runs as check_runs
+    from odokit.calibration.runs import run_kind as run_kind
+    from odokit.calibration.runs import start_velocity as start_velocity
     from odokit.calibration.runs import wheel_distances as wheel_distances
     from odokit.calibration.trajectory import NAMES as NAMES
     from odokit.calibration.trajectory import TrajectoryCalibration as TrajectoryCalibration
@@ -63,6 +66,9 @@ _LAZY = {
     "check_robot": "odokit.calibration.runs",
     "check_runs": "odokit.calibration.runs",
     "wheel_distances": "odokit.calibration.runs",
+    "START_VELOCITY_SAMPLES": "odokit.calibration.runs",
+    "run_kind": "odokit.calibration.runs",
+    "start_velocity": "odokit.calibration.runs",
     "NAMES": "odokit.calibration.trajectory",
     "TrajectoryCalibration": "odokit.calibration.trajectory",
     "calibrate_trajectory": "odokit.calibration.trajectory",

@@ -27,7 +27,7 @@ Derivations
    enters as ``n_k - Phi(t_k, 0) n_0``: ``Cov = delta_kl N + Phi(t_k, 0) N Phi(t_l, 0)^T``,
    ``N = diag(s_xy^2, s_xy^2, s_th^2)``; the second term correlates all points of a run.
 3. Start clock. If the GT's first sample is taken at encoder time ``tau_0`` while the robot
-   moves with velocity ``m_0`` (GT over its first ``START_VELOCITY_SAMPLES`` samples), the
+   moves with velocity ``m_0`` (:func:`odokit.calibration.runs.start_velocity`), the
    GT is relative to ``P_0 ~ m_0 tau_0`` and ``e_k`` gains ``-Phi(t_k, 0) m_0 tau_0``. With
    ``tau_0 ~ N(mu_tau, s_tau^2)`` per run: the mean is a fixed effect (column ``-g_k``),
    the variance a rank-one term ``s_tau^2 g_k g_l^T``, ``g_k = Phi(t_k, 0) m_0``.
@@ -60,11 +60,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit.calibration.runs import RunWithTruth, wheel_distances
+from odokit.calibration.runs import RunWithTruth, start_velocity, wheel_distances
 from odokit.core.checks import FloatArray
 from odokit.core.error_model import ErrorSource, SlipNoise, WheelNoise
-from odokit.core.kelly import Trajectory, propagate
+from odokit.core.kelly import Trajectory, propagate, transition_matrix
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import wrap_angle
 from odokit.core.systematic import sensitivities
 
 __all__ = [
@@ -73,18 +74,14 @@ __all__ = [
     "ROBOT_TERMS",
     "STANDSTILL_MAX_SPEED",
     "STANDSTILL_MAX_TURN_RATE",
-    "START_VELOCITY_SAMPLES",
     "VARIANCE_TERMS",
     "VELOCITY_HALF_WIDTH",
     "Block",
     "build_block",
     "joint_from_history",
     "observed_points",
-    "phi",
     "standstill_intervals",
-    "start_velocity",
     "unit_sources",
-    "wrap",
 ]
 
 # A standstill: both wheels' tick increments zero for at least this many samples ...
@@ -93,9 +90,6 @@ MIN_STANDSTILL_SAMPLES = 5
 # net motion, as the sample-to-sample GT speed is dominated by its ~1 mm noise): m/s, rad/s.
 STANDSTILL_MAX_SPEED = 0.01
 STANDSTILL_MAX_TURN_RATE = 0.05
-# The start velocity m_0 (derivation 3) is the GT's over its first this many samples.
-START_VELOCITY_SAMPLES = 2
-
 # derivation 3b: the odometry's velocity by central differences over this many samples
 # each side
 VELOCITY_HALF_WIDTH = 2
@@ -115,17 +109,6 @@ def unit_sources() -> dict[str, ErrorSource]:
         "turn_along": SlipNoise(turn_along=1.0),
         "turn_heading": SlipNoise(turn_heading=1.0),
     }
-
-
-def wrap(a: FloatArray | float) -> FloatArray:
-    """Angle(s) wrapped to (-pi, pi]."""
-    out: FloatArray = -((-np.asarray(a, dtype=float) + math.pi) % (2 * math.pi) - math.pi)
-    return out
-
-
-def phi(pt: FloatArray, ps: FloatArray) -> FloatArray:
-    """Kelly's ``Phi(t, s)`` from the two poses (positions only matter)."""
-    return np.array([[1.0, 0.0, -(pt[1] - ps[1])], [0.0, 1.0, pt[0] - ps[0]], [0.0, 0.0, 1.0]])
 
 
 def joint_from_history(p: FloatArray, poses: FloatArray) -> FloatArray:
@@ -148,7 +131,7 @@ def joint_from_history(p: FloatArray, poses: FloatArray) -> FloatArray:
     for a in range(k):
         out[3 * a : 3 * a + 3, 3 * a : 3 * a + 3] = p[a]
         for b in range(a + 1, k):
-            c = p[a] @ phi(poses[b], poses[a]).T  # derivation 1
+            c = p[a] @ transition_matrix(poses[b], poses[a]).T  # derivation 1
             out[3 * a : 3 * a + 3, 3 * b : 3 * b + 3] = c
             out[3 * b : 3 * b + 3, 3 * a : 3 * a + 3] = c.T
     res: FloatArray = 0.5 * (out + out.T)
@@ -225,18 +208,6 @@ def standstill_scatter(gt: FloatArray, intervals: list[tuple[int, int]]) -> tupl
     return ss, dof
 
 
-def start_velocity(run: RunWithTruth) -> FloatArray:
-    """GT's velocity over its first ``START_VELOCITY_SAMPLES`` samples, (3,), m/s and rad/s
-    (world = GT start frame); zero for a run shorter than that."""
-    t, gt = np.asarray(run.t, float), np.asarray(run.gt, float)
-    j = min(START_VELOCITY_SAMPLES, t.size - 1)
-    dt = t[j] - t[0]
-    if dt <= 0:
-        return np.zeros(3)
-    out: FloatArray = (gt[j] - gt[0]) / dt
-    return out
-
-
 @dataclass(frozen=True)
 class Block:
     """Everything the likelihood needs from one run, at unit scale.
@@ -287,12 +258,12 @@ def build_block(
     idx = observed_points(t, intervals, None if at_end else every)
     k = idx.size
     e = gt[idx] - odo[idx]
-    e[:, 2] = wrap(e[:, 2])
+    e[:, 2] = wrap_angle(e[:, 2])
     units = {
         name: joint_from_history(np.asarray(propagate(traj, src).covs)[idx], odo[idx])
         for name, src in unit_sources().items()
     }  # derivation 1
-    ph0 = np.concatenate([phi(odo[i], odo[0]) for i in idx])  # (3K, 3)
+    ph0 = transition_matrix(odo[idx], odo[0]).reshape(3 * k, 3)  # (3K, 3)
     for name, dg in (("gt_pos", np.diag([1.0, 1.0, 0.0])), ("gt_head", np.diag([0.0, 0.0, 1.0]))):
         units[name] = np.kron(np.eye(k), dg) + ph0 @ dg @ ph0.T  # derivation 2
     g = ph0 @ start_velocity(run) - odometry_velocity(t, odo, idx).ravel()  # derivation 3b

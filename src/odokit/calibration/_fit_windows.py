@@ -26,9 +26,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from odokit.calibration._fit_blocks import Block, phi, wrap
+from odokit.calibration._fit_blocks import Block
 from odokit.core.checks import FloatArray
+from odokit.core.kelly import transition_matrix
 from odokit.core.relative import relative_pose
+from odokit.core.stats import wrap_angle
 
 __all__ = ["window_map", "windowed"]
 
@@ -43,7 +45,7 @@ def window_map(odo: FloatArray) -> FloatArray:
         a = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # diag(R^T, 1)
         out[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = a
         if j > 0:
-            out[3 * j : 3 * j + 3, 3 * j - 3 : 3 * j] = -a @ phi(odo[j + 1], odo[j])
+            out[3 * j : 3 * j + 3, 3 * j - 3 : 3 * j] = -a @ transition_matrix(odo[j + 1], odo[j])
     return out
 
 
@@ -52,7 +54,7 @@ def windowed(block: Block) -> Block:
     block at the same points (:func:`odokit.calibration._fit_blocks.build_block`)."""
     odo, gt = block.odo, block.gt
     r = relative_pose(gt[:-1], gt[1:]) - relative_pose(odo[:-1], odo[1:])
-    r[:, 2] = wrap(r[:, 2])
+    r[:, 2] = wrap_angle(r[:, 2])
     t = window_map(odo)
     units = {name: t @ u @ t.T for name, u in block.units.items()}
     return Block(

@@ -38,7 +38,6 @@ from odokit.calibration._fit_blocks import (
     ROBOT_TERMS,
     VARIANCE_TERMS,
     build_block,
-    wrap,
 )
 from odokit.calibration._fit_likelihood import Fit, stack
 from odokit.calibration._fit_profile import profile_interval
@@ -49,6 +48,7 @@ from odokit.core.checks import FloatArray, as_cov, as_positive_scalar
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import wrap_angle
 from odokit.errors import OdokitInputError
 
 __all__ = [
@@ -324,7 +324,7 @@ def end_error(run: RunWithTruth, robot: DiffDrive) -> FloatArray:
     rb = check_robot(robot)
     dl, dr = wheel_distances(r, rb)
     e: FloatArray = np.asarray(r.gt, float)[-1] - integrate(dl, dr, rb.wheel_base)[-1]
-    e[2] = float(wrap(e[2]))
+    e[2] = float(wrap_angle(e[2]))
     return e
 
 

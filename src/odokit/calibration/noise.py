@@ -25,7 +25,7 @@ from odokit.calibration.runs import as_gt_sigma
 from odokit.core.checks import FloatArray, as_finite, as_positive_scalar, as_wheel_log
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.error_model import WheelNoise
-from odokit.core.stats import CHI2_1DOF_95
+from odokit.core.stats import CHI2_1DOF_95, ground_truth_cov
 from odokit.errors import OdokitInputError
 
 __all__ = ["NoiseFit", "NoiseGroup", "fit_noise", "group_from_runs"]
@@ -166,7 +166,7 @@ def fit_noise(
         raise OdokitInputError(
             f"a noise fit needs repeated runs (at least 2 per group and 3 in all), got {n}"
         )
-    floor = np.diag(sigma**2) + 1e-18 * np.eye(3)
+    floor = ground_truth_cov(sigma) + 1e-18 * np.eye(3)
     # scale: variances that explain the spread of the errors with the unit covariances
     spread = np.mean([np.var(g.errors, axis=0).sum() for g in groups if len(g.errors) > 1])
     unit = float(np.mean([np.trace(g.a[0] + g.b[0]) for g in groups]))

@@ -9,6 +9,7 @@ each sample (the cycle ending at ``t[1:]``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -16,20 +17,26 @@ import numpy as np
 
 from odokit.core.checks import FloatArray, as_finite
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import GROUND_TRUTH_SIGMA
 from odokit.errors import OdokitInputError
 
 __all__ = [
     "GROUND_TRUTH_SIGMA",
+    "START_VELOCITY_SAMPLES",
     "RunWithTruth",
     "as_gt_sigma",
     "check_robot",
     "check_runs",
+    "run_kind",
+    "start_velocity",
     "wheel_distances",
 ]
 
-# Standard deviations of a motion-capture ground truth's own pose error, x, y (m) and theta
-# (rad): the default wherever a ground truth is compared with odometry.
-GROUND_TRUTH_SIGMA = (1e-3, 1e-3, 2e-3)
+# GROUND_TRUTH_SIGMA (from odokit.core.stats, re-exported here): the ground truth's own
+# pose error, x, y (m), theta (rad), the default wherever a ground truth meets odometry.
+
+# The velocity of a run's start, m_0, is the ground truth's over its first this many samples.
+START_VELOCITY_SAMPLES = 2
 
 
 class RunWithTruth(Protocol):
@@ -51,6 +58,32 @@ class RunWithTruth(Protocol):
 def wheel_distances(run: RunWithTruth, robot: DiffDrive) -> tuple[FloatArray, FloatArray]:
     """The run's per-sample wheel distances under ``robot``'s geometry, m."""
     return robot.wheel_distances(run.ticks_left, run.ticks_right)
+
+
+def start_velocity(run: RunWithTruth) -> FloatArray:
+    """The ground truth's velocity at the run's start, ``m_0``, shape (3,), m/s and rad/s
+    (world frame: the GT's start frame): over its first :data:`START_VELOCITY_SAMPLES`
+    samples; zero for a run whose first samples do not advance in time.
+
+    A start-clock offset ``tau`` between ground truth and encoders moves the GT's origin by
+    ``m_0 tau`` (:mod:`odokit.calibration.error_fit`, :mod:`odokit.studies.validation`).
+    """
+    t, gt = np.asarray(run.t, float), np.asarray(run.gt, float)
+    j = min(START_VELOCITY_SAMPLES, t.size - 1)
+    dt = t[j] - t[0]
+    if not dt > 0:
+        return np.zeros(3)
+    out: FloatArray = (gt[j] - gt[0]) / dt
+    return out
+
+
+def run_kind(set_kind: str, run: RunWithTruth) -> str:
+    """The kind of a run for per-kind tables and fits: the set's kind (``square``,
+    ``circular``, ...), except that a run of an ``ivanjko`` set is a ``line`` or, when its
+    net GT heading change exceeds pi/2 (a turn on the spot), a ``turn``."""
+    if set_kind != "ivanjko":
+        return set_kind
+    return "turn" if abs(float(run.gt[-1, 2])) > 0.5 * math.pi else "line"
 
 
 def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:

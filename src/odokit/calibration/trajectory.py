@@ -35,6 +35,7 @@ from odokit.core.checks import FloatArray, as_nonnegative_scalar, as_positive_sc
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import ground_truth_cov
 from odokit.errors import OdokitInputError
 
 __all__ = ["NAMES", "TrajectoryCalibration", "calibrate_trajectory", "window_residuals"]
@@ -134,7 +135,7 @@ def _whiteners(
     gt_sigma: FloatArray,
 ) -> FloatArray:
     """Inverse Cholesky factors of each window's residual covariance, (n, 3, 3)."""
-    gt = np.diag(np.asarray(gt_sigma, dtype=float) ** 2)
+    gt = ground_truth_cov(gt_sigma)
     out = np.empty((len(windows), 3, 3))
     for i, w in enumerate(windows):
         r = runs[w.run]

@@ -77,8 +77,13 @@ if TYPE_CHECKING:
     from odokit.core.stats import CHI2_1DOF_95 as CHI2_1DOF_95
     from odokit.core.stats import CHI2_2DOF_95 as CHI2_2DOF_95
     from odokit.core.stats import CHI2_3DOF_95 as CHI2_3DOF_95
+    from odokit.core.stats import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
     from odokit.core.stats import chi2_quantile as chi2_quantile
+    from odokit.core.stats import correlation as correlation
+    from odokit.core.stats import ground_truth_cov as ground_truth_cov
     from odokit.core.stats import nees as nees
+    from odokit.core.stats import nees_summary as nees_summary
+    from odokit.core.stats import standard_deviations as standard_deviations
     from odokit.core.stats import wrap_angle as wrap_angle
     from odokit.core.systematic import PARAMETERS as PARAMETERS
     from odokit.core.systematic import SystematicErrors as SystematicErrors
@@ -154,6 +159,11 @@ _LAZY = {
     "chi2_quantile": "odokit.core.stats",
     "nees": "odokit.core.stats",
     "wrap_angle": "odokit.core.stats",
+    "GROUND_TRUTH_SIGMA": "odokit.core.stats",
+    "ground_truth_cov": "odokit.core.stats",
+    "correlation": "odokit.core.stats",
+    "standard_deviations": "odokit.core.stats",
+    "nees_summary": "odokit.core.stats",
     "PARAMETERS": "odokit.core.systematic",
     "SystematicErrors": "odokit.core.systematic",
     "pose_error": "odokit.core.systematic",

@@ -3,7 +3,10 @@
 A pose error ``e`` (shape (..., 3), ``[x, y, theta]``) under a Gaussian of covariance ``P``
 has NEES ``e^T P^-1 e``, chi-square with 3 degrees of freedom when the covariance is
 honest: mean 3, and 95 % of the values at most :data:`CHI2_3DOF_95`. Heading errors are
-wrapped to (-pi, pi] before scoring.
+wrapped to (-pi, pi] before scoring: :func:`wrap_angle`, the one angle wrapping of odokit.
+
+A ground truth compared with odometry has its own error: :func:`ground_truth_cov` is its
+covariance (world frame), added to the odometry's wherever the two are compared.
 """
 
 from __future__ import annotations
@@ -18,8 +21,13 @@ __all__ = [
     "CHI2_1DOF_95",
     "CHI2_2DOF_95",
     "CHI2_3DOF_95",
+    "GROUND_TRUTH_SIGMA",
     "chi2_quantile",
+    "correlation",
+    "ground_truth_cov",
     "nees",
+    "nees_summary",
+    "standard_deviations",
     "wrap_angle",
 ]
 
@@ -46,6 +54,67 @@ def wrap_angle(a: ArrayLike) -> FloatArray:
     return out
 
 
+# Standard deviations of a motion-capture ground truth's own pose error, x, y (m) and theta
+# (rad): the default wherever a ground truth is compared with odometry.
+GROUND_TRUTH_SIGMA = (1e-3, 1e-3, 2e-3)
+
+
+def ground_truth_cov(
+    gt_sigma: ArrayLike = GROUND_TRUTH_SIGMA,
+    pose: ArrayLike | None = None,
+    origin: ArrayLike | None = None,
+) -> FloatArray:
+    """The covariance of a ground truth's own pose error, shape (3, 3) (or (..., 3, 3)).
+
+    White ground-truth noise of standard deviations ``gt_sigma = (sx, sy, stheta)`` has
+    covariance ``N = diag(sx^2, sy^2, stheta^2)`` at each pose. A ground truth taken
+    relative to its pose at ``origin`` (its first sample, say) carries that sample's noise
+    too: at ``pose`` (shape (..., 3)) the covariance is ``N + Phi N Phi^T``, ``Phi =
+    Phi(pose, origin)`` Kelly's transition matrix
+    (:func:`odokit.core.kelly.transition_matrix`).
+
+    Examples
+    --------
+    >>> ground_truth_cov((0.1, 0.1, 0.2)).diagonal().round(3).tolist()
+    [0.01, 0.01, 0.04]
+    >>> ground_truth_cov((0.1, 0.1, 0.2), [0.0, 1.0, 0.0], [0.0, 0.0, 0.0])[0].round(3).tolist()
+    [0.06, 0.0, -0.04]
+    """
+    s = np.asarray(gt_sigma, dtype=float)
+    n: FloatArray = np.diag(s**2)
+    if pose is None and origin is None:
+        return n
+    from odokit.core.kelly.propagation import transition_matrix  # Kelly's engine: on use
+
+    phi = transition_matrix(
+        np.zeros(3) if pose is None else pose, np.zeros(3) if origin is None else origin
+    )
+    out: FloatArray = n + phi @ n @ np.swapaxes(phi, -1, -2)
+    return out
+
+
+def standard_deviations(cov: ArrayLike) -> FloatArray:
+    """The standard deviations of covariances (..., n, n), shape (..., n): the roots of the
+    diagonal, a rounding-negative variance taken as 0."""
+    c = np.asarray(cov, dtype=float)
+    out: FloatArray = np.sqrt(np.maximum(np.diagonal(c, axis1=-2, axis2=-1), 0.0))
+    return out
+
+
+def correlation(cov: ArrayLike) -> FloatArray:
+    """The correlation matrices of covariances (..., n, n); NaN where a standard deviation
+    is 0.
+
+    >>> correlation([[4.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])[0].tolist()
+    [1.0, 0.5, nan]
+    """
+    c = np.asarray(cov, dtype=float)
+    s = standard_deviations(c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out: FloatArray = c / (s[..., :, None] * s[..., None, :])
+    return np.where((s[..., :, None] == 0) | (s[..., None, :] == 0), np.nan, out)
+
+
 def nees(errors: ArrayLike, covs: ArrayLike) -> FloatArray:
     """``e^T P^-1 e`` for pose errors (..., 3) and covariances (..., 3, 3); heading wrapped.
 
@@ -59,3 +128,20 @@ def nees(errors: ArrayLike, covs: ArrayLike) -> FloatArray:
     p = np.asarray(covs, dtype=float)
     out: FloatArray = np.einsum("...i,...i->...", e, np.linalg.solve(p, e[..., None])[..., 0])
     return out
+
+
+def nees_summary(values: ArrayLike | list[ArrayLike], gt_sigma: ArrayLike) -> dict[str, object]:
+    """The mean and median of NEES values (one array, or a list of chunks' arrays), the
+    share inside the 95 % bound of 3 degrees of freedom, and the ground-truth sigma they
+    were scored with (what ``odokit filter --json`` prints)."""
+    v = (
+        np.concatenate([np.ravel(x) for x in values])
+        if isinstance(values, list)
+        else np.ravel(values)
+    )
+    return {
+        "nees_mean": float(v.mean()),
+        "nees_median": float(np.median(v)),
+        "inside_95": float(np.mean(v <= CHI2_3DOF_95)),
+        "gt_sigma": np.asarray(gt_sigma, dtype=float).tolist(),
+    }

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from odokit.core.checks import FloatArray
+from odokit.core.stats import wrap_angle
 from odokit.errors import OdokitInputError
 
 __all__ = [
@@ -124,20 +125,17 @@ def wheel_reading(msg: Any, left_joint: str, right_joint: str) -> WheelReading |
     return WheelReading(stamp_ns(msg.header.stamp), pos, vel)
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def joint_increment(prev: WheelReading, cur: WheelReading) -> tuple[float, float, str]:
     """Wheel angles (rad) turned from ``prev`` to ``cur`` and how: ``"position"``
-    (difference unwrapped into [-pi, pi)) or ``"velocity"`` (trapezoidal rule)."""
+    (difference wrapped into (-pi, pi], :func:`odokit.core.stats.wrap_angle`) or
+    ``"velocity"`` (trapezoidal rule)."""
     if cur.stamp_ns <= prev.stamp_ns:
         raise OdokitInputError(
             f"JointState stamp {cur.stamp_ns} ns does not follow {prev.stamp_ns} ns"
         )
     if prev.position is not None and cur.position is not None:
-        dl = _wrap(cur.position[0] - prev.position[0])
-        dr = _wrap(cur.position[1] - prev.position[1])
+        dl = float(wrap_angle(cur.position[0] - prev.position[0]))
+        dr = float(wrap_angle(cur.position[1] - prev.position[1]))
         return dl, dr, "position"
     if prev.velocity is not None and cur.velocity is not None:
         h = 0.5 * (cur.stamp_ns - prev.stamp_ns) / NS

@@ -25,7 +25,7 @@ from odokit.calibration.runs import GROUND_TRUTH_SIGMA
 from odokit.core.ekf import Fix, run_with_fixes
 from odokit.core.error_model import WheelNoise
 from odokit.core.robot import DiffDrive
-from odokit.core.stats import CHI2_3DOF_95, nees
+from odokit.core.stats import CHI2_3DOF_95, ground_truth_cov, nees
 from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
 from odokit.studies.real_robot import run_study
 
@@ -82,7 +82,7 @@ def _fixes(
 
 
 def _nees(run: OptiOdomRun, poses: np.ndarray, covs: np.ndarray) -> np.ndarray:
-    return nees(run.gt[1:] - poses[1:], covs[1:] + np.diag(GT_SIGMA**2))
+    return nees(run.gt[1:] - poses[1:], covs[1:] + ground_truth_cov(GT_SIGMA))
 
 
 def _run_all(
@@ -108,7 +108,7 @@ def _run_all(
         )
         v = _nees(run, poses, covs)
         nees.append(v)
-        c = covs[1:] + np.diag(GT_SIGMA**2)
+        c = covs[1:] + ground_truth_cov(GT_SIGMA)
         loglik -= 0.5 * float(np.sum(v + np.linalg.slogdet(c)[1]))
     return np.concatenate(nees), loglik
 

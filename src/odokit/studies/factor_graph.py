@@ -46,7 +46,7 @@ from odokit.core.relative import (
     relative_pose,
 )
 from odokit.core.robot import DiffDrive
-from odokit.core.stats import CHI2_3DOF_95, nees, wrap_angle
+from odokit.core.stats import CHI2_3DOF_95, ground_truth_cov, nees, wrap_angle
 from odokit.errors import OdokitInputError
 from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
 from odokit.studies.real_robot import run_study
@@ -214,7 +214,7 @@ def _gt_residuals(run: OptiOdomRun, wins: list[Window]) -> tuple[FloatArray, Flo
     gt_rel = relative_pose(a, b)
     e = relative_pose(z, gt_rel)  # first order: Log(z^-1 gt_rel) for small errors
     e[:, 2] = wrap_angle(e[:, 2])
-    s = np.diag(GT_SIGMA**2)
+    s = ground_truth_cov(GT_SIGMA)
     c = between_factor_covariance(z, relative_covariance(a, s, b, s))
     return e, c
 
@@ -258,7 +258,7 @@ def score(
     poses, cw = _solve(graph, values, keys)
     e = gt[[samples[k] for k in keys]] - poses
     e[:, 2] = wrap_angle(e[:, 2])
-    return e, cw + np.diag(np.asarray(gt_sigma, dtype=float) ** 2)
+    return e, cw + ground_truth_cov(gt_sigma)
 
 
 def _result(

@@ -23,18 +23,18 @@ from dataclasses import dataclass
 
 from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.error_fit import ErrorModelFit, fit_error_model
-from odokit.calibration.runs import RunWithTruth
+from odokit.calibration.runs import RunWithTruth, run_kind
 from odokit.calibration.trajectory import TrajectoryCalibration, calibrate_trajectory
 from odokit.core.robot import DiffDrive
 from odokit.io.optiodom import bundled_set_dirs, read_set
 from odokit.studies.real_robot import RealRobotStudy, run_study
-from odokit.studies.validation import Validation, run_kind, validate
+from odokit.studies.validation import Validation, validate
 
 __all__ = ["HeldOutStudy", "Labelled", "calibrate_on", "load_day", "run_held_out"]
 
 CALIBRATION_DAY = "2020-12"
 HELD_OUT_DAY = "2020-06"
-ISSUE_GT_SIGMA = (1e-3, 2e-3)  # the issue's fixed ground-truth noise, m and rad
+ISSUE_GT_SIGMA = (1e-3, 1e-3, 2e-3)  # the issue's fixed ground-truth noise, m, m and rad
 
 
 @dataclass(frozen=True)
@@ -102,8 +102,9 @@ def run_held_out(
     held = load_day(HELD_OUT_DAY)
     today = run_study() if today is None else today
     clocks = [estimate_clock(r, robot) for r in held.runs]
+    pos, head = fit.gt_sigma  # the fitted ground-truth noise: x and y alike
     scores = validate(
-        held.runs, held.kinds, held.groups, robot, fit.noise, gt_sigma=fit.gt_sigma,
+        held.runs, held.kinds, held.groups, robot, fit.noise, gt_sigma=(pos, pos, head),
         fix_every=fix_every, start_clock_sd=fit.start_clock[1], clocks=clocks,
     )  # fmt: skip
     scores_today = validate(

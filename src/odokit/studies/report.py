@@ -21,6 +21,7 @@ from odokit.calibration.umbmark import endpoint_errors
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.montecarlo import simulate
+from odokit.core.stats import ground_truth_cov
 from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
 from odokit.io.outputs import atomic_dir, check_output
 from odokit.plot import (
@@ -167,7 +168,7 @@ def _noise(d: Path, study: RealRobotStudy) -> list[str]:
         plot_endpoint_errors(
             ax,
             endpoint_errors(sel, robot),
-            np.mean(covs, axis=0) + np.diag(GROUND_TRUTH_SIGMA) ** 2,
+            np.mean(covs, axis=0) + ground_truth_cov(GROUND_TRUTH_SIGMA),
         )
         ax.set_title(f"set {one.set_id}, {sense}")
         ax.set_aspect("equal", adjustable="datalim")  # e_x and e_y, both in mm

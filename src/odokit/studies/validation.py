@@ -9,10 +9,12 @@ error model, and the end pose error ``e`` (GT minus odometry, heading wrapped) i
     NEES = e^T (P_end + S_gt + s_tau^2 g g^T)^-1 e,
 
 ``P_end`` the predicted covariance at the end, ``S_gt = N + Phi N Phi^T`` the GT's own noise
-at the end and at the origin it is relative to (``N = diag(s_xy^2, s_xy^2, s_th^2)``,
-``Phi = Phi(end, 0)`` Kelly's transition matrix), and the last term the uncertainty of the
-estimated start-clock offset (``s_tau`` its standard error, ``g = Phi m_0`` with ``m_0`` the
-GT velocity at the start: a start offset ``tau`` moves the origin by ``m_0 tau``; a run whose
+at the end and at the origin it is relative to (``N = diag(s_x^2, s_y^2, s_th^2)``,
+``Phi = Phi(end, 0)`` Kelly's transition matrix; :func:`odokit.core.stats.ground_truth_cov`),
+and the last term the uncertainty of the estimated start-clock offset (``s_tau`` its
+standard error, ``g = Phi m_0`` with ``m_0`` the GT velocity at the start,
+:func:`odokit.calibration.runs.start_velocity`: a start offset ``tau`` moves the origin by
+``m_0 tau``; a run whose
 own data do not determine its offset gets the rms of the offsets determined in the same call,
 or 0.1 s if none was). An honest
 covariance gives NEES ~ chi2(3): mean 3, 95 % of runs inside ``chi2_3(0.95)``.
@@ -30,8 +32,7 @@ with GT pose fixes every ``fix_every`` seconds, noise of ``fix_sigma`` added (se
 declared; the NEES of every sample from the first fix on is scored against the filter's
 covariance plus ``N``.
 
-Run kinds: the set's kind (``square``, ``circular``), and for ``ivanjko`` sets ``line`` or
-``turn`` (a run whose net GT heading change exceeds pi/2 is a turn on the spot).
+Run kinds: :func:`odokit.calibration.runs.run_kind`.
 """
 
 from __future__ import annotations
@@ -43,13 +44,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from odokit.calibration.clock import ClockFit, align_run, estimate_clock
-from odokit.calibration.runs import GROUND_TRUTH_SIGMA, RunWithTruth, wheel_distances
+from odokit.calibration.runs import RunWithTruth, as_gt_sigma, start_velocity, wheel_distances
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.ekf import Fix, run_with_fixes
 from odokit.core.error_model import ErrorModel, WheelNoise
 from odokit.core.kelly import transition_matrix
 from odokit.core.robot import DiffDrive
-from odokit.core.stats import CHI2_3DOF_95, nees, wrap_angle
+from odokit.core.stats import CHI2_3DOF_95, GROUND_TRUTH_SIGMA, ground_truth_cov, nees, wrap_angle
 from odokit.errors import OdokitInputError
 
 __all__ = [
@@ -58,12 +59,10 @@ __all__ = [
     "Validation",
     "lever_arm_gls",
     "lever_columns",
-    "run_kind",
     "validate",
 ]
 
 FIX_SIGMA = (0.01, 0.01, 0.02)  # m, m, rad: the fixes' noise of issue 12
-START_WINDOW = 2  # samples over which the GT start velocity m_0 is measured (0.1 s here)
 
 
 @dataclass(frozen=True)
@@ -125,24 +124,6 @@ class Validation:
         }
 
 
-def run_kind(set_kind: str, run: RunWithTruth) -> str:
-    """``square``/``circular`` as the set's kind; an ivanjko run is a ``line`` or a ``turn``."""
-    if set_kind != "ivanjko":
-        return set_kind
-    return "turn" if abs(float(run.gt[-1, 2])) > 0.5 * math.pi else "line"
-
-
-def _gt_cov(end: np.ndarray, start: np.ndarray, gt_sigma: np.ndarray) -> np.ndarray:
-    n = np.diag([gt_sigma[0] ** 2, gt_sigma[0] ** 2, gt_sigma[1] ** 2])
-    phi = transition_matrix(end, start)
-    return np.asarray(n + phi @ n @ phi.T)
-
-
-def _start_velocity(run: RunWithTruth) -> np.ndarray:
-    k = min(START_WINDOW, run.t.shape[0] - 1)
-    return np.asarray((run.gt[k] - run.gt[0]) / (run.t[k] - run.t[0]), dtype=float)
-
-
 def _end_score(
     run: RunWithTruth,
     robot: DiffDrive,
@@ -156,8 +137,8 @@ def _end_score(
     e = run.gt[-1] - poses[-1]
     e[2] = wrap_angle(e[2])
     phi = transition_matrix(poses[-1], poses[0])
-    g = phi @ _start_velocity(run)
-    c = r.covs[-1] + _gt_cov(poses[-1], poses[0], gt_sigma) + offset_se**2 * np.outer(g, g)
+    g = phi @ start_velocity(run)
+    c = r.covs[-1] + ground_truth_cov(gt_sigma, poses[-1], poses[0]) + offset_se**2 * np.outer(g, g)
     return e, c
 
 
@@ -209,8 +190,7 @@ def _ekf_score(
     first = fixes[0][0]
     e = run.gt[first:] - out.poses[first:]
     e[:, 2] = wrap_angle(e[:, 2])
-    n = np.diag([gt_sigma[0] ** 2, gt_sigma[0] ** 2, gt_sigma[1] ** 2])
-    return np.asarray(nees(e, out.covs[first:] + n))
+    return np.asarray(nees(e, out.covs[first:] + ground_truth_cov(gt_sigma)))
 
 
 def _undetermined_se(clocks: Sequence[ClockFit]) -> float:
@@ -263,7 +243,7 @@ def validate(
     robot: DiffDrive,
     noise: WheelNoise | ErrorModel,
     *,
-    gt_sigma: tuple[float, float] | None = None,
+    gt_sigma: tuple[float, float, float] | None = None,
     fix_every: float | None = None,
     fix_sigma: tuple[float, float, float] = FIX_SIGMA,
     start_clock_sd: float | None = None,
@@ -283,9 +263,9 @@ def validate(
         The geometry (calibrated).
     noise : WheelNoise or ErrorModel
         The robot's error model (``WheelNoise`` or ``WheelNoise + SlipNoise``).
-    gt_sigma : (float, float), optional
-        The GT's noise, position (m) and heading (rad); default the bundled data's
-        ``GROUND_TRUTH_SIGMA`` (1 mm, 2 mrad).
+    gt_sigma : (float, float, float), optional
+        The GT's noise, standard deviations of x, y (m) and heading (rad), each > 0;
+        default the bundled data's ``GROUND_TRUTH_SIGMA`` (1 mm, 1 mm, 2 mrad).
     fix_every : float, optional
         Also score the EKF with GT fixes every ``fix_every`` seconds.
     fix_sigma : (float, float, float)
@@ -311,7 +291,7 @@ def validate(
         raise OdokitInputError(
             f"Expected `clocks` to have one entry per run ({len(runs)}), got {len(clocks)}"
         )
-    sg = np.asarray(gt_sigma if gt_sigma is not None else GROUND_TRUTH_SIGMA[1:], dtype=float)
+    sg = as_gt_sigma(GROUND_TRUTH_SIGMA if gt_sigma is None else gt_sigma)
     if start_clock_sd is not None and not (math.isfinite(start_clock_sd) and start_clock_sd >= 0.0):
         raise OdokitInputError(
             f"Expected `start_clock_sd` to be a finite number >= 0 s, got {start_clock_sd!r}"
