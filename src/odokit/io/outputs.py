@@ -114,7 +114,7 @@ def check_output(
     >>> check_output(d / "missing" / "traj.csv", kind="trajectory")
     Traceback (most recent call last):
     ...
-    odokit.io.outputs.OutputError: --output ...: folder ... does not exist
+    odokit.errors.OutputError: --output ...: folder ... does not exist
     """
     if kind not in KINDS:
         raise OutputError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
