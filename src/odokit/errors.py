@@ -7,6 +7,7 @@
     │   ├── DataFormatError            a file that cannot be read as documented
     │   │   └── FixesFormatError       ... a fixes CSV
     │   ├── CounterError               a counter reading no counter can give
+    │   ├── ImplausibleInputError      input no wheeled robot can give: names the likely mistake
     │   └── OutputError                an output odokit refuses to write
     └── SimulationError (RuntimeError) a simulation that did not complete
 
@@ -22,6 +23,7 @@ __all__ = [
     "CounterError",
     "DataFormatError",
     "FixesFormatError",
+    "ImplausibleInputError",
     "OdokitError",
     "OdokitInputError",
     "OutputError",
@@ -54,6 +56,29 @@ class CounterError(OdokitInputError):
     def __init__(self, message: str, index: int) -> None:
         super().__init__(message)
         self.index = index
+
+
+class ImplausibleInputError(OdokitInputError):
+    """Input that reads well but that no wheeled robot can give (a wheel turning at 300 m/s,
+    a wheel 84 m across): the message names the value, the bound and the likely mistake.
+    ``index`` is the position of the offending sample (None for a robot's geometry),
+    ``quantity`` what was out of bounds (``"wheel_speed"``, ``"left_diameter"``, ...),
+    ``value`` its value (SI units) and ``detail`` the finding without the guess at its
+    cause (for a caller that knows more)."""
+
+    def __init__(
+        self,
+        message: str,
+        index: int | None = None,
+        quantity: str = "",
+        detail: str = "",
+        value: float = float("nan"),
+    ) -> None:
+        super().__init__(message)
+        self.index = index
+        self.quantity = quantity
+        self.detail = detail or message
+        self.value = value
 
 
 class OutputError(OdokitInputError):

@@ -39,9 +39,11 @@ if TYPE_CHECKING:
     from odokit.core.engine import (
         ENGINES as ENGINES,
     )
+    from odokit.core.engine import choose_engine as choose_engine
     from odokit.core.error_model import DensitySource as DensitySource
     from odokit.core.error_model import ErrorModel as ErrorModel
     from odokit.core.error_model import ErrorSource as ErrorSource
+    from odokit.core.error_model import RobotNoise as RobotNoise
     from odokit.core.error_model import SlipNoise as SlipNoise
     from odokit.core.error_model import WheelNoise as WheelNoise
     from odokit.core.error_model import as_error_model as as_error_model
@@ -61,6 +63,11 @@ if TYPE_CHECKING:
     from odokit.core.montecarlo import simulate as simulate
     from odokit.core.online import OdometryEstimator as OdometryEstimator
     from odokit.core.online import twist as twist
+    from odokit.core.plausibility import DEFAULT_LIMITS as DEFAULT_LIMITS
+    from odokit.core.plausibility import MotionLimits as MotionLimits
+    from odokit.core.plausibility import MotionState as MotionState
+    from odokit.core.plausibility import check_geometry as check_geometry
+    from odokit.core.plausibility import check_motion as check_motion
     from odokit.core.relative import between_factor_covariance as between_factor_covariance
     from odokit.core.relative import body_to_world_covariance as body_to_world_covariance
     from odokit.core.relative import compose as compose
@@ -120,6 +127,7 @@ _LAZY = {
     "PoseEKF": "odokit.core.ekf",
     "run_with_fixes": "odokit.core.ekf",
     "ENGINES": "odokit.core.engine",
+    "choose_engine": "odokit.core.engine",
     "DensitySource": "odokit.core.error_model",
     "ErrorModel": "odokit.core.error_model",
     "ErrorSource": "odokit.core.error_model",
@@ -128,6 +136,7 @@ _LAZY = {
     "as_error_model": "odokit.core.error_model",
     "robot_noise": "odokit.core.error_model",
     "wheel_model": "odokit.core.error_model",
+    "RobotNoise": "odokit.core.error_model",
     "ExactMoments": "odokit.core.exact",
     "exact_moments": "odokit.core.exact",
     "MAX_HEADING": "odokit.core.kinematics",
@@ -169,6 +178,11 @@ _LAZY = {
     "pose_error": "odokit.core.systematic",
     "sensitivities": "odokit.core.systematic",
     "Trajectory": "odokit.core.trajectory",
+    "DEFAULT_LIMITS": "odokit.core.plausibility",
+    "MotionLimits": "odokit.core.plausibility",
+    "MotionState": "odokit.core.plausibility",
+    "check_geometry": "odokit.core.plausibility",
+    "check_motion": "odokit.core.plausibility",
 }
 
 __all__ = sorted(_LAZY)

@@ -22,13 +22,18 @@ from odokit.core.chong_kleeman import (
     wheel_densities,
 )
 from odokit.core.engine import BodyCovariance
-from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise, wheel_model
+from odokit.core.error_model import (
+    ErrorModel,
+    RobotNoise,
+    SlipNoise,
+    WheelNoise,
+    robot_noise,
+    wheel_model,
+)
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
 __all__ = ["CARRY_SLIP", "RobotNoise", "body_covariance", "noise_model", "wheel_only"]
-
-RobotNoise = WheelNoise | SlipNoise | ErrorModel | None
 
 # the functions that carry a SlipNoise, for the refusals of those that do not
 CARRY_SLIP = (

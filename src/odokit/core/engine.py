@@ -43,6 +43,7 @@ from odokit.errors import OdokitInputError
 __all__ = [
     "ENGINES",
     "accumulate_covariance",
+    "choose_engine",
     "expect_samples",
     "history_in_chunks",
     "use_kernel",
@@ -169,6 +170,23 @@ def expect_samples(n: int) -> None:
     """
     if n >= _KERNEL_ALWAYS and importlib.util.find_spec("numba") is not None:
         import odokit.core._kernels  # noqa: F401  (numba's import and cache load, once)
+
+
+def choose_engine(samples: int) -> str:
+    """The engine for a log of about ``samples`` samples fed in chunks (a file read chunk by
+    chunk, :func:`odokit.io.log_odometry.dead_reckon_log`), chosen once, before the first.
+
+    A long log (:func:`expect_samples`: ``_KERNEL_ALWAYS`` samples or more, numba
+    installed) loads numba now and gets ``"auto"``, so that every chunk of ``_KERNEL_WARM``
+    samples or more runs compiled; so does any log once numba is loaded already. Any other
+    log gets ``"numpy"``: something that loads numba later (the compiled formatting of a
+    long output) must not switch its chunks to the compiled engine halfway.
+
+    >>> choose_engine(100) in ("numpy", "auto")
+    True
+    """
+    expect_samples(samples)
+    return "auto" if "numba" in sys.modules else "numpy"
 
 
 def _accumulate(x: FloatArray, y: FloatArray, u: FloatArray, out: FloatArray) -> None:

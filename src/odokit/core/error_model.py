@@ -30,6 +30,7 @@ __all__ = [
     "DensitySource",
     "ErrorModel",
     "ErrorSource",
+    "RobotNoise",
     "SlipNoise",
     "WheelNoise",
     "as_error_model",
@@ -223,6 +224,10 @@ class ErrorModel:
 def as_error_model(model: ErrorSource | ErrorModel) -> ErrorModel:
     """``model`` as an :class:`ErrorModel` (a single source becomes a model of one)."""
     return model if isinstance(model, ErrorModel) else ErrorModel((model,))
+
+
+# a robot's error model as the functions that take one accept it (None: no noise)
+RobotNoise = WheelNoise | SlipNoise | ErrorModel | None
 
 
 def robot_noise(

@@ -17,15 +17,32 @@ if TYPE_CHECKING:
     from odokit.io.example_data import write_example as write_example
     from odokit.io.fixes import FIX_COLUMNS as FIX_COLUMNS
     from odokit.io.fixes import read_fixes as read_fixes
+    from odokit.io.log_odometry import GROUND_TRUTH_COLUMNS as GROUND_TRUTH_COLUMNS
+    from odokit.io.log_odometry import FilteredRows as FilteredRows
+    from odokit.io.log_odometry import LogHistory as LogHistory
+    from odokit.io.log_odometry import LogPoses as LogPoses
+    from odokit.io.log_odometry import dead_reckon_history as dead_reckon_history
+    from odokit.io.log_odometry import dead_reckon_log as dead_reckon_log
+    from odokit.io.log_odometry import filter_log as filter_log
+    from odokit.io.logs import DEFAULT_COLUMNS as DEFAULT_COLUMNS
+    from odokit.io.logs import TIME_UNITS as TIME_UNITS
     from odokit.io.logs import LogColumns as LogColumns
+    from odokit.io.logs import WheelChunk as WheelChunk
+    from odokit.io.logs import count_rows as count_rows
+    from odokit.io.logs import estimate_rows as estimate_rows
     from odokit.io.logs import iter_log_chunks as iter_log_chunks
     from odokit.io.logs import log_header as log_header
     from odokit.io.logs import read_columns as read_columns
+    from odokit.io.logs import read_wheel_log as read_wheel_log
     from odokit.io.optiodom import OptiOdomRun as OptiOdomRun
     from odokit.io.optiodom import OptiOdomSet as OptiOdomSet
+    from odokit.io.optiodom import RunGroup as RunGroup
+    from odokit.io.optiodom import RunSources as RunSources
     from odokit.io.optiodom import bundled_set_dirs as bundled_set_dirs
     from odokit.io.optiodom import read_run_csv as read_run_csv
+    from odokit.io.optiodom import read_run_groups as read_run_groups
     from odokit.io.optiodom import read_set as read_set
+    from odokit.io.optiodom import run_sources as run_sources
     from odokit.io.outputs import CSV_HEADER as CSV_HEADER
     from odokit.io.outputs import FIGURE_FORMATS as FIGURE_FORMATS
     from odokit.io.outputs import KINDS as KINDS
@@ -33,6 +50,7 @@ if TYPE_CHECKING:
     from odokit.io.outputs import atomic_file as atomic_file
     from odokit.io.outputs import check_output as check_output
     from odokit.io.outputs import is_output_of_kind as is_output_of_kind
+    from odokit.io.robot_file import LIMIT_KEYS as LIMIT_KEYS
     from odokit.io.robot_file import RobotFile as RobotFile
     from odokit.io.robot_file import read_robot as read_robot
     from odokit.io.robot_file import write_robot as write_robot
@@ -52,6 +70,8 @@ if TYPE_CHECKING:
     from odokit.io.ros_messages import tf_message as tf_message
     from odokit.io.ros_messages import time_message as time_message
     from odokit.io.ros_messages import wheel_reading as wheel_reading
+    from odokit.io.ros_odometry import JointOdometry as JointOdometry
+    from odokit.io.ros_odometry import joint_state_odometry as joint_state_odometry
     from odokit.io.rosbag import JointLog as JointLog
     from odokit.io.rosbag import read_joint_states as read_joint_states
     from odokit.io.rosbag import write_joint_states as write_joint_states
@@ -71,11 +91,21 @@ _LAZY = {
     "iter_log_chunks": "odokit.io.logs",
     "log_header": "odokit.io.logs",
     "read_columns": "odokit.io.logs",
+    "DEFAULT_COLUMNS": "odokit.io.logs",
+    "TIME_UNITS": "odokit.io.logs",
+    "WheelChunk": "odokit.io.logs",
+    "count_rows": "odokit.io.logs",
+    "estimate_rows": "odokit.io.logs",
+    "read_wheel_log": "odokit.io.logs",
     "OptiOdomRun": "odokit.io.optiodom",
     "OptiOdomSet": "odokit.io.optiodom",
     "bundled_set_dirs": "odokit.io.optiodom",
     "read_run_csv": "odokit.io.optiodom",
     "read_set": "odokit.io.optiodom",
+    "RunGroup": "odokit.io.optiodom",
+    "RunSources": "odokit.io.optiodom",
+    "read_run_groups": "odokit.io.optiodom",
+    "run_sources": "odokit.io.optiodom",
     "CSV_HEADER": "odokit.io.outputs",
     "FIGURE_FORMATS": "odokit.io.outputs",
     "KINDS": "odokit.io.outputs",
@@ -86,6 +116,7 @@ _LAZY = {
     "RobotFile": "odokit.io.robot_file",
     "read_robot": "odokit.io.robot_file",
     "write_robot": "odokit.io.robot_file",
+    "LIMIT_KEYS": "odokit.io.robot_file",
     "DiffDriveParameters": "odokit.io.ros2_control",
     "HEADER": "odokit.io.ros2_control",
     "diff_drive_parameters": "odokit.io.ros2_control",
@@ -108,6 +139,15 @@ _LAZY = {
     "write_odometry": "odokit.io.rosbag",
     "TrajectoryWriter": "odokit.io.trajectories",
     "format_rows": "odokit.io.trajectories",
+    "GROUND_TRUTH_COLUMNS": "odokit.io.log_odometry",
+    "FilteredRows": "odokit.io.log_odometry",
+    "LogHistory": "odokit.io.log_odometry",
+    "LogPoses": "odokit.io.log_odometry",
+    "dead_reckon_history": "odokit.io.log_odometry",
+    "dead_reckon_log": "odokit.io.log_odometry",
+    "filter_log": "odokit.io.log_odometry",
+    "JointOdometry": "odokit.io.ros_odometry",
+    "joint_state_odometry": "odokit.io.ros_odometry",
 }
 
 __all__ = sorted(_LAZY)

@@ -1,27 +1,39 @@
-"""Encoder logs: CSV files of wheel ticks or distances, read in chunks.
+"""Encoder logs: CSV files of wheel ticks or distances, read in chunks into wheel distances.
 
-CSV encoder log (:func:`iter_log_chunks`): a header line, then one row per sample, comma
-separated, each row with as many fields as the header. Columns (names configurable):
-``t`` (timestamp, s, strictly increasing), and either ``ticks_left, ticks_right`` (tick
-*increments* since the previous row; cumulative counts with ``cumulative=True``) or
-``d_left, d_right`` (wheel distances in m). Read in chunks, so a log of any length is
-processed in bounded memory; a gzip-compressed log is read as it is (``log.csv.gz``).
+CSV encoder log: a header line, then one row per sample, comma separated, each row with as
+many fields as the header. Columns (names configurable, :class:`LogColumns`): ``t``
+(timestamp, strictly increasing; s, or the ``time_unit`` given), and either ``ticks_left,
+ticks_right`` (tick *increments* since the previous row, whole or fractional; cumulative
+counts with ``cumulative=True``) or ``d_left, d_right`` (wheel distances in m, with
+``distances=True``). Read in chunks, so a log of any length is processed in bounded
+memory; a gzip-compressed log is read as it is (``log.csv.gz``).
+
+:func:`read_wheel_log` is the reading every command does: chunks of times in seconds and
+wheel distances in metres (ticks turned into metres with the robot), each chunk checked
+for motion no wheeled robot makes (:func:`odokit.core.plausibility.check_motion`, the
+state carried from chunk to chunk), a refusal naming the row and the likely mistake with
+its flag (cumulative counts read as increments: ``--cumulative``; times in ms or ns:
+``--time-unit``; a wrong ``ticks_per_rev``). :func:`iter_log_chunks` is the raw reading
+(the columns as numbers, cumulative counts turned into increments).
 
 Cumulative counts of hardware counters that wrap around: give the counters' width,
 ``counter_bits`` (:mod:`odokit.core.counters`, signed or unsigned readings alike).
 Without it, a jump of more than half a 16-bit range between two rows is rejected as a
 wrap-around nobody said would happen (give ``counter_bits=64`` for counts that do not
-wrap). Every error is a :class:`~odokit.io.optiodom.DataFormatError` naming the file and
-the row (the header is row 1).
+wrap). Every error is a :class:`~odokit.errors.DataFormatError` (a refused motion an
+:class:`~odokit.errors.ImplausibleInputError`) naming the file and the row: its line in the
+file, the header being row 1.
 
 The trajectories computed from them are written by :mod:`odokit.io.trajectories`.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,36 +44,79 @@ from odokit.core.counters import (
     counter_increments,
     first_suspect_jump,
 )
-from odokit.errors import CounterError, DataFormatError, OdokitInputError
-from odokit.io._csv import Chunk, CsvFile
+from odokit.core.plausibility import DEFAULT_LIMITS, MotionLimits, MotionState, check_motion
+from odokit.core.robot import DiffDrive
+from odokit.errors import CounterError, DataFormatError, ImplausibleInputError, OdokitInputError
+from odokit.io._csv import GZIP_ERRORS, Chunk, CsvFile, open_binary
 
-__all__ = ["LogColumns", "iter_log_chunks", "log_header", "read_columns"]
+__all__ = [
+    "DEFAULT_COLUMNS",
+    "TIME_UNITS",
+    "LogColumns",
+    "WheelChunk",
+    "count_rows",
+    "estimate_rows",
+    "iter_log_chunks",
+    "log_header",
+    "read_columns",
+    "read_wheel_log",
+]
+
+# the units a log's time column may be in, and their length in seconds
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
 
 @dataclass(frozen=True)
 class LogColumns:
-    """Which columns of a log hold what, and how the wheel columns count.
+    """Which columns of a log hold what, and how they count.
 
-    ``counter_bits``: the width of the hardware counters of cumulative counts (they wrap
-    around modulo ``2**counter_bits``); only with ``cumulative=True`` and ticks.
+    ``left``, ``right``: the wheel columns, by default ``ticks_left``, ``ticks_right``, or
+    ``d_left``, ``d_right`` with ``distances``. ``counter_bits``: the width of the
+    hardware counters of cumulative counts (they wrap around modulo
+    ``2**counter_bits``); only with ``cumulative=True`` and ticks. ``time_unit``: the unit
+    of the time column, one of :data:`TIME_UNITS`.
     """
 
     t: str = "t"
-    left: str = "ticks_left"
-    right: str = "ticks_right"
+    left: str = ""
+    right: str = ""
     distances: bool = False  # the columns hold metres rather than ticks
-    cumulative: bool = False  # ticks are counts, not increments
+    cumulative: bool = False  # counts (or distances) since the start, not increments
     counter_bits: int | None = None
+    time_unit: str = "s"
 
     def __post_init__(self) -> None:
+        kind = "d" if self.distances else "ticks"
+        for side in ("left", "right"):
+            if not getattr(self, side):
+                object.__setattr__(self, side, f"{kind}_{side}")
+        if self.time_unit not in TIME_UNITS:
+            raise OdokitInputError(
+                f"Expected `time_unit` to be one of {', '.join(TIME_UNITS)}, got {self.time_unit!r}"
+            )
         if self.counter_bits is None:
             return
         check_counter_bits(self.counter_bits)
         if self.distances or not self.cumulative:
             raise OdokitInputError(
-                "`counter_bits` applies to cumulative tick counts only (cumulative=True, "
+                "--counter-bits applies to --cumulative tick counts (not --distances): "
+                "`counter_bits` is for cumulative tick counts only (cumulative=True, "
                 "distances=False)"
             )
+
+
+DEFAULT_COLUMNS = LogColumns()  # t, ticks_left, ticks_right: increments, times in s
+
+
+class WheelChunk(NamedTuple):
+    """Consecutive rows of a log as :func:`read_wheel_log` yields them: times ``t`` (s),
+    the wheel distances ``d_left``, ``d_right`` (m) of the cycle ending at each row's time,
+    all shape (n,), and the rows' numbers in the file (the header is row 1)."""
+
+    t: FloatArray
+    d_left: FloatArray
+    d_right: FloatArray
+    rows: Sequence[int]
 
 
 @dataclass
@@ -76,14 +131,72 @@ class _State:
 def iter_log_chunks(
     path: str | Path, columns: LogColumns = LogColumns(), chunk_rows: int = 100_000
 ) -> Iterator[tuple[FloatArray, FloatArray, FloatArray]]:
-    """Yield ``(t, left, right)`` chunks of a CSV log (rows of the file, in order); with
+    """Yield ``(t, left, right)`` chunks of a CSV log (rows of the file, in order) as the
+    file has them: ``t`` in the file's unit, the wheel columns in ticks or metres; with
     ``columns.cumulative``, ``left`` and ``right`` are the increments (0 at the first row).
 
-    Raises :class:`~odokit.io.optiodom.DataFormatError` naming the file and row for a
+    Raises :class:`~odokit.errors.DataFormatError` naming the file and row for a
     file that cannot be read (missing, not UTF-8, corrupt gzip), a header lacking a
     column, a row with more or fewer fields than the header, a value that is not a
     finite number, a time that does not increase, or a counter jump that cannot be right.
+    :func:`read_wheel_log` is this in seconds and metres, checked for physical motion.
     """
+    for t, left, right, _, _ in _read(path, columns, chunk_rows):
+        yield t, left, right
+
+
+def read_wheel_log(
+    path: str | Path,
+    robot: DiffDrive,
+    columns: LogColumns = LogColumns(),
+    *,
+    chunk_rows: int = 100_000,
+    limits: MotionLimits | None = DEFAULT_LIMITS,
+) -> Iterator[WheelChunk]:
+    """Yield a log's rows as :class:`WheelChunk` s: times in s, wheel distances in m.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV log (module docstring), gzip or not.
+    robot : DiffDrive
+        Turns ticks into metres (not used for that with ``columns.distances``); its wheel
+        base bounds the turn rate.
+    columns : LogColumns
+        The columns and how they count (names, ticks or distances, increments or
+        cumulative, counter width, time unit).
+    chunk_rows : int
+        About this many rows a chunk.
+    limits : MotionLimits or None
+        The bounds of :func:`odokit.core.plausibility.check_motion` (a robot file's
+        ``limits``); None checks nothing.
+
+    Raises
+    ------
+    DataFormatError
+        As :func:`iter_log_chunks`.
+    ImplausibleInputError
+        Motion beyond ``limits``: one line naming the file, the row, what was found and the
+        likely mistake with its flag.
+    """
+    unit = TIME_UNITS[columns.time_unit]
+    state = MotionState()
+    for t_raw, left, right, data, chunk in _read(path, columns, chunk_rows):
+        t = t_raw * unit if unit != 1.0 else t_raw
+        dl, dr = (left, right) if columns.distances else robot.wheel_distances(left, right)
+        if limits is not None:
+            try:
+                state = check_motion(t, dl, dr, robot.wheel_base, limits, state)
+            except ImplausibleInputError as exc:
+                raise _mistake(Path(path), exc, chunk, t, data, robot, columns, limits) from None
+        yield WheelChunk(t, dl, dr, chunk.rows)
+
+
+def _read(
+    path: str | Path, columns: LogColumns, chunk_rows: int
+) -> Iterator[tuple[FloatArray, FloatArray, FloatArray, FloatArray, Chunk]]:
+    """``(t, left, right, data, chunk)``: :func:`iter_log_chunks`'s chunks, the columns as
+    read and the rows they come from."""
     want = [columns.t, columns.left, columns.right]
     with CsvFile(path) as f:
         f.column_index(want, what=f"expected {','.join(want)}")
@@ -95,9 +208,93 @@ def iter_log_chunks(
             if columns.cumulative:
                 left, right = _increments(f.path, chunk, columns, data[:, 1:], state)
             state.t, state.row = float(t[-1]), chunk.rows[-1]
-            yield t, left, right
+            yield t, left, right, data, chunk
         if state.t is None:
             raise DataFormatError(f"{f.path}: no data rows")
+
+
+def _mistake(
+    path: Path,
+    exc: ImplausibleInputError,
+    chunk: Chunk,
+    t: FloatArray,
+    data: FloatArray,
+    robot: DiffDrive,
+    columns: LogColumns,
+    limits: MotionLimits,
+) -> ImplausibleInputError:
+    """The one-line refusal of a log's motion: the file, the row, what was found and the
+    likely mistake with its flag."""
+    k = exc.index or 0
+    if exc.quantity == "sample_interval":
+        hint = _time_unit_hint(exc.value, columns, limits)
+    elif not columns.cumulative and _plausible_if_cumulative(t, data, robot, columns, limits):
+        hint = "cumulative counts read as increments? give --cumulative (cumulative=True)"
+    elif columns.distances:
+        hint = "the wheel columns are not in metres? --distances reads metres"
+    elif exc.quantity == "wheel_acceleration":
+        hint = "a jump in the counts at that row (a glitch, or a counter reset)?"
+    else:
+        hint = (
+            "a wrong encoder resolution? check ticks_per_rev (ticks per wheel revolution), "
+            "the wheel diameters and the wheel base (in m) of the robot file"
+        )
+    return ImplausibleInputError(
+        f"{path}: row {chunk.rows[k]}: {exc.detail}: {hint}", k, exc.quantity, exc.detail, exc.value
+    )
+
+
+def _time_unit_hint(median: float, columns: LogColumns, limits: MotionLimits) -> str:
+    here = TIME_UNITS[columns.time_unit]
+    for unit, size in TIME_UNITS.items():
+        if size < here and median * size / here <= limits.sample_interval:
+            return f"times in {unit}? give --time-unit {unit} (time_unit={unit!r})"
+    return f"is --time-column {columns.t} (the times) right?"
+
+
+def _plausible_if_cumulative(
+    t: FloatArray, data: FloatArray, robot: DiffDrive, columns: LogColumns, limits: MotionLimits
+) -> bool:
+    """Whether the chunk's wheel columns look like cumulative counts: read so, they move
+    plausibly, and one wheel's values mostly run one way (their net change at least half
+    their total variation; increments at a steady speed stay level instead)."""
+    inc = np.diff(data[:, 1:], axis=0)
+    if inc.shape[0] < 2:
+        return False
+    variation = np.abs(inc).sum(axis=0)
+    net = np.abs(data[-1, 1:] - data[0, 1:])
+    if not np.any((variation > 0) & (net >= 0.5 * variation)):
+        return False
+    dl, dr = (inc[:, 0], inc[:, 1])
+    if not columns.distances:
+        dl, dr = robot.wheel_distances(dl, dr)
+    try:
+        check_motion(t[1:], dl, dr, robot.wheel_base, limits)
+    except ImplausibleInputError:
+        return False
+    return True
+
+
+def estimate_rows(path: str | Path) -> int:
+    """About how many rows a log has, from its size (24 bytes a row; 0 if it is no file):
+    what chooses the engine before the log is read
+    (:func:`odokit.core.engine.choose_engine`)."""
+    return os.path.getsize(path) // 24 if os.path.isfile(path) else 0
+
+
+def count_rows(path: str | Path) -> int | None:
+    """The data rows of a log as :func:`iter_log_chunks` yields them (the lines after the
+    header that are not blank; a gzip log decompressed): a progress bar's total; None
+    when the file cannot be read (the reading reports why)."""
+    try:
+        with open_binary(Path(path)) as fh:
+            fh.readline()  # the header
+            n = 0
+            while lines := fh.readlines(1 << 20):
+                n += len(lines) - sum(map(bytes.isspace, lines))
+    except (OSError, DataFormatError, *GZIP_ERRORS):
+        return None
+    return n
 
 
 def log_header(path: str | Path) -> list[str]:

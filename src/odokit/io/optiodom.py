@@ -19,23 +19,29 @@ import csv
 import io
 import math
 import re
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from odokit.core.checks import FloatArray
 from odokit.core.robot import DiffDrive
-from odokit.errors import DataFormatError
+from odokit.errors import DataFormatError, OdokitInputError
 from odokit.io._csv import BOM, CsvFile, decode, read_bytes
 
 __all__ = [
     "OptiOdomRun",
     "OptiOdomSet",
+    "RunGroup",
+    "RunSources",
     "bundled_set_dirs",
     "read_run_csv",
+    "read_run_groups",
     "read_set",
+    "run_sources",
 ]
 
 
@@ -241,3 +247,57 @@ def bundled_set_dirs(kind: str | None = None, day: str = "2020-12") -> list[Path
     for k in kinds:
         out += sorted(p for p in (root / k).iterdir() if p.is_dir())
     return out
+
+
+class RunSources(NamedTuple):
+    """Where runs with ground truth come from: OptiOdom set ``folders`` or plain CSV run
+    ``files`` (one of the two), as :func:`run_sources` finds them."""
+
+    folders: tuple[Path, ...] = ()
+    files: tuple[Path, ...] = ()
+
+
+class RunGroup(NamedTuple):
+    """Runs read together: an OptiOdom set (its ``kind``, id as ``name``, the nominal
+    ``robot`` of its metadata and its square ``side``), or the one run of a plain CSV file
+    (kind ``"run"``, its name, no robot, no side)."""
+
+    kind: str
+    name: str
+    runs: tuple[OptiOdomRun, ...]
+    robot: DiffDrive | None = None
+    side: float | None = None
+
+
+def run_sources(
+    *,
+    optiodom: Sequence[str | Path] | None = None,
+    csv: Sequence[str | Path] | None = None,
+    bundled: str | None = None,
+    day: str = "2020-12",
+) -> RunSources:
+    """The runs of exactly one of: OptiOdom set folders ``optiodom``, plain CSV runs
+    ``csv``, or the sets shipped with odokit of kind ``bundled`` (``"square"``,
+    ``"circular"``, ``"ivanjko"`` or ``"all"``) recorded on ``day`` (:func:`bundled_set_dirs`):
+    the sources of ``odokit calibrate`` and ``odokit validate``."""
+    given = [k for k, v in (("optiodom", optiodom), ("csv", csv), ("bundled", bundled)) if v]
+    if len(given) != 1:
+        raise OdokitInputError(
+            f"Expected one of `optiodom`, `csv`, `bundled`, got {', '.join(given) or 'none'}"
+        )
+    if bundled:
+        return RunSources(tuple(bundled_set_dirs(None if bundled == "all" else bundled, day)))
+    if optiodom:
+        return RunSources(tuple(Path(d) for d in optiodom))
+    return RunSources(files=tuple(Path(f) for f in csv or ()))
+
+
+def read_run_groups(sources: RunSources) -> Iterator[RunGroup]:
+    """The :class:`RunGroup` of each folder (:func:`read_set`) or file
+    (:func:`read_run_csv`) of ``sources``, in order, read one at a time."""
+    for d in sources.folders:
+        st = read_set(d)
+        yield RunGroup(st.kind or "run", st.set_id, tuple(st.runs), st.robot(), st.side)
+    for f in sources.files:
+        r = read_run_csv(f)
+        yield RunGroup("run", r.name, (r,))

@@ -11,6 +11,9 @@
     k_right = 0.001
     turn_heading = 0.01       # rad^1/2 (optional: SlipNoise)
 
+    [limits]                  # optional: what the robot can do (odokit.core.plausibility)
+    wheel_speed = 2.0         # m/s
+
 The ``[noise]`` table is the error model: the wheel noise ``k_left, k_right`` (required)
 and, optionally, the :class:`~odokit.core.error_model.SlipNoise` terms ``along`` (m^1/2),
 ``turn_along`` (m/rad^1/2) and ``turn_heading`` (rad^1/2); absent ones are 0. A file
@@ -19,6 +22,11 @@ describes the geometry only, and the commands that compute a covariance refuse i
 told ``--no-noise``. A key that is not one of
 :data:`GEOMETRY_KEYS`, :data:`OPTIONAL_GEOMETRY_KEYS` or (in ``[noise]``)
 :data:`NOISE_KEYS`, or a value that is not a number, is an error naming the file and key.
+
+The geometry is in metres: a wheel more than 5 m across or a wheel base over 20 m is
+refused as written in mm (:func:`odokit.core.plausibility.check_geometry`). The optional
+``[limits]`` table bounds the robot's motion, :data:`LIMIT_KEYS` (defaults:
+:class:`~odokit.core.plausibility.MotionLimits`); a log that exceeds them is refused.
 
 Read with :func:`read_robot`, written by ``odokit calibrate ... --write-robot FILE``
 (:func:`write_robot`, which never replaces a file unless told to).
@@ -34,6 +42,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
+from odokit.core.plausibility import DEFAULT_LIMITS, MotionLimits, check_geometry
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 from odokit.io.outputs import atomic_file, check_output
@@ -57,6 +66,13 @@ NOISE_UNITS = {
     "turn_along": "m/rad^1/2",
     "turn_heading": "rad^1/2",
 }
+# the [limits] table (optional, each key optional): MotionLimits' bounds, with their units
+LIMIT_KEYS = {
+    "wheel_speed": "m/s",
+    "turn_rate": "rad/s",
+    "wheel_acceleration": "m/s^2",
+    "sample_interval": "s",
+}
 HOW_TO_GET_NOISE = (
     "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
     "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
@@ -68,10 +84,12 @@ class RobotFile:
     """A robot file's content: the geometry and, when the file has a ``[noise]`` table,
     the error model (``noise`` None otherwise: no covariance can be computed from it):
     a WheelNoise when the file gives no nonzero SlipNoise term, else
-    ``WheelNoise(...) + SlipNoise(...)``."""
+    ``WheelNoise(...) + SlipNoise(...)``; the bounds of its motion, ``limits`` (its
+    ``[limits]`` table, the defaults where it has none)."""
 
     robot: DiffDrive
     noise: WheelNoise | ErrorModel | None
+    limits: MotionLimits = DEFAULT_LIMITS
 
 
 def read_robot(path: str | Path) -> RobotFile:
@@ -92,15 +110,16 @@ def read_robot(path: str | Path) -> RobotFile:
         raise OdokitInputError(f"{p}: the robot file is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise OdokitInputError(f"{p}: not valid TOML: {exc}") from exc
-    known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise")
+    known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise", "limits")
     _check_keys(p, data, known, GEOMETRY_KEYS, "robot file")
-    geometry = {k: _number(p, data, k, k) for k in known[:-1] if k in data}
+    geometry = {k: _number(p, data, k, k) for k in known[:-2] if k in data}
     try:
-        robot = DiffDrive(**geometry)
+        robot = check_geometry(DiffDrive(**geometry))
     except OdokitInputError as exc:
-        raise OdokitInputError(f"{p}: {exc}") from exc
+        raise type(exc)(f"{p}: {exc}") from exc
+    limits = _limits(p, data.get("limits", {}))
     if "noise" not in data:
-        return RobotFile(robot, None)
+        return RobotFile(robot, None, limits)
     table = data["noise"]
     if not isinstance(table, dict):
         raise OdokitInputError(f"{p}: `noise` must be a table ([noise]), got {table!r}")
@@ -111,7 +130,18 @@ def read_robot(path: str | Path) -> RobotFile:
         slip = SlipNoise(**{k: v for k, v in terms.items() if k in SLIP_NOISE_KEYS})
     except OdokitInputError as exc:
         raise OdokitInputError(f"{p}: [noise]: {exc}") from exc
-    return RobotFile(robot, wheels + slip if slip else wheels)
+    return RobotFile(robot, wheels + slip if slip else wheels, limits)
+
+
+def _limits(p: Path, table: object) -> MotionLimits:
+    if not isinstance(table, dict):
+        raise OdokitInputError(f"{p}: `limits` must be a table ([limits]), got {table!r}")
+    _check_keys(p, table, tuple(LIMIT_KEYS), (), "[limits]")
+    values = {k: _number(p, table, k, f"limits.{k}") for k in table}
+    try:
+        return MotionLimits(**values)
+    except OdokitInputError as exc:
+        raise OdokitInputError(f"{p}: [limits]: {exc}") from exc
 
 
 def _check_keys(
