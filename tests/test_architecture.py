@@ -207,3 +207,69 @@ def test_functions_stay_short() -> None:
                 if n > 60 and (mod, node.name) not in LONG_FUNCTIONS_ALLOWED:
                     bad.append(f"{mod}.{node.name}: {n} lines")
     assert not bad, "\n".join(bad)
+
+
+# the flows live in the library (odokit.io.log_odometry, io.logs.read_wheel_log, ...): what the
+# commands may not reach past them for
+CLI_FORBIDDEN = {
+    "numpy": "the CLI parses, calls and prints: a computation it needs belongs to the library",
+    "scipy": "the CLI parses, calls and prints: a computation it needs belongs to the library",
+    "odokit.io.logs.iter_log_chunks": "a command reads a log with odokit.io.logs.read_wheel_log "
+    "(or a flow over it), which turns ticks into metres and checks the motion",
+    "odokit.io._csv": "the CSV readers of odokit.io read files",
+}
+
+
+def test_no_cli_module_computes_what_the_library_lacks() -> None:
+    """No computation in the CLI, checked by its imports: no module of ``odokit.cli``
+    imports numpy or scipy anywhere (at the top, inside a function or for type checking
+    only; every ``import`` and ``from ... import`` node of its syntax tree), so it cannot
+    compute with arrays and must call the library for it, passing lists and tuples; and
+    none reads a log past the library's one reading of it (``iter_log_chunks``, the CSV
+    internals)."""
+    bad = []
+    for mod, path in MODULES.items():
+        if _layer(mod) != "cli":
+            continue
+        for target, name, line in _imports(path):
+            full = f"{target}.{name}" if name else target
+            for forbidden, why in CLI_FORBIDDEN.items():
+                if target.split(".")[0] == forbidden or full == forbidden or target == forbidden:
+                    bad.append(f"{mod}:{line} imports {full}: {why}")
+    assert not bad, "\n".join(bad)
+
+
+def test_every_command_that_reads_a_log_takes_every_log_option() -> None:
+    """The same log options in every command with a LOG argument (the parent parser
+    ``odokit.cli._options.log_options``), checked on the parsers themselves."""
+    import argparse
+
+    from odokit.cli import build_parser
+    from odokit.cli._options import log_options
+
+    want = {a.dest for a in log_options()._actions}
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    readers = {
+        name: {a.dest for a in p._actions}
+        for name, p in sub.choices.items()
+        if any(a.dest == "log" for a in p._actions)
+    }
+    assert {"dead-reckon", "filter", "plot"} <= set(readers)
+    assert {name: want - dests for name, dests in readers.items() if want - dests} == {}
+
+
+def test_one_form_of_each_shared_option() -> None:
+    """An option that several commands take is parsed the same way in all of them: one
+    type, one number of values, one action (``--gt-sigma SX,SY,STHETA`` in filter and
+    validate, say); checked on the parsers themselves."""
+    import argparse
+
+    from odokit.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    forms: dict[str, set[tuple[object, object, object]]] = {}
+    for p in sub.choices.values():
+        for a in p._actions:
+            for flag in a.option_strings:
+                forms.setdefault(flag, set()).add((a.type, a.nargs, type(a)))
+    assert {f: v for f, v in forms.items() if len(v) > 1} == {}

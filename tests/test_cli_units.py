@@ -20,7 +20,7 @@ from odokit.cli import dead_reckon as dead_reckon_command
 from odokit.cli._inputs import Progress
 from odokit.core.error_model import WheelNoise
 from odokit.core.robot import DiffDrive
-from odokit.io.logs import iter_log_chunks
+from odokit.io.logs import count_rows, iter_log_chunks
 from odokit.io.optiodom import bundled_set_dirs
 from odokit.io.robot_file import write_robot
 
@@ -181,11 +181,11 @@ def _log(path: Path, n: int, *, gz: bool, blank: bool) -> Path:
 def test_log_rows_counts_what_the_reader_yields(tmp_path: Path, gz: bool, blank: bool) -> None:
     p = _log(tmp_path / ("log.csv.gz" if gz else "log.csv"), 1234, gz=gz, blank=blank)
     yielded = sum(t.shape[0] for t, _, _ in iter_log_chunks(p, chunk_rows=100))
-    assert dead_reckon_command.log_rows(p) == yielded == 1234
+    assert count_rows(p) == yielded == 1234
 
 
 def test_log_rows_of_a_missing_file_is_none(tmp_path: Path) -> None:
-    assert dead_reckon_command.log_rows(tmp_path / "none.csv") is None
+    assert count_rows(tmp_path / "none.csv") is None
 
 
 @pytest.mark.parametrize("gz", [False, True])

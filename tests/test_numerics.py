@@ -226,25 +226,24 @@ def test_cli_filter_fix_between_rows_and_nees(
         )
 
 
-def test_cli_filter_refuses_fractional_ticks(
+def test_cli_filter_takes_fractional_ticks_as_dead_reckon_does(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """Fractional ticks (interpolated counts) are read by every command alike (one log
+    reader, odokit.io.logs.read_wheel_log); filter refused them once."""
     log = tmp_path / "log.csv"
     log.write_text("t,ticks_left,ticks_right\n0.05,10,10\n0.10,10.5,10\n")
-    robot, fx = _filter_files(tmp_path)
-    status, out, err = cli(
-        capsys,
-        "filter",
-        str(log),
-        "--robot",
-        str(robot),
-        "--fixes",
-        str(fx),
-        "-o",
-        str(tmp_path / "f.csv"),
+    robot, fx = _filter_files(tmp_path, name="none")
+    args = ("--robot", str(robot), "-o")
+    status, _, err = cli(
+        capsys, "filter", str(log), "--fixes", str(fx), *args, str(tmp_path / "f.csv")
     )
-    assert_one_error_line(status, out, err)
-    assert "whole tick counts" in err and "row 2" in err
+    assert status == 0, err
+    status, _, err = cli(capsys, "dead-reckon", str(log), *args, str(tmp_path / "d.csv"))
+    assert status == 0, err
+    filtered = np.loadtxt(tmp_path / "f.csv", delimiter=",", skiprows=1)
+    reckoned = np.loadtxt(tmp_path / "d.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(filtered[:, 1:4], reckoned[:, 1:4], rtol=0, atol=1e-15)
 
 
 # ------------------------------------------------ cause 10: wrong results accepted by design

@@ -318,7 +318,10 @@ def test_cli_dead_reckon_and_filter_carry_the_robot_files_slip(
     fixes = tmp_path / "fixes.csv"
     fixes.write_text("t,x,y,var_x,var_y\n50.0,0.0,0.0,1e-4,1e-4\n")  # after the log: unused
     fo = tmp_path / "f.csv"
-    code, _, err = cli(capsys, "filter", str(log), *r, "--fixes", str(fixes), "-o", str(fo))
+    outside = "--allow-fixes-outside"  # refused otherwise: a fix in another clock or unit
+    code, _, err = cli(
+        capsys, "filter", str(log), *r, "--fixes", str(fixes), outside, "-o", str(fo)
+    )
     assert code == 0, err
     filt = np.loadtxt(fo, delimiter=",", skiprows=1)
     np.testing.assert_allclose(filt[:, 4:], got[:, 4:], rtol=1e-12, atol=1e-18)

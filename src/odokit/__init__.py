@@ -19,6 +19,7 @@ from __future__ import annotations
 from odokit.errors import CounterError as CounterError
 from odokit.errors import DataFormatError as DataFormatError
 from odokit.errors import FixesFormatError as FixesFormatError
+from odokit.errors import ImplausibleInputError as ImplausibleInputError
 from odokit.errors import OdokitError as OdokitError
 from odokit.errors import OdokitInputError as OdokitInputError
 from odokit.errors import OutputError as OutputError
@@ -91,6 +92,7 @@ _ERRORS = [
     "CounterError",
     "DataFormatError",
     "FixesFormatError",
+    "ImplausibleInputError",
     "OdokitError",
     "OdokitInputError",
     "OutputError",

@@ -63,7 +63,7 @@ def counter_bits(text: str) -> int:
     return v
 
 
-def add_counter_bits(p: argparse.ArgumentParser) -> None:
+def add_counter_bits(p: argparse._ActionsContainer) -> None:
     """``--counter-bits N`` for logs of cumulative counts (with ``--cumulative``)."""
     p.add_argument(
         "--counter-bits",
@@ -91,11 +91,13 @@ def robot_and_noise(
 ) -> tuple[DiffDrive, WheelNoise | ErrorModel]:
     """The robot and error model of ``--robot FILE`` (a WheelNoise, or WheelNoise +
     SlipNoise); a file without ``[noise]`` is refused (module docstring) unless
-    ``--no-noise`` (then, and with it, the noise is zero)."""
+    ``--no-noise`` (then, and with it, the noise is zero). ``args.limits`` becomes the
+    file's bounds of the robot's motion (its ``[limits]``, else the defaults)."""
     from odokit.core.error_model import WheelNoise
     from odokit.io.robot_file import read_robot
 
     rf = read_robot(args.robot)
+    args.limits = rf.limits
     if getattr(args, "no_noise", False):
         return rf.robot, WheelNoise()
     if rf.noise is None:

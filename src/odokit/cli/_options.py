@@ -15,15 +15,12 @@ from typing import TYPE_CHECKING, NamedTuple, TypeAlias
 # defined in odokit.cli, where ``odokit --help`` finds them without importing this module
 from odokit.cli import CliError as CliError
 from odokit.cli import Parser as Parser
-from odokit.cli._inputs import add_no_noise, fill_noise
+from odokit.cli._inputs import add_counter_bits, add_no_noise, fill_noise
 
 if TYPE_CHECKING:  # json, pathlib, dataclasses: kept off --help's path
     from pathlib import Path
 
-    import numpy as np
-
-    from odokit.core.error_model import ErrorModel
-    from odokit.core.trajectory import Trajectory
+    from odokit.io.logs import LogColumns
 
 Subparsers: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
@@ -62,6 +59,33 @@ def _cov9(text: str) -> list[float]:
     return _floats(text, 9, "a 3 x 3 covariance c11,c12,...,c33 in row-major order")
 
 
+def sigmas(text: str) -> tuple[float, float, float]:
+    """``SX,SY,STHETA``: three standard deviations (m, m, rad), finite and > 0."""
+    try:
+        vals = _floats(text, 3, "three standard deviations SX,SY,STHETA")
+    except argparse.ArgumentTypeError:
+        vals = []
+    if len(vals) != 3 or min(vals) <= 0:
+        raise argparse.ArgumentTypeError(
+            f"expected three standard deviations SX,SY,STHETA, finite and > 0, got {text!r}"
+        )
+    return vals[0], vals[1], vals[2]
+
+
+def add_gt_sigma(p: argparse.ArgumentParser) -> None:
+    """``--gt-sigma SX,SY,STHETA``: the ground truth's own error (filter, validate)."""
+    p.add_argument(
+        "--gt-sigma",
+        type=sigmas,
+        default=None,
+        metavar="SX,SY,STHETA",
+        help="standard deviations of the ground truth's own error, x, y in m and theta in "
+        "rad, each > 0, added to the predicted covariance where the ground truth scores it "
+        "(default the motion-capture values of odokit.core.stats.GROUND_TRUTH_SIGMA, "
+        "1e-3,1e-3,2e-3)",
+    )
+
+
 def count(text: str) -> int:
     """A whole number >= 1."""
     try:
@@ -70,6 +94,16 @@ def count(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
+
+
+def runs(text: str) -> int:
+    """A number of Monte Carlo runs >= 2: one run has no sample covariance (it would be 0)."""
+    v = count(text)
+    if v < 2:
+        raise argparse.ArgumentTypeError(
+            f"expected at least 2 runs (a covariance needs two), got {text!r}"
+        )
     return v
 
 
@@ -154,6 +188,7 @@ class Parents(NamedTuple):
     force: argparse.ArgumentParser  # --force
     json: argparse.ArgumentParser  # --json
     progress: argparse.ArgumentParser  # --progress / --no-progress
+    robot_only: argparse.ArgumentParser  # --robot FILE (required), for what ignores [noise]
 
 
 def build_parents() -> Parents:
@@ -168,7 +203,9 @@ def build_parents() -> Parents:
     robot.add_argument("--wheel-base", type=finite, metavar="B", help="wheel base, m")
     noise.add_argument("--k-left", type=finite, metavar="K", help="left wheel noise k_L, m^1/2")
     noise.add_argument("--k-right", type=finite, metavar="K", help="right wheel noise k_R, m^1/2")
-    robot_file.add_argument("--robot", required=True, metavar="FILE", help="robot TOML")
+    robot_only = _parent()
+    for p in (robot_file, robot_only):
+        p.add_argument("--robot", required=True, metavar="FILE", help="robot TOML")
     add_no_noise(noise)
     add_no_noise(robot_file)
     motion, path, pose0 = _parent(), _parent(), _parent()
@@ -186,8 +223,50 @@ def build_parents() -> Parents:
         default=None,
         help="progress bar on stderr (default: when stderr is a terminal)",
     )
+    out = output_options()
     return Parents(
-        robot, noise, robot_file, motion, path, pose0, output_options(), force, js, progress
+        robot, noise, robot_file, motion, path, pose0, out, force, js, progress, robot_only
+    )
+
+
+def log_options() -> argparse.ArgumentParser:
+    """How an encoder log is read, the same in every command that reads one (dead-reckon,
+    filter, plot path|covariance): :class:`odokit.io.logs.LogColumns` and the chunk size."""
+    p = _parent()
+    g = p.add_argument_group("the encoder log's columns (odokit.io.logs.read_wheel_log)")
+    g.add_argument("--time-column", default="t", help="column of the times (default t)")
+    g.add_argument("--time-unit", choices=["s", "ms", "us", "ns"], default="s", help="(default s)")
+    for side in ("left", "right"):
+        g.add_argument(f"--{side}-column", help=f"default ticks_{side}, or d_{side}")
+    g.add_argument("--distances", action="store_true", help="the wheel columns are metres")
+    g.add_argument(
+        "--cumulative",
+        action="store_true",
+        help="the wheel columns are counts (or distances) since the start, not increments",
+    )
+    add_counter_bits(g)
+    g.add_argument(
+        "--chunk-rows",
+        type=count,
+        default=100_000,
+        metavar="N",
+        help="rows read at a time (default 100000)",
+    )
+    return p
+
+
+def log_columns(args: argparse.Namespace) -> LogColumns:
+    """The :class:`~odokit.io.logs.LogColumns` of :func:`log_options`' flags."""
+    from odokit.io.logs import LogColumns
+
+    return LogColumns(
+        args.time_column,
+        args.left_column or "",
+        args.right_column or "",
+        args.distances,
+        args.cumulative,
+        args.counter_bits,
+        args.time_unit,
     )
 
 
@@ -322,87 +401,3 @@ def refuse_overwrite(
 def show_progress(args: argparse.Namespace) -> bool:
     """``--progress`` / ``--no-progress``, else whether stderr is a terminal."""
     return sys.stderr.isatty() if args.progress is None else bool(args.progress)
-
-
-def cov0_matrix(args: argparse.Namespace) -> np.ndarray | None:
-    """The initial covariance of ``--cov0-diag`` or ``--cov0``, else None."""
-    import numpy as np
-
-    if args.cov0_diag is not None:
-        return np.diag(args.cov0_diag)
-    if args.cov0 is not None:
-        return np.array(args.cov0).reshape(3, 3)
-    return None
-
-
-def summary(pose: np.ndarray, cov: np.ndarray, model: str) -> str:
-    """The mean, standard deviations and correlations, as the paper prints them."""
-    import numpy as np
-
-    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
-
-    def corr(i: int, j: int) -> str:
-        if std[i] == 0.0 or std[j] == 0.0:
-            return "n/a"
-        return f"{100.0 * cov[i, j] / (std[i] * std[j]):.3f}"
-
-    wrapped = pose[2] % (2 * math.pi)
-    return "\n".join(
-        [
-            f"model: {model}",
-            f"mean x (m)          {pose[0]: .6g}",
-            f"mean y (m)          {pose[1]: .6g}",
-            f"mean theta (rad)    {pose[2]: .6g}   ({wrapped:.6g} mod 2 pi)",
-            f"stddev x (m)        {std[0]: .5g}",
-            f"stddev y (m)        {std[1]: .5g}",
-            f"stddev theta (rad)  {std[2]: .5g}",
-            f"corr x-theta (%)    {corr(0, 2)}",
-            f"corr y-theta (%)    {corr(1, 2)}",
-            f"corr x-y (%)        {corr(0, 1)}",
-        ]
-    )
-
-
-def print_prediction(args: argparse.Namespace, pose: np.ndarray, cov: np.ndarray) -> None:
-    """One JSON object with ``--json``, else :func:`summary`."""
-    import json
-
-    if args.json:
-        print(json.dumps({"pose": pose.tolist(), "cov": cov.tolist(), "model": args.model}))
-    else:
-        print(summary(pose, cov, args.model))
-
-
-def kelly_model(args: argparse.Namespace) -> ErrorModel:
-    """The error model of the wheel-noise and Kelly-source flags."""
-    from odokit.core.error_model import ErrorModel, ErrorSource, WheelNoise
-    from odokit.core.kelly.sources import EncoderNoise, GyroNoise
-
-    sources: list[ErrorSource] = []
-    if args.k_left or args.k_right:
-        sources.append(WheelNoise(args.k_left, args.k_right))
-    if args.encoder_alpha:
-        sources.append(EncoderNoise(args.encoder_alpha))
-    if args.gyro_density:
-        sources.append(GyroNoise(args.gyro_density))
-    return ErrorModel(tuple(sources))
-
-
-def kelly_trajectory(args: argparse.Namespace) -> Trajectory:
-    """The trajectory of ``--move``, ``--pose0``, ``--wheel-base`` and ``--speed``;
-    time-based sources (gyro, compass, gyro bias) need ``--speed``."""
-    import numpy as np
-
-    from odokit.core.trajectory import Trajectory
-
-    moves = np.array(args.move)
-    timed = (
-        getattr(args, "gyro_density", 0.0)
-        or getattr(args, "compass_density", 0.0)
-        or getattr(args, "gyro_bias", 0.0)
-    )
-    if timed and args.speed is None:
-        raise CliError("time-based sources (gyro, compass) need --speed V (m/s)")
-    return Trajectory.from_wheels(
-        moves[:, 0], moves[:, 1], args.wheel_base, args.pose0, speed=args.speed
-    )

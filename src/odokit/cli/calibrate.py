@@ -22,6 +22,7 @@ from odokit.cli._options import (
 if TYPE_CHECKING:
     from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import OptiOdomRun as Run
+    from odokit.io.optiodom import RunSources
 
 NAME = "calibrate"
 
@@ -129,26 +130,23 @@ def _add_geometry(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
+    from odokit.io.optiodom import run_sources
     from odokit.io.outputs import check_output
 
-    if args.bundled:
-        from odokit.io.optiodom import bundled_set_dirs
-
-        kind = None if args.bundled == "all" else args.bundled
-        args.optiodom = [str(d) for d in bundled_set_dirs(kind, args.day)]
+    sources = run_sources(optiodom=args.optiodom, csv=args.csv, bundled=args.bundled, day=args.day)
     apply_robot_file(args)
     if args.every is not None and (args.method != "noise" or args.fit != "runs"):
         raise CliError("--every applies to calibrate noise --fit runs only")
     if args.every is not None and not args.every > 0:
         raise CliError(f"--every must be a positive number of seconds, got {args.every!r}")
     if args.write_robot:  # before the work: a refused output fails at once
-        inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+        inputs = (args.robot, *sources.folders, *sources.files)
         check_output(
             args.write_robot, kind="robot", force=args.force, inputs=inputs, name="--write-robot"
         )
-    steps = len(args.optiodom or ()) + (1 if args.csv else 0) + 1
+    steps = len(sources.folders) + len(sources.files) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
-        groups, labels, robot, side = _load(args, bar)
+        groups, labels, robot, side = _load(args, sources, bar)
         bar.update(0, f"{args.method} fit")
         res = _fit(args, groups, labels, robot, side)
         bar.update(1)
@@ -162,39 +160,31 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _load(
-    args: argparse.Namespace, bar: Progress
+    args: argparse.Namespace, sources: RunSources, bar: Progress
 ) -> tuple[list[list[Run]], list[tuple[str, str]], DiffDrive, float | None]:
     """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
     path, as the noise fit needs them), each group's (kind, set id), the nominal robot and
     the UMBmark side (flag, else metadata)."""
     from odokit.core.robot import DiffDrive
-    from odokit.io.optiodom import read_run_csv, read_set
+    from odokit.io.optiodom import read_run_groups
 
-    groups: list[list[Run]] = []
-    labels: list[tuple[str, str]] = []
-    side = args.side
-    meta_robot = None
-    if args.optiodom:
-        for d in args.optiodom:
-            bar.update(0, f"reading {d}")
-            st = read_set(d)
-            bar.update(1)
-            meta_robot = meta_robot or st.robot()
-            side = side if side is not None else st.side
-            groups.append(list(st.runs))
-            labels.append((st.kind or "run", st.set_id))
-    else:
-        bar.update(0, "reading the CSV runs")
-        groups = [[read_run_csv(f) for f in args.csv]]
-        labels = [("run", "csv")]
+    bar.update(0, "reading the runs")
+    read = []
+    for g in read_run_groups(sources):
+        read.append(g)
         bar.update(1)
+    sets = [g for g in read if g.robot is not None]
+    groups = [list(g.runs) for g in sets] or [[r for g in read for r in g.runs]]
+    labels = [(g.kind, g.name) for g in sets] or [("run", "csv")]
+    side = next((x for x in [args.side, *(g.side for g in sets)] if x is not None), None)
     given = {k: getattr(args, k) for k in GEOMETRY}
-    if meta_robot is None:
+    if not sets:
         missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
         if missing:
             raise CliError(f"plain CSV runs need {', '.join(missing)}")
         return groups, labels, DiffDrive(*(float(v) for v in given.values())), side
-    robot = DiffDrive(*(v if v is not None else getattr(meta_robot, k) for k, v in given.items()))
+    meta = sets[0].robot
+    robot = DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
     return groups, labels, robot, side
 
 
@@ -249,7 +239,7 @@ def _fit_runs(
     """``calibrate noise --fit runs``: each run clock-aligned, then the likelihood fit with
     the pre-registered forward selection (:func:`odokit.calibration.error_fit`)."""
     from odokit.calibration.error_fit import fit_error_model
-    from odokit.studies.validation import run_kind
+    from odokit.calibration.runs import run_kind
 
     runs, kinds, names = [], [], []
     for (set_kind, set_id), g in zip(labels, groups, strict=True):
@@ -333,12 +323,12 @@ def _umbmark_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
 
 
 def _trajectory_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
-    import numpy as np
+    from odokit.core.stats import correlation
 
-    cov = np.array(res["cov"], dtype=float)
-    s = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(s, s)
+    cov = res["cov"]
+    if not isinstance(cov, list):  # pragma: no cover - the fit's result has its rows
+        raise CliError(f"expected the covariance's rows, got {cov!r}")
+    corr = correlation(cov)  # NaN where a parameter has no spread
     det = res["determined"]
     undetermined = [k for k, ok in det.items() if not ok] if isinstance(det, dict) else []
     return [

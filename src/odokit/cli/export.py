@@ -23,7 +23,8 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "what odokit publishes instead).",
         epilog="example:\n  odokit export ros2-control --robot robot.toml -o diff_drive.yaml "
         "--speed 0.5 --rate 50",
-        parents=[parents.robot_file, parents.output, parents.json],
+        # the wheel noise is what it exports: no --no-noise (a file without [noise] refused)
+        parents=[parents.robot_only, parents.output, parents.json],
     )
     p.add_argument("target", choices=["ros2-control"], help="what to export to")
     p.add_argument(

@@ -3,20 +3,20 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterator
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from odokit.cli._inputs import add_counter_bits, robot_and_noise
-from odokit.cli._options import CliError, Parents, Subparsers, add_command, show_progress
-
-if TYPE_CHECKING:
-    import numpy as np
-
-    from odokit.core.robot import DiffDrive
+from odokit.cli._inputs import robot_and_noise
+from odokit.cli._options import (
+    Parents,
+    Subparsers,
+    add_command,
+    add_gt_sigma,
+    log_columns,
+    log_options,
+    show_progress,
+)
 
 NAME = "filter"
-
-GROUND_TRUTH = ("gt_x", "gt_y", "gt_theta")
 
 
 def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
@@ -29,7 +29,8 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "cumulative counts with --cumulative; optional ground truth gt_x, gt_y, gt_theta), "
         "read and written chunk by chunk, predicting with odokit's "
         "odometry and covariance and correcting with the fixes of a CSV (t,x,y,theta,"
-        "var_x,var_y,var_theta; leave theta and var_theta empty for a position-only fix). "
+        "var_x,var_y,var_theta; leave theta and var_theta empty for a position-only fix; "
+        "times in s, within the log's time span). "
         "A fix between two rows is applied at its own time (that row's arc split there). "
         "Writes the filtered trajectory (.csv, .npz, .tum). With --json, prints the "
         "normalized estimation error squared against the ground truth when present (mean, "
@@ -37,144 +38,77 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "added to the filter's covariance, headings wrapped).",
         epilog="example:\n  odokit filter log.csv --robot robot.toml --fixes fixes.csv "
         "-o filtered.csv --json",
-        parents=[parents.robot_file, parents.output, parents.json, parents.progress],
+        parents=[
+            parents.robot_file,
+            parents.output,
+            parents.json,
+            parents.progress,
+            log_options(),
+        ],
     )
     p.add_argument("log", help="CSV encoder log")
-    p.add_argument("--distances", action="store_true", help="columns are metres")
-    p.add_argument("--cumulative", action="store_true", help="ticks are cumulative counts")
-    add_counter_bits(p)
     p.add_argument("--fixes", required=True, metavar="FIXES", help="CSV of absolute fixes")
     p.add_argument(
-        "--gt-sigma",
-        type=_sigmas,
-        default=None,
-        metavar="SX,SY,STHETA",
-        help="standard deviations of the ground truth's own error, m, m, rad, each > 0, "
-        "added to the filter's covariance in the NEES (default: the motion-capture values "
-        "of odokit.calibration.runs.GROUND_TRUTH_SIGMA, 1e-3,1e-3,2e-3)",
+        "--allow-fixes-outside",
+        action="store_true",
+        help="apply fixes whose times lie outside the log's time span (refused otherwise: "
+        "a fix in another clock or unit)",
     )
+    add_gt_sigma(p)
     return p
-
-
-def _sigmas(text: str) -> tuple[float, float, float]:
-    """``SX,SY,STHETA``: three finite numbers > 0."""
-    import math
-
-    parts = text.split(",")
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        vals = []
-    if len(vals) != 3 or not all(math.isfinite(v) and v > 0 for v in vals):
-        raise argparse.ArgumentTypeError(
-            f"expected three standard deviations SX,SY,STHETA, finite and > 0, got {text!r}"
-        )
-    return vals[0], vals[1], vals[2]
 
 
 def run(args: argparse.Namespace) -> int:
     import json
 
-    import numpy as np
-
-    from odokit.calibration.runs import GROUND_TRUTH_SIGMA
-    from odokit.core.ekf import LogFilter
+    from odokit.core.stats import GROUND_TRUTH_SIGMA, nees_summary
     from odokit.io.fixes import read_fixes
-    from odokit.io.logs import read_columns
+    from odokit.io.log_odometry import filter_log
     from odokit.io.trajectories import TrajectoryWriter
 
-    if args.counter_bits is not None and (args.distances or not args.cumulative):
-        raise CliError("--counter-bits applies to --cumulative tick counts (not --distances)")
     robot, noise = robot_and_noise(args, NAME)
     fixes = read_fixes(args.fixes)
     writer = TrajectoryWriter(
         args.output, force=args.force, inputs=(args.log, args.fixes, args.robot)
     )
-    gt = None  # the ground truth beside the log, whole columns (not in a log's time order)
-    if args.json and _has_columns(args.log, GROUND_TRUTH):
-        gt = np.column_stack(read_columns(args.log, GROUND_TRUTH))
-    sigma = np.array(GROUND_TRUTH_SIGMA if args.gt_sigma is None else args.gt_sigma)
-    values: list[np.ndarray] = []  # NEES of each chunk's predictions
-    ekf: LogFilter | None = None
-    n = 0
+    sigma = GROUND_TRUTH_SIGMA if args.gt_sigma is None else args.gt_sigma
+    rows = filter_log(
+        args.log,
+        robot,
+        noise,
+        fixes,
+        log_columns(args),
+        score=args.json,
+        gt_sigma=sigma,
+        allow_fixes_outside=args.allow_fixes_outside,
+        chunk_rows=args.chunk_rows,
+        limits=args.limits,  # the robot file's (robot_and_noise)
+    )
+    values = []  # NEES of each chunk's predictions
+    n = applied = 0
     bar = _progress_bar(args)
     try:
         with writer:  # the output appears only if every chunk was written
-            for t, left, right in _chunks(args, robot):
-                if ekf is None:  # counters at zero one cycle before the first row (_chunks)
-                    t_ref = float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 1.0)
-                    ekf = LogFilter(robot, noise, fixes, t_ref)
-                poses, covs, p, c = ekf.run(t, left, right)
-                writer.write(t, poses, covs)
-                if gt is not None:
-                    from odokit.core.stats import nees  # scipy: only for the NEES
-
-                    # the ground truth has its own error: its covariance adds to the
-                    # filter's (else the first samples' near-zero covariance makes the
-                    # mean NEES meaningless); heading error wrapped
-                    values.append(nees(gt[n : n + t.size] - p, c + np.diag(sigma**2)))
-                n += t.size
-                del poses, covs, p, c  # not alive while the next chunk is read and run
+            for part in rows:
+                writer.write(part.t, part.poses, part.covs)
+                if part.nees is not None:
+                    values.append(part.nees)
+                size, applied = part.t.size, part.fixes_applied
+                n += size
+                del part  # not alive while the next chunk is read and run
                 if bar is not None:
-                    bar.update(int(t.size * 24))
+                    bar.update(size * 24)
     finally:
         if bar is not None:
             bar.close()
-    applied = 0 if ekf is None else ekf.applied
     if not args.json:
         print(f"wrote {n} filtered poses to {args.output} ({applied} fixes applied)")
         return 0
     out: dict[str, object] = {"samples": n, "fixes_applied": applied}
     if values:
-        out |= _nees_summary(np.concatenate(values), sigma)
+        out |= nees_summary(values, sigma)
     print(json.dumps(out))
     return 0
-
-
-def _nees_summary(v: np.ndarray, sigma: np.ndarray) -> dict[str, object]:
-    import numpy as np
-
-    from odokit.core.stats import CHI2_3DOF_95
-
-    return {
-        "nees_mean": float(v.mean()),
-        "nees_median": float(np.median(v)),
-        "inside_95": float(np.mean(v <= CHI2_3DOF_95)),
-        "gt_sigma": sigma.tolist(),
-    }
-
-
-def _chunks(args: argparse.Namespace, robot: DiffDrive) -> Iterator[tuple[np.ndarray, ...]]:
-    """``(t, d_left, d_right)`` chunks of the log (:func:`odokit.io.logs.iter_log_chunks`,
-    as ``odokit dead-reckon`` reads it). Each row's ticks are the increments of the cycle
-    ending at its time: the counters start at zero one cycle before the first row (the
-    second row's cycle length; 1 s for a one-row log). A fix between two rows is applied
-    at its own time (the row's arc split there, :class:`odokit.core.ekf.LogFilter`); a fix
-    before the first cycle at the start pose."""
-    import numpy as np
-
-    from odokit.io.logs import LogColumns, iter_log_chunks
-
-    kind = "d" if args.distances else "ticks"
-    cols = LogColumns(
-        "t", f"{kind}_left", f"{kind}_right", args.distances, args.cumulative, args.counter_bits
-    )
-    row = 0
-    for t, left, right in iter_log_chunks(args.log, cols, _CHUNK_ROWS):
-        if not args.distances:
-            for name, ticks in ((cols.left, left), (cols.right, right)):
-                frac = np.flatnonzero(ticks != np.round(ticks))
-                if frac.size:
-                    raise CliError(
-                        f"odokit filter: expected whole tick counts in `{name}`, got "
-                        f"{ticks[frac[0]]} in data row {row + int(frac[0]) + 1}"
-                    )
-            left, right = robot.wheel_distances(left, right)
-        row += t.size
-        yield t, left, right
-
-
-_CHUNK_ROWS = 100_000
 
 
 def _progress_bar(args: argparse.Namespace) -> Any:
@@ -192,9 +126,3 @@ def _progress_bar(args: argparse.Namespace) -> Any:
     except OSError as exc:
         raise DataFormatError(f"{args.log}: cannot read: {exc.strerror}") from exc
     return tqdm(total=size, unit="B", unit_scale=True, desc="filter", leave=False)
-
-
-def _has_columns(path: str, columns: tuple[str, ...]) -> bool:
-    from odokit.io.logs import log_header  # a BOM, gzip, non-UTF-8: as the log reader
-
-    return set(columns) <= set(log_header(path))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from odokit.cli._inputs import Progress
+from odokit.cli._inputs import Progress, flag_noise
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -13,8 +13,11 @@ from odokit.cli._options import (
     add_command,
     apply_robot_file,
     count,
+    log_columns,
+    log_options,
     move,
     refuse_overwrite,
+    runs,
     seed,
     show_progress,
 )
@@ -39,7 +42,13 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "against the predicted ellipse).",
         epilog="examples:\n  odokit plot path log.csv --robot robot.toml -o path.png\n"
         "  odokit plot umbmark --optiodom DIR DIR -o umbmark.png",
-        parents=[parents.robot, parents.noise, parents.output, parents.progress],
+        parents=[
+            parents.robot,
+            parents.noise,
+            parents.output,
+            parents.progress,
+            log_options(),
+        ],
     )
     p.add_argument("kind", choices=KINDS)
     p.add_argument("log", nargs="?", default=None, help="CSV encoder log (path, covariance)")
@@ -62,7 +71,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="montecarlo: left and right wheel distances of a move, m; repeat for a path",
     )
     p.add_argument(
-        "--runs", type=count, default=2000, help="montecarlo: simulated runs (default 2000)"
+        "--runs", type=runs, default=2000, help="montecarlo: simulated runs (default 2000)"
     )
     p.add_argument(
         "--partitions", type=count, default=200, help="montecarlo: parts per move (default 200)"
@@ -95,28 +104,21 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _plot_log(ax: Any, args: argparse.Namespace) -> None:
-    import numpy as np
-
     from odokit import plot as P
-    from odokit.core.dead_reckoning import dead_reckon
-    from odokit.io.logs import iter_log_chunks
+    from odokit.io.log_odometry import dead_reckon_history
     from odokit.io.robot_file import read_robot
 
     if args.log is None or args.robot is None:
         raise CliError(f"plot {args.kind} needs a LOG and --robot FILE")
     rf = read_robot(args.robot)
-    chunks = list(iter_log_chunks(args.log))
-    t = np.concatenate([c[0] for c in chunks])
-    dl, dr = rf.robot.wheel_distances(
-        np.concatenate([c[1] for c in chunks]), np.concatenate([c[2] for c in chunks])
-    )
-    r = dead_reckon(
-        dl, dr, rf.robot.wheel_base, args.k_left, args.k_right, noise=getattr(args, "slip", None)
+    # the wheel noise of the flags (the file's beside them) and the file's SlipNoise
+    r = dead_reckon_history(
+        args.log, rf.robot, flag_noise(args), log_columns(args), limits=rf.limits
     )
     if args.kind == "path":
-        P.plot_path_ellipses(ax, r.poses, r.covs, every=max(1, t.size // 12))
+        P.plot_path_ellipses(ax, r.poses, r.covs, every=max(1, (r.t.size - 1) // 12))
     else:
-        P.plot_covariance_elements(ax, np.concatenate((t[:1], t)), r.covs)
+        P.plot_covariance_elements(ax, r.t, r.covs)
 
 
 def _plot_optiodom(ax: Any, args: argparse.Namespace) -> None:
@@ -169,16 +171,14 @@ def held_out_split(args: argparse.Namespace, sets: list[Any]) -> tuple[list[Any]
 
 
 def _plot_montecarlo(ax: Any, args: argparse.Namespace) -> None:
-    import numpy as np
-
     from odokit import plot as P
+    from odokit.cli._motion import wheel_moves
     from odokit.core.dead_reckoning import dead_reckon
     from odokit.core.montecarlo import simulate
 
     if not args.move or args.wheel_base is None:
         raise CliError("plot montecarlo needs --wheel-base and --move L,R")
-    m = np.array(args.move)
-    wheels = (m[:, 0], m[:, 1], args.wheel_base, args.k_left, args.k_right)
+    wheels = (*wheel_moves(args), args.wheel_base, args.k_left, args.k_right)
     th = dead_reckon(*wheels)
     with Progress(show_progress(args), args.runs, unit="run", desc="plot montecarlo") as bar:
         sim = simulate(

@@ -6,16 +6,19 @@ import argparse
 from typing import TYPE_CHECKING
 
 from odokit.cli._inputs import refuse_slip
+from odokit.cli._motion import (
+    cov0_matrix,
+    kelly_model,
+    kelly_trajectory,
+    print_prediction,
+    wheel_moves,
+)
 from odokit.cli._options import (
     CliError,
     Parents,
     Subparsers,
     add_command,
-    cov0_matrix,
-    kelly_model,
     kelly_options,
-    kelly_trajectory,
-    print_prediction,
     require_wheel_base,
 )
 
@@ -56,8 +59,6 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from odokit.core.classical import classical_predict
     from odokit.core.dead_reckoning import dead_reckon
 
@@ -74,8 +75,7 @@ def run(args: argparse.Namespace) -> int:
         r = _kelly_predict(args)
         print_prediction(args, r.pose, r.cov)
         return 0
-    moves = np.array(args.move)
-    wheel_args = (moves[:, 0], moves[:, 1], args.wheel_base, args.k_left, args.k_right)
+    wheel_args = (*wheel_moves(args), args.wheel_base, args.k_left, args.k_right)
     if args.model == "first-order":  # the wheel noise of the flags, the file's SlipNoise
         slip = getattr(args, "slip", None)
         r = dead_reckon(*wheel_args, pose0=args.pose0, cov0=cov0_matrix(args), noise=slip)

@@ -11,6 +11,7 @@ from odokit.cli._options import (
     count,
     output_options,
     refuse_overwrite,
+    runs,
     seed,
 )
 
@@ -38,7 +39,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     p.add_argument("paper", choices=["chong-kleeman-1997"])
     p.add_argument("--quick", action="store_true", help="1000 runs x 1000 partitions")
     p.add_argument(
-        "--runs", type=count, default=None, help="simulated runs (default 10000; 1000 quick)"
+        "--runs", type=runs, default=None, help="simulated runs (default 10000; 1000 quick)"
     )
     p.add_argument(
         "--partitions", type=count, default=None, help="parts per move (default 10000; 1000 quick)"

@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import argparse
 
+from odokit.cli._motion import cov0_matrix, kelly_model, kelly_trajectory
 from odokit.cli._options import (
     Parents,
     Subparsers,
     add_command,
-    cov0_matrix,
     finite,
-    kelly_model,
     kelly_options,
-    kelly_trajectory,
     require_wheel_base,
 )
 
@@ -70,9 +68,8 @@ def run(args: argparse.Namespace) -> int:
     import json
     import math
 
-    import numpy as np
-
     from odokit.core.sizing import ellipse_95_semi_major, required_scale
+    from odokit.core.stats import standard_deviations
 
     require_wheel_base(args, NAME)
     model = kelly_model(args)
@@ -90,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"variance_scale": r.variance_scale, "parameters": params}))
         return 0
-    std = np.sqrt(np.diag(r.cov))
+    std = standard_deviations(r.cov)
     print(
         f"variance scale: {r.variance_scale:.6g} (standard deviations x "
         f"{math.sqrt(r.variance_scale):.6g})"

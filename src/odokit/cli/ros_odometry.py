@@ -89,11 +89,7 @@ def _output(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from odokit.core.dead_reckoning import dead_reckon
-    from odokit.core.error_model import robot_noise
-    from odokit.core.online import twist
+    from odokit.io.ros_odometry import joint_state_odometry
     from odokit.io.rosbag import read_joint_states, write_odometry
 
     robot, noise = robot_and_noise(args, NAME)
@@ -103,29 +99,21 @@ def run(args: argparse.Namespace) -> int:
     with Progress(show_progress(args), 3, unit="step", desc=NAME) as bar:
         bar.update(0, f"reading {args.input}")
         log = read_joint_states(args.input, args.left_joint, args.right_joint, args.topic)
-        dl = np.diff(log.left) * robot.left_diameter / 2
-        dr = np.diff(log.right) * robot.right_diameter / 2
         bar.update(1, "dead reckoning")
-        r = dead_reckon(dl, dr, robot.wheel_base, noise=noise)  # WheelNoise + SlipNoise
-        dt = np.diff(log.stamp_ns) / 1e9
-        twists = np.full((log.t.size, 2), np.nan)
-        tc = np.zeros((log.t.size, 2, 2))
-        wheels, slip = robot_noise(noise)
-        var = wheels.variances(dl, dr)
-        twists[1:], tc[1:] = twist(dl, dr, dt, robot.wheel_base, *var, slip=slip)
+        odo = joint_state_odometry(log, robot, noise)  # WheelNoise + SlipNoise
         bar.update(1, f"writing {out}")
         write_odometry(
             out,
             log.stamp_ns,
-            r.poses,
-            r.covs,
+            odo.poses,
+            odo.covs,
             topic=args.odom_topic,
             frame_id=args.frame_id,
             child_frame_id=args.child_frame_id,
             unobserved_variance=args.unobserved_variance,
             force=args.force,
-            twists=twists,
-            twist_covs=tc,
+            twists=odo.twists,
+            twist_covs=odo.twist_covs,
             tf_topic=None if args.no_tf else args.tf_topic,
             storage=args.storage,
         )

@@ -5,16 +5,16 @@ from __future__ import annotations
 import argparse
 
 from odokit.cli._inputs import Progress
+from odokit.cli._motion import cov0_matrix, summary, wheel_moves
 from odokit.cli._options import (
     Parents,
     Subparsers,
     add_command,
     count,
-    cov0_matrix,
     require_wheel_base,
+    runs,
     seed,
     show_progress,
-    summary,
 )
 
 NAME = "simulate"
@@ -37,7 +37,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     )
     p.add_argument(
         "--runs",
-        type=_runs,
+        type=runs,
         required=True,
         metavar="M",
         help="simulated runs, >= 2 (a covariance needs two)",
@@ -48,31 +48,19 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     return p
 
 
-def _runs(text: str) -> int:
-    """A number of runs >= 2: one run has no sample covariance (it would print 0)."""
-    v = count(text)
-    if v < 2:
-        raise argparse.ArgumentTypeError(
-            f"expected at least 2 runs (a covariance needs two), got {text!r}"
-        )
-    return v
-
-
 def run(args: argparse.Namespace) -> int:
     import json
-
-    import numpy as np
 
     from odokit.core.checks import finite_result, overflow_guard  # numpy: not at import
     from odokit.core.montecarlo import simulate
 
     require_wheel_base(args, NAME)
-    moves = np.array(args.move)
+    left, right = wheel_moves(args)
     bar = Progress(show_progress(args), args.runs, unit="run", desc=NAME)
     with overflow_guard(), bar:  # checked below
         r = simulate(
-            moves[:, 0],
-            moves[:, 1],
+            left,
+            right,
             args.wheel_base,
             args.k_left,
             args.k_right,

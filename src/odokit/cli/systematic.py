@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 
+from odokit.cli._motion import kelly_trajectory
 from odokit.cli._options import (
     CliError,
     Parents,
     Subparsers,
     add_command,
     finite,
-    kelly_trajectory,
     require_wheel_base,
 )
 

@@ -11,12 +11,15 @@ from odokit.cli._options import (
     Parents,
     Subparsers,
     add_command,
+    add_gt_sigma,
     finite,
     output_options,
     show_progress,
+    sigmas,
 )
 
 if TYPE_CHECKING:
+    from odokit.io.optiodom import OptiOdomRun, RunSources
     from odokit.studies.validation import KindScore, Validation
 
 NAME = "validate"
@@ -68,11 +71,11 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--fix-sigma",
-        type=finite,
-        nargs=3,
+        type=sigmas,
         default=None,
-        metavar=("SX", "SY", "STH"),
-        help="the fixes' noise, m m rad (default 0.01 0.01 0.02)",
+        metavar="SX,SY,STHETA",
+        help="the fixes' noise, standard deviations of x, y in m and theta in rad, each > 0 "
+        "(default 0.01,0.01,0.02)",
     )
     p.add_argument(
         "--start-clock-sd",
@@ -82,41 +85,22 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
         help="the start clock's uncertainty after alignment, s (default each run's own "
         "alignment standard error; `calibrate noise` reports the fitted residual, tau)",
     )
-    p.add_argument(
-        "--gt-sigma",
-        type=finite,
-        nargs=2,
-        default=None,
-        metavar=("SXY", "STH"),
-        help="the ground truth's noise, m rad (default 0.001 0.002)",
-    )
+    add_gt_sigma(p)
 
 
-def _load(args: argparse.Namespace, bar: Progress) -> tuple[list[object], list[str], list[str]]:
-    from odokit.io.optiodom import bundled_set_dirs, read_run_csv, read_set
-    from odokit.studies.validation import run_kind
+def _load(sources: RunSources, bar: Progress) -> tuple[list[OptiOdomRun], list[str], list[str]]:
+    """The runs, each run's kind and group (its set's id, or its own name for a CSV run)."""
+    from odokit.calibration.runs import run_kind
+    from odokit.io.optiodom import read_run_groups
 
-    if args.bundled:
-        kind = None if args.bundled == "all" else args.bundled
-        args.optiodom = [str(d) for d in bundled_set_dirs(kind, args.day)]
-    runs: list[object] = []
+    runs: list[OptiOdomRun] = []
     kinds: list[str] = []
     groups: list[str] = []
-    if args.optiodom:
-        for d in args.optiodom:
-            bar.update(0, f"reading {d}")
-            st = read_set(d)
-            for r in st.runs:
-                runs.append(r)
-                kinds.append(run_kind(st.kind or "run", r))
-                groups.append(st.set_id)
-            bar.update(1)
-    else:
-        for f in args.csv:
-            r = read_run_csv(f)
-            runs.append(r)
-            kinds.append("run")
-            groups.append(r.name)
+    bar.update(0, "reading the runs")
+    for g in read_run_groups(sources):
+        runs += g.runs
+        kinds += [run_kind(g.kind, r) for r in g.runs]
+        groups += [g.name] * len(g.runs)
         bar.update(1)
     return runs, kinds, groups
 
@@ -124,9 +108,6 @@ def _load(args: argparse.Namespace, bar: Progress) -> tuple[list[object], list[s
 def _check(args: argparse.Namespace) -> None:
     if args.fix_every is not None and args.fix_every <= 0:
         raise CliError(f"--fix-every must be > 0 s, got {args.fix_every:g}")
-    for flag, v in (("--fix-sigma", args.fix_sigma), ("--gt-sigma", args.gt_sigma)):
-        if v is not None and min(v) <= 0:
-            raise CliError(f"{flag} must be > 0, got {' '.join(f'{x:g}' for x in v)}")
     if args.start_clock_sd is not None and args.start_clock_sd < 0:
         raise CliError(f"--start-clock-sd must be >= 0 s, got {args.start_clock_sd:g}")
 
@@ -134,28 +115,30 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
+    from odokit.io.optiodom import run_sources
     from odokit.io.outputs import check_output
     from odokit.studies.validation import FIX_SIGMA, validate
 
     _check(args)
     robot, noise = robot_and_noise(args, NAME)
+    sources = run_sources(optiodom=args.optiodom, csv=args.csv, bundled=args.bundled, day=args.day)
     if args.output:
-        inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+        inputs = (args.robot, *sources.folders, *sources.files)
         check_output(args.output, kind="validation", force=args.force, inputs=inputs)
-    steps = len(args.optiodom or ()) + (1 if args.csv else 0) + 1
+    steps = len(sources.folders) + len(sources.files) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
-        runs, kinds, groups = _load(args, bar)
+        runs, kinds, groups = _load(sources, bar)
         bar.update(0, "scoring")
         res = validate(
-            runs,  # type: ignore[arg-type]
+            runs,
             kinds,
             groups,
             robot,
             noise,
-            gt_sigma=tuple(args.gt_sigma) if args.gt_sigma else None,
+            gt_sigma=args.gt_sigma,
             fix_every=args.fix_every,
             start_clock_sd=args.start_clock_sd,
-            fix_sigma=tuple(args.fix_sigma) if args.fix_sigma else FIX_SIGMA,
+            fix_sigma=args.fix_sigma or FIX_SIGMA,
         )
         bar.update(1)
     if args.output:
