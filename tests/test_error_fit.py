@@ -14,7 +14,7 @@ from odokit.calibration import _fit_blocks as blocks
 from odokit.calibration import _fit_likelihood as lik
 from odokit.calibration.error_fit import end_error, end_prediction, fit_error_model
 from odokit.core.error_model import SlipNoise, WheelNoise
-from odokit.core.kelly import Trajectory, propagate
+from odokit.core.kelly import Trajectory, propagate, transition_matrix
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 
@@ -297,7 +297,7 @@ def test_end_prediction_is_the_propagated_covariance(
     traj = Trajectory.from_wheels(dl, dr, ROBOT.wheel_base)
     robot_part = propagate(traj, fit.noise).covs[-1]
     n = np.diag([fit.gt_sigma[0] ** 2] * 2 + [fit.gt_sigma[1] ** 2])
-    ph = blocks.phi(traj.poses[-1], traj.poses[0])
+    ph = transition_matrix(traj.poses[-1], traj.poses[0])  # Kelly's Phi(T, 0)
     np.testing.assert_allclose(cov, robot_part + n + ph @ n @ ph.T, rtol=1e-9, atol=1e-15)
     np.testing.assert_array_equal(mean, np.zeros(3))
     e = end_error(run, ROBOT)

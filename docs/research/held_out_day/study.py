@@ -146,12 +146,13 @@ def main() -> None:
     print("UMBmark (Dec squares):", umb.robot)
     show_fit(fit)
     gt_fit = tuple(fit.gt_sigma)
+    gt_xyth = (gt_fit[0], *gt_fit)  # validate's form: x, y, heading
     tau = fit.start_clock[1]
     cal_al = aligned(cal.runs, nominal)
     a, c = fit_constant_diag(cal_al, robot, gt_fit)
     print(f"constant diagonal per metre: position {math.sqrt(a):.3g} m/m^1/2, "
           f"heading {math.sqrt(c):.3g} rad/m^1/2")
-    ins = validate(cal.runs, cal.kinds, cal.groups, robot, fit.noise, gt_sigma=gt_fit,
+    ins = validate(cal.runs, cal.kinds, cal.groups, robot, fit.noise, gt_sigma=gt_xyth,
                    start_clock_sd=tau)
     show_validation("IN-SAMPLE (calibration runs), selected model, fitted GT noise", ins)
     if args.calibration_only:
@@ -173,14 +174,14 @@ def main() -> None:
     today_model = (today.trajectory.robot, today.noise.model)
     res_today = validate(*args_h, *today_model, gt_sigma=ISSUE_GT_SIGMA)
     show_validation("HELD OUT: today's two-constant model (Dec squares), issue's S_gt", res_today)
-    res_new = validate(*args_h, robot, fit.noise, gt_sigma=gt_fit, start_clock_sd=tau)
+    res_new = validate(*args_h, robot, fit.noise, gt_sigma=gt_xyth, start_clock_sd=tau)
     show_validation("HELD OUT: selected model (all Dec runs), fitted GT noise", res_new)
     print("  lever arm (held-out day, GLS):", res_new.settings["lever_arm"],
           "sd", res_new.settings["lever_arm_sd"])
     res_fixed = validate(*args_h, robot, fit.noise, gt_sigma=ISSUE_GT_SIGMA, start_clock_sd=tau)
     show_validation("HELD OUT: selected model, issue's S_gt", res_fixed)
     w = fit.noise.sources[0] if hasattr(fit.noise, "sources") else fit.noise
-    res_w = validate(*args_h, robot, w, gt_sigma=gt_fit, start_clock_sd=tau)
+    res_w = validate(*args_h, robot, w, gt_sigma=gt_xyth, start_clock_sd=tau)
     show_validation("HELD OUT: selected model without its slip term (wheels only)", res_w)
     held_al = aligned(held.runs, nominal)
     cd = score_constant_diag(held_al, hk, robot, gt_fit, a, c)
@@ -188,7 +189,7 @@ def main() -> None:
     for k, (n, share, mean) in cd.items():
         print(f"{k:<9} {n:>3}  {share * 100:5.1f} %  NEES {mean:6.2f}")
     for every in (10.0, 20.0):
-        ek = validate(*args_h, robot, fit.noise, gt_sigma=gt_fit, start_clock_sd=tau,
+        ek = validate(*args_h, robot, fit.noise, gt_sigma=gt_xyth, start_clock_sd=tau,
                       fix_every=every)
         show_validation(f"HELD OUT: EKF, fixes every {every:g} s, selected model", ek)
         ekt = validate(*args_h, today.trajectory.robot, today.noise.model,
