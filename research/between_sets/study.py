@@ -136,7 +136,7 @@ def end_scores(
             groups,
             cal.robot,
             fit.noise,
-            gt_sigma=fit.gt_sigma,
+            gt_sigma=(fit.gt_sigma[0], *fit.gt_sigma),  # validate's x, y, heading
             start_clock_sd=fit.start_clock[1],
             lever_arm=False,
             systematic=None if m == "A" else cal.unc,
@@ -406,7 +406,7 @@ def main() -> None:
             dec.groups,
             cal.robot,
             fit.noise,
-            gt_sigma=fit.gt_sigma,
+            gt_sigma=(fit.gt_sigma[0], *fit.gt_sigma),  # validate's x, y, heading
             fix_every=10.0,
         )
         for k in v.kinds:

@@ -12,126 +12,108 @@ from __future__ import annotations
 # what the lazy table resolves to, for type checkers (``X as X``: an explicit re-export)
 TYPE_CHECKING = False
 if TYPE_CHECKING:
-    from odokit.core.banana import (
-        Banana as Banana,
-        fit_banana as fit_banana,
-    )
-    from odokit.core.chong_kleeman import (
-        COV_GROWTH as COV_GROWTH,
-        PoseCov as PoseCov,
-        WHEEL_INPUTS as WHEEL_INPUTS,
-        WHEEL_NAMES as WHEEL_NAMES,
-        arc_covariance as arc_covariance,
-        eq25_printed as eq25_printed,
-        propagate_arc as propagate_arc,
-        spot_turn_covariance as spot_turn_covariance,
-        straight_line_covariance as straight_line_covariance,
-        wheel_variances as wheel_variances,
-    )
-    from odokit.core.classical import (
-        classical_jacobians as classical_jacobians,
-        classical_predict as classical_predict,
-        classical_step as classical_step,
-    )
-    from odokit.core.counters import (
-        counter_increments as counter_increments,
-        wrap_increment as wrap_increment,
-    )
-    from odokit.core.dead_reckoning import (
-        DeadReckoning as DeadReckoning,
-        dead_reckon as dead_reckon,
-    )
-    from odokit.core.ekf import (
-        DEFAULT_GATE as DEFAULT_GATE,
-        FilterRun as FilterRun,
-        Fix as Fix,
-        FixCounts as FixCounts,
-        LogFilter as LogFilter,
-        PoseEKF as PoseEKF,
-        UNKNOWN as UNKNOWN,
-        UNKNOWN_HEADING_VARIANCE as UNKNOWN_HEADING_VARIANCE,
-        UNKNOWN_POSITION_VARIANCE as UNKNOWN_POSITION_VARIANCE,
-        gate_limits as gate_limits,
-        innovation_nis as innovation_nis,
-        position_unknown as position_unknown,
-        run_with_fixes as run_with_fixes,
-        same_time as same_time,
-        unknown_cov as unknown_cov,
-    )
+    from odokit.core.banana import Banana as Banana
+    from odokit.core.banana import fit_banana as fit_banana
+    from odokit.core.chong_kleeman import COV_GROWTH as COV_GROWTH
+    from odokit.core.chong_kleeman import WHEEL_INPUTS as WHEEL_INPUTS
+    from odokit.core.chong_kleeman import WHEEL_NAMES as WHEEL_NAMES
+    from odokit.core.chong_kleeman import PoseCov as PoseCov
+    from odokit.core.chong_kleeman import arc_covariance as arc_covariance
+    from odokit.core.chong_kleeman import eq25_printed as eq25_printed
+    from odokit.core.chong_kleeman import propagate_arc as propagate_arc
+    from odokit.core.chong_kleeman import spot_turn_covariance as spot_turn_covariance
+    from odokit.core.chong_kleeman import straight_line_covariance as straight_line_covariance
+    from odokit.core.chong_kleeman import wheel_variances as wheel_variances
+    from odokit.core.classical import classical_jacobians as classical_jacobians
+    from odokit.core.classical import classical_predict as classical_predict
+    from odokit.core.classical import classical_step as classical_step
+    from odokit.core.counters import counter_increments as counter_increments
+    from odokit.core.counters import wrap_increment as wrap_increment
+    from odokit.core.dead_reckoning import DeadReckoning as DeadReckoning
+    from odokit.core.dead_reckoning import dead_reckon as dead_reckon
+    from odokit.core.ekf import DEFAULT_GATE as DEFAULT_GATE
+    from odokit.core.ekf import UNKNOWN as UNKNOWN
+    from odokit.core.ekf import UNKNOWN_HEADING_VARIANCE as UNKNOWN_HEADING_VARIANCE
+    from odokit.core.ekf import UNKNOWN_POSITION_VARIANCE as UNKNOWN_POSITION_VARIANCE
+    from odokit.core.ekf import FilterRun as FilterRun
+    from odokit.core.ekf import Fix as Fix
+    from odokit.core.ekf import FixCounts as FixCounts
+    from odokit.core.ekf import LogFilter as LogFilter
+    from odokit.core.ekf import PoseEKF as PoseEKF
+    from odokit.core.ekf import gate_limits as gate_limits
+    from odokit.core.ekf import innovation_nis as innovation_nis
+    from odokit.core.ekf import position_unknown as position_unknown
+    from odokit.core.ekf import run_with_fixes as run_with_fixes
+    from odokit.core.ekf import same_time as same_time
+    from odokit.core.ekf import unknown_cov as unknown_cov
     from odokit.core.engine import (
         ENGINES as ENGINES,
     )
-    from odokit.core.error_model import (
-        DensitySource as DensitySource,
-        ErrorModel as ErrorModel,
-        ErrorSource as ErrorSource,
-        SlipNoise as SlipNoise,
-        WheelNoise as WheelNoise,
-        as_error_model as as_error_model,
-        robot_noise as robot_noise,
-        wheel_model as wheel_model,
-    )
-    from odokit.core.exact import (
-        ExactMoments as ExactMoments,
-        exact_moments as exact_moments,
-    )
-    from odokit.core.kinematics import (
-        MAX_HEADING as MAX_HEADING,
-        arc_input_jacobians as arc_input_jacobians,
-        arc_jacobians as arc_jacobians,
-        arc_step as arc_step,
-        arc_wheel_jacobians as arc_wheel_jacobians,
-        integrate as integrate,
-        transport as transport,
-        wheel_increments as wheel_increments,
-    )
-    from odokit.core.montecarlo import (
-        SimulationResult as SimulationResult,
-        simulate as simulate,
-    )
-    from odokit.core.online import (
-        OdometryEstimator as OdometryEstimator,
-        twist as twist,
-    )
-    from odokit.core.relative import (
-        between_factor_covariance as between_factor_covariance,
-        body_to_world_covariance as body_to_world_covariance,
-        compose as compose,
-        compose_covariance as compose_covariance,
-        relative_covariance as relative_covariance,
-        relative_pose as relative_pose,
-        rotate_covariance as rotate_covariance,
-    )
+    from odokit.core.error_model import DensitySource as DensitySource
+    from odokit.core.error_model import ErrorModel as ErrorModel
+    from odokit.core.error_model import ErrorSource as ErrorSource
+    from odokit.core.error_model import RobotNoise as RobotNoise
+    from odokit.core.error_model import SlipNoise as SlipNoise
+    from odokit.core.error_model import WheelNoise as WheelNoise
+    from odokit.core.error_model import as_error_model as as_error_model
+    from odokit.core.error_model import robot_noise as robot_noise
+    from odokit.core.error_model import wheel_model as wheel_model
+    from odokit.core.exact import ExactMoments as ExactMoments
+    from odokit.core.exact import exact_moments as exact_moments
+    from odokit.core.kinematics import MAX_HEADING as MAX_HEADING
+    from odokit.core.kinematics import arc_input_jacobians as arc_input_jacobians
+    from odokit.core.kinematics import arc_jacobians as arc_jacobians
+    from odokit.core.kinematics import arc_step as arc_step
+    from odokit.core.kinematics import arc_wheel_jacobians as arc_wheel_jacobians
+    from odokit.core.kinematics import integrate as integrate
+    from odokit.core.kinematics import transport as transport
+    from odokit.core.kinematics import wheel_increments as wheel_increments
+    from odokit.core.montecarlo import SimulationResult as SimulationResult
+    from odokit.core.montecarlo import simulate as simulate
+    from odokit.core.online import OdometryEstimator as OdometryEstimator
+    from odokit.core.online import twist as twist
+    from odokit.core.plausibility import DEFAULT_LIMITS as DEFAULT_LIMITS
+    from odokit.core.plausibility import INTERVALS as INTERVALS
+    from odokit.core.plausibility import MAX_WHEEL_BASE as MAX_WHEEL_BASE
+    from odokit.core.plausibility import MAX_WHEEL_DIAMETER as MAX_WHEEL_DIAMETER
+    from odokit.core.plausibility import MotionLimits as MotionLimits
+    from odokit.core.plausibility import MotionState as MotionState
+    from odokit.core.plausibility import check_geometry as check_geometry
+    from odokit.core.plausibility import check_motion as check_motion
+    from odokit.core.relative import between_factor_covariance as between_factor_covariance
+    from odokit.core.relative import body_to_world_covariance as body_to_world_covariance
+    from odokit.core.relative import compose as compose
+    from odokit.core.relative import compose_covariance as compose_covariance
+    from odokit.core.relative import relative_covariance as relative_covariance
+    from odokit.core.relative import relative_pose as relative_pose
+    from odokit.core.relative import rotate_covariance as rotate_covariance
     from odokit.core.robot import (
         DiffDrive as DiffDrive,
     )
-    from odokit.core.sizing import (
-        SizingResult as SizingResult,
-        ellipse_95_semi_major as ellipse_95_semi_major,
-        required_scale as required_scale,
-    )
-    from odokit.core.stats import (
-        CHI2_1DOF_95 as CHI2_1DOF_95,
-        CHI2_2DOF_95 as CHI2_2DOF_95,
-        CHI2_3DOF_95 as CHI2_3DOF_95,
-        chi2_quantile as chi2_quantile,
-        nees as nees,
-        wrap_angle as wrap_angle,
-    )
-    from odokit.core.systematic import (
-        PARAMETERS as PARAMETERS,
-        SystematicErrors as SystematicErrors,
-        pose_error as pose_error,
-        sensitivities as sensitivities,
-    )
-    from odokit.core.systematic_uncertainty import (
-        SystematicUncertainty as SystematicUncertainty,
-        UNCERTAIN_PARAMETERS as UNCERTAIN_PARAMETERS,
-        consider_update as consider_update,
-        continue_sensitivity as continue_sensitivity,
-        pose_sensitivity as pose_sensitivity,
-        systematic_covariance as systematic_covariance,
-    )
+    from odokit.core.sizing import SizingResult as SizingResult
+    from odokit.core.sizing import ellipse_95_semi_major as ellipse_95_semi_major
+    from odokit.core.sizing import required_scale as required_scale
+    from odokit.core.stats import CHI2_1DOF_95 as CHI2_1DOF_95
+    from odokit.core.stats import CHI2_2DOF_95 as CHI2_2DOF_95
+    from odokit.core.stats import CHI2_3DOF_95 as CHI2_3DOF_95
+    from odokit.core.stats import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
+    from odokit.core.stats import chi2_quantile as chi2_quantile
+    from odokit.core.stats import correlation as correlation
+    from odokit.core.stats import ground_truth_cov as ground_truth_cov
+    from odokit.core.stats import nees as nees
+    from odokit.core.stats import nees_summary as nees_summary
+    from odokit.core.stats import standard_deviations as standard_deviations
+    from odokit.core.stats import wrap_angle as wrap_angle
+    from odokit.core.systematic import PARAMETERS as PARAMETERS
+    from odokit.core.systematic import SystematicErrors as SystematicErrors
+    from odokit.core.systematic import pose_error as pose_error
+    from odokit.core.systematic import sensitivities as sensitivities
+    from odokit.core.systematic_uncertainty import UNCERTAIN_PARAMETERS as UNCERTAIN_PARAMETERS
+    from odokit.core.systematic_uncertainty import SystematicUncertainty as SystematicUncertainty
+    from odokit.core.systematic_uncertainty import consider_update as consider_update
+    from odokit.core.systematic_uncertainty import continue_sensitivity as continue_sensitivity
+    from odokit.core.systematic_uncertainty import pose_sensitivity as pose_sensitivity
+    from odokit.core.systematic_uncertainty import systematic_covariance as systematic_covariance
     from odokit.core.trajectory import (
         Trajectory as Trajectory,
     )
@@ -176,6 +158,7 @@ _LAZY = {
     "DensitySource": "odokit.core.error_model",
     "ErrorModel": "odokit.core.error_model",
     "ErrorSource": "odokit.core.error_model",
+    "RobotNoise": "odokit.core.error_model",
     "SlipNoise": "odokit.core.error_model",
     "WheelNoise": "odokit.core.error_model",
     "as_error_model": "odokit.core.error_model",
@@ -195,6 +178,14 @@ _LAZY = {
     "simulate": "odokit.core.montecarlo",
     "OdometryEstimator": "odokit.core.online",
     "twist": "odokit.core.online",
+    "DEFAULT_LIMITS": "odokit.core.plausibility",
+    "INTERVALS": "odokit.core.plausibility",
+    "MAX_WHEEL_BASE": "odokit.core.plausibility",
+    "MAX_WHEEL_DIAMETER": "odokit.core.plausibility",
+    "MotionLimits": "odokit.core.plausibility",
+    "MotionState": "odokit.core.plausibility",
+    "check_geometry": "odokit.core.plausibility",
+    "check_motion": "odokit.core.plausibility",
     "between_factor_covariance": "odokit.core.relative",
     "body_to_world_covariance": "odokit.core.relative",
     "compose": "odokit.core.relative",
@@ -209,8 +200,13 @@ _LAZY = {
     "CHI2_1DOF_95": "odokit.core.stats",
     "CHI2_2DOF_95": "odokit.core.stats",
     "CHI2_3DOF_95": "odokit.core.stats",
+    "GROUND_TRUTH_SIGMA": "odokit.core.stats",
     "chi2_quantile": "odokit.core.stats",
+    "correlation": "odokit.core.stats",
+    "ground_truth_cov": "odokit.core.stats",
     "nees": "odokit.core.stats",
+    "nees_summary": "odokit.core.stats",
+    "standard_deviations": "odokit.core.stats",
     "wrap_angle": "odokit.core.stats",
     "PARAMETERS": "odokit.core.systematic",
     "SystematicErrors": "odokit.core.systematic",

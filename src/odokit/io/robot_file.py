@@ -17,6 +17,9 @@
     between = [[9e-8, 8e-8, 0.0], [8e-8, 9e-8, 0.0], [0.0, 0.0, 3.5e-7]]  # optional
     sets = 15                 # optional: sets the between-set part came from
 
+    [limits]                  # optional: what the robot can do (odokit.core.plausibility)
+    wheel_speed = 2.0         # m/s
+
 The ``[noise]`` table is the error model: the wheel noise ``k_left, k_right`` (required)
 and, optionally, the :class:`~odokit.core.error_model.SlipNoise` terms ``along`` (m^1/2),
 ``turn_along`` (m/rad^1/2) and ``turn_heading`` (rad^1/2); absent ones are 0. A file
@@ -33,6 +36,10 @@ names (``left_scale``, ``right_scale`` fractions, ``wheel_base`` m, the conventi
 between-set variation; one row per parameter, symmetric positive semi-definite) and,
 optionally, ``between`` (its between-set part) and ``sets``. Its effect on the pose,
 ``S Sigma_p S^T``, is added to every covariance of :func:`odokit.dead_reckon` given it.
+The geometry is in metres: a wheel more than 5 m across or a wheel base over 20 m is
+refused as written in mm (:func:`odokit.core.plausibility.check_geometry`). The optional
+``[limits]`` table bounds the robot's motion, :data:`LIMIT_KEYS` (defaults:
+:class:`~odokit.core.plausibility.MotionLimits`); a log that exceeds them is refused.
 
 Read with :func:`read_robot`, written by ``odokit calibrate ... --write-robot FILE``
 (:func:`write_robot`, which never replaces a file unless told to).
@@ -50,6 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
+from odokit.core.plausibility import DEFAULT_LIMITS, MotionLimits, check_geometry
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
@@ -78,6 +86,13 @@ NOISE_UNITS = {
 SYSTEMATIC_KEYS = ("parameters", "cov", "between", "sets")
 REQUIRED_SYSTEMATIC_KEYS = ("parameters", "cov")
 MAX_BYTES = 1 << 20  # a robot file is a few hundred bytes: more is not one
+# the [limits] table (optional, each key optional): MotionLimits' bounds, with their units
+LIMIT_KEYS = {
+    "wheel_speed": "m/s",
+    "turn_rate": "rad/s",
+    "wheel_acceleration": "m/s^2",
+    "sample_interval": "s",
+}
 HOW_TO_GET_NOISE = (
     "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
     "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
@@ -89,11 +104,13 @@ class RobotFile:
     """A robot file's content: the geometry and, when the file has a ``[noise]`` table,
     the error model (``noise`` None otherwise: no covariance can be computed from it):
     a WheelNoise when the file gives no nonzero SlipNoise term, else
-    ``WheelNoise(...) + SlipNoise(...)``."""
+    ``WheelNoise(...) + SlipNoise(...)``; the bounds of its motion, ``limits`` (its
+    ``[limits]`` table, the defaults where it has none)."""
 
     robot: DiffDrive
     noise: WheelNoise | ErrorModel | None
     systematic: SystematicUncertainty | None = None  # the [systematic] table, if any
+    limits: MotionLimits = DEFAULT_LIMITS
 
 
 def read_robot(path: str | Path) -> RobotFile:
@@ -117,16 +134,17 @@ def read_robot(path: str | Path) -> RobotFile:
         raise OdokitInputError(f"{p}: the robot file is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise OdokitInputError(f"{p}: not valid TOML: {exc}") from exc
-    known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise", "systematic")
+    known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise", "systematic", "limits")
     _check_keys(p, data, known, GEOMETRY_KEYS, "robot file")
     geometry = {k: _number(p, data, k, k) for k in known[:-2] if k in data}
     try:
-        robot = DiffDrive(**geometry)
+        robot = check_geometry(DiffDrive(**geometry))
     except OdokitInputError as exc:
-        raise OdokitInputError(f"{p}: {exc}") from exc
+        raise type(exc)(f"{p}: {exc}") from exc
     systematic = _systematic(p, data["systematic"]) if "systematic" in data else None
+    limits = _limits(p, data.get("limits", {}))
     if "noise" not in data:
-        return RobotFile(robot, None, systematic)
+        return RobotFile(robot, None, systematic, limits)
     table = data["noise"]
     if not isinstance(table, dict):
         raise OdokitInputError(f"{p}: `noise` must be a table ([noise]), got {table!r}")
@@ -137,7 +155,7 @@ def read_robot(path: str | Path) -> RobotFile:
         slip = SlipNoise(**{k: v for k, v in terms.items() if k in SLIP_NOISE_KEYS})
     except OdokitInputError as exc:
         raise OdokitInputError(f"{p}: [noise]: {exc}") from exc
-    return RobotFile(robot, wheels + slip if slip else wheels, systematic)
+    return RobotFile(robot, wheels + slip if slip else wheels, systematic, limits)
 
 
 def _systematic(p: Path, table: object) -> SystematicUncertainty:
@@ -176,6 +194,17 @@ def _matrix(p: Path, value: object, n: int, key: str) -> list[list[float]]:
                 raise OdokitInputError(f"{p}: `{name}` must hold finite numbers, got {v!r}")
         out.append([float(v) for v in r])
     return out
+
+
+def _limits(p: Path, table: object) -> MotionLimits:
+    if not isinstance(table, dict):
+        raise OdokitInputError(f"{p}: `limits` must be a table ([limits]), got {table!r}")
+    _check_keys(p, table, tuple(LIMIT_KEYS), (), "[limits]")
+    values = {k: _number(p, table, k, f"limits.{k}") for k in table}
+    try:
+        return MotionLimits(**values)
+    except OdokitInputError as exc:
+        raise OdokitInputError(f"{p}: [limits]: {exc}") from exc
 
 
 def _check_keys(

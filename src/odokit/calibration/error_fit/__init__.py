@@ -54,7 +54,7 @@ clock-sensitive by derivation 3b.
    enters as ``n_k - Phi(t_k, 0) n_0``: ``Cov = delta_kl N + Phi(t_k, 0) N Phi(t_l, 0)^T``,
    ``N = diag(s_xy^2, s_xy^2, s_th^2)``; the second term correlates all points of a run.
 3. Start clock. If the GT's first sample is taken at encoder time ``tau_0`` while the robot
-   moves with velocity ``m_0`` (GT over its first ``START_VELOCITY_SAMPLES`` samples), the
+   moves with velocity ``m_0`` (:func:`odokit.calibration.runs.start_velocity`), the
    GT is relative to ``P_0 ~ m_0 tau_0`` and ``e_k`` gains ``-Phi(t_k, 0) m_0 tau_0``. With
    ``tau_0 ~ N(mu_tau, s_tau^2)`` per run: the mean is a fixed effect (column ``-g_k``),
    the variance a rank-one term ``s_tau^2 g_k g_l^T``, ``g_k = Phi(t_k, 0) m_0``.
