@@ -36,6 +36,8 @@ from odokit.core.checks import FloatArray
 __all__ = ["FISHER_TOLERANCE", "fit", "information", "start_values"]
 
 FISHER_TOLERANCE = 1e-9  # predicted decrease of -2 log L at which scoring stops
+# the smallest variance whose square is a normal float (1e-300 squared underflows to 0)
+_TINY_VARIANCE = 1e-150
 _MAX_ITER = 200
 
 
@@ -67,9 +69,9 @@ def information(
         f = f - 2 * np.einsum("rs,absr->ab", ci, m) + np.einsum("rs,asu,ut,btr->ab", ci, b, ci, b)
     out = np.array(f, dtype=float)
     for j, k in enumerate(model.free):
-        if k in GT_SCATTER and k in var:
-            dof = data.scatter[GT_SCATTER[k]][1]
-            out[j, j] += dof / max(var[k], 1e-300) ** 2  # the scatter's share
+        dof = data.scatter[GT_SCATTER[k]][1] if k in GT_SCATTER and k in var else 0
+        if dof:  # the scatter's share (6b); none without GT samples at rest
+            out[j, j] += dof / max(var[k], _TINY_VARIANCE) ** 2
     return out
 
 

@@ -40,6 +40,10 @@ from odokit.errors import OdokitInputError
 __all__ = ["NAMES", "TrajectoryCalibration", "calibrate_trajectory", "window_residuals"]
 
 NAMES = ("left_diameter", "right_diameter", "wheel_base")
+# Gauss-Newton stops at a step below this (relative parameters): 1e-5 of the smallest
+# standard deviation met on real runs (~1e-4), and near what the finite-difference Jacobian
+# (step 1e-7) resolves; 1e-12 was never reached, so every fit ran all its iterations
+STEP_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -229,7 +233,7 @@ def calibrate_trajectory(
         keep = (s > rcond * s[0]) & (sigma / np.where(s > 0, s, np.inf) <= max_rel_std)
         step = -(vt[keep].T @ ((u[:, keep].T @ r0) / s[keep]))
         x = x + step
-        if np.max(np.abs(step)) < 1e-12:
+        if np.max(np.abs(step)) < STEP_TOLERANCE:
             break
     r = resid(x)
     chi2 = float(r @ r)
