@@ -26,16 +26,19 @@ if TYPE_CHECKING:
 NAME = "calibrate"
 
 EPILOG = """\
-examples, on the real robot shipped with odokit (--bundled square: its OptiOdom squares):
+examples, on the real robot shipped with odokit (--bundled all: its December runs):
+  odokit calibrate robot --bundled all -o robot.toml      # the whole calibration, checked
+  odokit calibrate robot --check --bundled square         # will these runs suffice?
   odokit calibrate umbmark --bundled square --json
-  odokit calibrate trajectory --bundled square --write-robot robot.toml
-  odokit calibrate noise --bundled square --robot robot.toml --write-robot robot-noise.toml
+  odokit calibrate trajectory --bundled all --write-robot geometry.toml
+  odokit calibrate noise --bundled all --robot geometry.toml --write-robot robot-noise.toml
 your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [FILE ...]
   (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right, ticks as increments,
   ground truth relative to the start; the geometry from --robot FILE or --wheel-base,
   --left-diameter, --right-diameter and --ticks-per-rev)"""
 
 GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
+SLIP = ("along", "turn_along", "turn_heading")
 
 
 def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
@@ -43,15 +46,18 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         subparsers,
         NAME,
         help="calibrate systematic (umbmark, trajectory) or random (noise) odometry errors",
-        description="Calibrate from runs with ground truth: UMBmark from square runs in both "
+        description="Calibrate from runs with ground truth. 'robot': the whole calibration "
+        "(trajectory, noise with its selection, leave-one-set-out validation), writing a "
+        "robot file with its provenance only if the runs determine the model (else exit 2, "
+        "saying what to record). For experts: UMBmark from square runs in both "
         "senses; trajectory calibration (weighted least squares over windows of whole "
-        "runs) of both wheel diameters and the wheel base; or a maximum-likelihood fit of "
-        "k_left, k_right to repeated runs (each folder and sense one group; give the "
-        "calibrated parameters). Nominal parameters default to the OptiOdom metadata.",
+        "runs) of both wheel diameters and the wheel base; or the maximum-likelihood noise "
+        "fit (give the calibrated parameters). Nominal parameters default to the OptiOdom "
+        "metadata.",
         epilog=EPILOG,
         parents=[parents.robot, parents.force, parents.json, parents.progress],
     )
-    p.add_argument("method", choices=["umbmark", "trajectory", "noise"])
+    p.add_argument("method", choices=["robot", "umbmark", "trajectory", "noise"])
     add_run_sources(
         p, "plain CSV runs (see below); for noise, repeats of one path (a group per sense)"
     )
@@ -77,7 +83,33 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="write the calibrated robot description (TOML; --force overwrites it)",
     )
     _add_noise_options(p)
+    _add_robot_options(p)
     return p
+
+
+def _add_robot_options(p: argparse.ArgumentParser) -> None:
+    """``calibrate robot``'s output, its check mode and the conservative file."""
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        default=None,
+        help="robot: the robot file to write (TOML, with a [calibration] table of its "
+        "provenance; --force overwrites an earlier robot file)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="robot: only say, before any fit, whether the runs will suffice (the kinds of "
+        "motion and a quick information check): exit 0 if so, 2 with what to record if not",
+    )
+    p.add_argument(
+        "--conservative",
+        action="store_true",
+        help="robot, noise --write-robot: write the upper ends of the noise terms' 95 %% "
+        "intervals instead of the estimates, marked as such, even when the runs do not "
+        "determine the model",
+    )
 
 
 def _add_noise_options(p: argparse.ArgumentParser) -> None:
@@ -137,6 +169,9 @@ def run(args: argparse.Namespace) -> int:
         kind = None if args.bundled == "all" else args.bundled
         args.optiodom = [str(d) for d in bundled_set_dirs(kind, args.day)]
     apply_robot_file(args)
+    _check_robot_options(args)
+    if args.method == "robot":
+        return _run_robot(args)
     if args.every is not None and (args.method != "noise" or args.fit != "runs"):
         raise CliError("--every applies to calibrate noise --fit runs only")
     if args.every is not None and not args.every > 0:
@@ -153,12 +188,174 @@ def run(args: argparse.Namespace) -> int:
         res = _fit(args, groups, labels, robot, side)
         bar.update(1)
     if args.write_robot:
-        _write_robot(args, robot, res)
+        _write_robot(args, robot, res, groups)
     if args.json:
         print(json.dumps(res))
     else:
         print(result_table(args.method, res))
     return 0
+
+
+def _check_robot_options(args: argparse.Namespace) -> None:
+    """The options of one method refused with another (one line, exit 2)."""
+    if args.method != "robot":
+        for flag, given in (("-o", args.output), ("--check", args.check)):
+            if given:
+                raise CliError(
+                    f"{flag} applies to calibrate robot; calibrate {args.method} writes "
+                    "with --write-robot FILE"
+                )
+        if args.conservative and not (args.method == "noise" and args.write_robot):
+            raise CliError("--conservative applies to calibrate robot and noise --write-robot")
+        return
+    if args.write_robot:
+        raise CliError("calibrate robot writes its robot file with -o FILE, not --write-robot")
+    for flag, bad in (("--every", args.every is not None), ("--fit repeats", args.fit != "runs")):
+        if bad:
+            raise CliError(f"{flag} applies to calibrate noise, not to calibrate robot")
+    if args.check and (args.output or args.conservative):
+        raise CliError(
+            "calibrate robot --check fits nothing and writes nothing: drop -o and --conservative"
+        )
+    if not args.check and not args.output:
+        raise CliError("calibrate robot needs -o FILE (the robot file to write), or --check")
+
+
+def _refuse_undetermined(
+    args: argparse.Namespace, robot: DiffDrive, groups: list[list[Run]], res: dict[str, object]
+) -> None:
+    """calibrate noise --write-robot: the identifiability decision of calibrate robot (the
+    kinds of motion for --fit repeats, which fits one path): refuse an undetermined robot
+    unless --conservative."""
+    ident = getattr(args, "identifiability", None)
+    if ident is None:
+        from odokit.calibration.motions import coverage
+
+        cover = coverage([r for g in groups for r in g], robot)
+        reason = cover.lack()
+    else:
+        reason = ident.reason
+    if reason and not args.conservative:
+        raise CliError(
+            f"calibrate noise: not writing {args.write_robot}: the runs do not determine the "
+            f"robot: {reason} (or give --conservative for a deliberately conservative file)"
+        )
+
+
+def _run_sets(args: argparse.Namespace) -> tuple[dict[str, list[Run]], dict[str, list[str]]]:
+    """The runs by set (an OptiOdom folder; with --csv, each file its own set) and their kinds."""
+    from odokit.studies.validation import run_kind
+
+    with Progress(False, None, unit="set", desc=NAME) as bar:
+        groups, labels, _, _ = _load(args, bar)
+    sets: dict[str, list[Run]] = {}
+    kinds: dict[str, list[str]] = {}
+    if args.csv:
+        for f, r in zip(args.csv, groups[0], strict=True):
+            key = f if f not in sets else f"{f} ({len(sets)})"
+            sets[key], kinds[key] = [r], ["run"]
+        return sets, kinds
+    for (set_kind, set_id), g in zip(labels, groups, strict=True):
+        key = set_id if set_id not in sets else f"{set_id} ({len(sets)})"
+        sets[key] = g
+        kinds[key] = [run_kind(set_kind, r) for r in g]
+    return sets, kinds
+
+
+def _sources(args: argparse.Namespace) -> list[str]:
+    if args.bundled:
+        return [f"odokit bundled OptiOdom: {args.bundled}, {args.day}"]
+    return [str(x) for x in (args.optiodom or args.csv or ())]
+
+
+def _run_robot(args: argparse.Namespace) -> int:
+    """``calibrate robot``: the flow of :func:`odokit.calibration.robot.calibrate_robot`."""
+    import json
+
+    from odokit.io.outputs import check_output
+
+    sets, kinds = _run_sets(args)
+    nominal = _nominal(args)
+    if args.check:
+        from odokit.calibration.identifiability import check_runs_suffice
+
+        q = check_runs_suffice([r for s in sets.values() for r in s], nominal)
+        if not q.determined:
+            raise CliError(f"calibrate robot --check: these runs will not suffice: {q.reason}")
+        held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
+        w = q.widest
+        print(
+            f"calibrate robot --check: these runs should suffice ({sum(map(len, sets.values()))} "
+            f"runs in {len(sets)} sets; runs holding each motion: {held}; widest predicted "
+            f"variance at typical values +-{100 * (w.half_width if w else 0):.0f} %)"
+        )
+        return 0
+    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+    check_output(args.output, kind="robot", force=args.force, inputs=inputs, name="-o")
+    from odokit.calibration.robot import calibrate_robot
+
+    days = [args.day] if args.bundled else []
+    with Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar:
+        res = calibrate_robot(
+            sets,
+            nominal,
+            kinds=kinds,
+            days=days,
+            window=args.window,
+            align_clocks=args.align_clocks,
+            conservative=args.conservative,
+            progress=lambda step: bar.update(1, step),
+        )
+    if not res.determined and not args.conservative:
+        raise CliError(
+            f"calibrate robot: not writing {args.output}: the runs do not determine the robot: "
+            f"{res.identifiability.reason} (or give --conservative for a deliberately "
+            "conservative file)"
+        )
+    _write_calibrated(args, res)
+    if args.json:
+        print(json.dumps(res.as_dict()))
+    else:
+        print(robot_table(res, args.output))
+    return 0
+
+
+def _nominal(args: argparse.Namespace) -> DiffDrive:
+    from odokit.core.robot import DiffDrive
+
+    meta = None
+    if args.optiodom:
+        from odokit.io.optiodom import read_set
+
+        meta = read_set(args.optiodom[0]).robot()
+    given = {k: getattr(args, k) for k in GEOMETRY}
+    if meta is None:
+        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
+        if missing:
+            raise CliError(f"plain CSV runs need {', '.join(missing)}")
+        return DiffDrive(*(float(v) for v in given.values()))
+    return DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
+
+
+def _write_calibrated(args: argparse.Namespace, res: object) -> None:
+    import odokit
+    from odokit.calibration.robot import RobotCalibration
+    from odokit.io.robot_file import write_robot
+
+    assert isinstance(res, RobotCalibration)
+    table = {
+        "by": f"odokit {odokit.__version__} calibrate robot",
+        "sources": _sources(args),
+        **res.provenance(),
+    }
+    comment = "by odokit calibrate robot"
+    if res.conservative:
+        comment += " --conservative: the noise terms at the upper ends of their 95 % intervals"
+    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+    write_robot(
+        args.output, res.robot, res.noise, force=args.force, comment=comment, inputs=inputs,
+        calibration=table,
+    )  # fmt: skip
 
 
 def _load(
@@ -260,6 +457,11 @@ def _fit_runs(
     if args.align_clocks:
         runs = _aligned(runs, robot)
     fit = fit_error_model(runs, robot, kinds=kinds, groups=names, every=args.every)
+    if args.write_robot:  # the same decision as calibrate robot's, before the file is written
+        from odokit.calibration.identifiability import judge
+
+        args.identifiability = judge(runs, robot, fit)
+        args.fitted = fit
     res = fit.as_dict()
     params = {k: v for k, v in fit.noise.parameters().items() if k in fit.terms}
     res.update(params)
@@ -271,15 +473,28 @@ def _fit_runs(
     return res
 
 
-def _write_robot(args: argparse.Namespace, robot: DiffDrive, res: dict[str, object]) -> None:
+def _write_robot(
+    args: argparse.Namespace,
+    robot: DiffDrive,
+    res: dict[str, object],
+    groups: list[list[Run]],
+) -> None:
     from odokit.core.error_model import SlipNoise, WheelNoise
     from odokit.io.robot_file import write_robot
 
     if args.method == "noise":
+        _refuse_undetermined(args, robot, groups, res)
+        if args.conservative:  # the upper ends of the intervals
+            ends = {k: res.get(f"{k}_ci") for k in ("k_left", "k_right", *SLIP)}
+            res = {k: v[1] for k, v in ends.items() if isinstance(v, list) and k in res}
+            if any(v is None for v in res.values()):
+                raise CliError("no conservative file: a noise term has no upper end")
         wheels = WheelNoise(num(res["k_left"]), num(res["k_right"]))
-        slip = SlipNoise(*(num(res.get(k, 0.0)) for k in ("along", "turn_along", "turn_heading")))
+        slip = SlipNoise(*(num(res.get(k, 0.0)) for k in SLIP))
         noise = wheels + slip if slip else wheels
         comment = "noise constants by odokit calibrate noise"
+        if args.conservative:
+            comment += " --conservative (the upper ends of their 95 % intervals)"
         write_robot(args.write_robot, robot, noise, force=args.force, comment=comment)
         return
     new = robot.with_parameters(
@@ -375,6 +590,59 @@ def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
         if isinstance(clock, list):
             rows.append(("start clock sd after alignment", f"{num(clock[1]) * 1e3:.3g}", "ms"))
     return [*rows, ("runs", str(res["runs"]), "(count)")]
+
+
+def robot_table(res: object, path: str) -> str:
+    """What ``calibrate robot`` found and wrote, as tables."""
+    from odokit.calibration.robot import RobotCalibration
+    from odokit.io.robot_file import NOISE_UNITS
+
+    assert isinstance(res, RobotCalibration)
+    geo = res.geometry.as_dict()
+    rows = _geometry(geo)
+    params = res.parameters()
+    written = res.noise.parameters()
+    for k, unit in NOISE_UNITS.items():
+        if k not in res.fit.terms:
+            continue
+        row = params[k]
+        ends = ["n/a" if not math.isfinite(num(v)) else _g(v, 3) for v in (row["lo"], row["hi"])]
+        value = _g(row["value"], 3) + (f" (writes {_g(written[k], 3)})" if res.conservative else "")
+        rows.append((k, value, unit))
+        rows.append((f"{k} 95 % interval", f"{ends[0]} to {ends[1]}", unit))
+    gt = res.fit.gt_sigma
+    rows.append(("ground truth noise, position", f"{gt[0] * 1e3:.3g}", "mm"))
+    rows.append(("ground truth noise, heading", f"{gt[1] * 1e3:.3g}", "mrad"))
+    rows.append(("start clock sd after alignment", f"{res.fit.start_clock[1] * 1e3:.3g}", "ms"))
+    rows.append(("terms selected", ", ".join(res.fit.terms), ""))
+    w = res.identifiability.widest
+    if w is not None:
+        rows.append(
+            (
+                "widest predicted variance",
+                f"+-{100 * w.half_width:.0f} % ({w.motion}, {w.component})",
+                "",
+            )
+        )
+    rows.append(("runs, sets", f"{sum(res.runs_per_set)}, {len(res.sets)}", "(count)"))
+    width = max(len(v) for _, v, _ in rows)
+    title = "calibrate robot" + (" --conservative" if res.conservative else "")
+    lines = [title, f"{'quantity':<30} {'value':>{width}}  unit"]
+    lines += [f"{k:<30} {v:>{width}}  {u}".rstrip() for k, v, u in rows]
+    cv = res.cross_validation
+    if cv is not None:
+        lines += [
+            "",
+            "leave-one-set-out: end poses inside the 95 % region",
+            "kind        runs  inside        mean NEES",
+        ]
+        for score in (*cv.kinds, cv.pooled):
+            share = f"{100 * score.inside:5.1f} % +- {100 * score.inside_se:3.1f}"
+            lines.append(f"{score.kind:<10} {score.runs:>5}  {share}  {score.nees_mean:9.2f}")
+    else:
+        lines += ["", "leave-one-set-out: not run (one set only)"]
+    lines += ["", f"wrote {path}" + (" (conservative)" if res.conservative else "")]
+    return "\n".join(lines)
 
 
 def result_table(method: str, res: dict[str, object]) -> str:

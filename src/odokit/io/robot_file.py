@@ -26,10 +26,11 @@ Read with :func:`read_robot`, written by ``odokit calibrate ... --write-robot FI
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tomllib
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,7 +39,12 @@ from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
 from odokit.io.outputs import atomic_file, check_output
 
-__all__ = ["RobotFile", "read_robot", "write_robot"]
+__all__ = ["RobotFile", "provenance_toml", "read_calibration", "read_robot", "write_robot"]
+
+# the table of a calibrated robot's provenance (written by ``odokit calibrate robot``): what
+# runs, days and model made the file, every parameter with its interval, the identifiability
+# decision and the cross-validated scores; read_robot accepts and ignores it
+PROVENANCE_TABLE = "calibration"
 
 
 # the keys a robot file may hold, each once: geometry (required unless marked optional)
@@ -92,6 +98,8 @@ def read_robot(path: str | Path) -> RobotFile:
         raise OdokitInputError(f"{p}: the robot file is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise OdokitInputError(f"{p}: not valid TOML: {exc}") from exc
+    data.pop(PROVENANCE_TABLE, None)  # what made the file: read_calibration reads it
+
     known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise")
     _check_keys(p, data, known, GEOMETRY_KEYS, "robot file")
     geometry = {k: _number(p, data, k, k) for k in known[:-1] if k in data}
@@ -144,12 +152,14 @@ def write_robot(
     force: bool = False,
     comment: str = "",
     inputs: Iterable[str | os.PathLike[str] | None] = (),
+    calibration: Mapping[str, object] | None = None,
 ) -> Path:
     """Write a robot description; atomically, and with ``force`` replacing only an earlier
     robot file (:func:`odokit.io.outputs.check_output`, kind ``robot``).
 
     ``noise``: a WheelNoise, a SlipNoise or their sum (the ``[noise]`` table; the SlipNoise
-    terms written when nonzero), or None for a file of the geometry only.
+    terms written when nonzero), or None for a file of the geometry only. ``calibration``:
+    the provenance, written as the ``[calibration]`` table (:func:`provenance_toml`).
     """
     if noise is not None:
         wheels, slip = robot_noise(noise)  # checked before the output is
@@ -168,6 +178,59 @@ def write_robot(
             for k, v in terms.items()
             if k in WHEEL_NOISE_KEYS or v != 0.0
         ]
+    if calibration is not None:
+        lines += ["", *provenance_toml(calibration)]
     with atomic_file(p) as fh:
         fh.write("\n".join(lines) + "\n")
     return p
+
+
+# ------------------------------------------------------------- the [calibration] table
+def _toml_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return (
+            repr(v)
+            if math.isfinite(v)
+            else ("nan" if math.isnan(v) else "inf" if v > 0 else "-inf")
+        )
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string
+    if isinstance(v, Mapping):
+        inner = ", ".join(
+            f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items() if x is not None
+        )
+        return "{ " + inner + " }" if inner else "{}"
+    if isinstance(v, Iterable):
+        return "[" + ", ".join(_toml_value(x) for x in v if x is not None) + "]"
+    raise OdokitInputError(f"Expected a number, string, list or table in `calibration`, got {v!r}")
+
+
+def _toml_key(k: object) -> str:
+    key = str(k)
+    return key if key and all(c.isalnum() or c in "_-" for c in key) else json.dumps(key)
+
+
+def provenance_toml(table: Mapping[str, object], name: str = PROVENANCE_TABLE) -> list[str]:
+    """``table`` as TOML lines under ``[name]``: values that are tables holding tables become
+    sub-tables ``[name.key]``, other tables inline; None is left out (TOML has no null)."""
+    head, subs = [f"[{name}]"], []
+    for k, v in table.items():
+        if v is None:
+            continue
+        if isinstance(v, Mapping) and any(isinstance(x, Mapping) for x in v.values()):
+            subs += ["", *provenance_toml(v, f"{name}.{_toml_key(k)}")]
+        else:
+            head.append(f"{_toml_key(k)} = {_toml_value(v)}")
+    return head + subs
+
+
+def read_calibration(path: str | Path) -> dict[str, object] | None:
+    """The ``[calibration]`` table of a robot file (what made it), or None without one."""
+    p = Path(path)
+    read_robot(p)  # the file is a robot file
+    table = tomllib.loads(p.read_bytes().decode("utf-8-sig")).get(PROVENANCE_TABLE)
+    return dict(table) if isinstance(table, dict) else None

@@ -1,0 +1,392 @@
+"""One calibration of a robot from runs with ground truth: geometry, error model, the
+decision whether the runs determine it, and its leave-one-set-out cross-validation.
+
+:func:`calibrate_robot` is the whole main path of ``odokit calibrate robot``:
+
+1. each run's clock offset between ground truth and encoders removed
+   (:mod:`odokit.calibration.clock`, estimated with the nominal geometry: the clock fit frees
+   the heading and distance scales, so the geometry need not be known);
+2. the geometry by trajectory calibration on every run (2 s windows,
+   :func:`~odokit.calibration.trajectory.calibrate_trajectory`);
+3. the between-set uncertainty of the systematic parameters (:func:`_between_sets`: the
+   place where ``odokit.calibration.between_sets`` estimates it; until then none);
+4. the error model by maximum likelihood with its forward selection and profile intervals
+   (:func:`~odokit.calibration.error_fit.fit_error_model`);
+5. the identifiability decision (:mod:`odokit.calibration.identifiability`): the kinds of
+   motion, the intervals, the predicted covariance on representative motions;
+6. when determined (or ``conservative``), leave-one-set-out cross-validation: for each set,
+   steps 2-4 on the other sets, and the left-out runs' end errors scored against the
+   predicted 95 % region (:func:`~odokit.calibration.error_fit.end_prediction`: robot
+   terms, GT noise, start clock, lever arm and its uncertainty). Per kind of run: the share
+   inside and the mean NEES.
+
+``conservative`` writes the upper ends of the robot terms' 95 % intervals instead of the
+estimates (and cross-validates that), a deliberately conservative model for runs that do not
+determine the robot; the result says so, and so does the file written from it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from odokit.calibration._fit_blocks import ROBOT_TERMS
+from odokit.calibration.clock import align_run, estimate_clock
+from odokit.calibration.error_fit import ErrorModelFit, end_error, end_prediction, fit_error_model
+from odokit.calibration.identifiability import Identifiability, judge
+from odokit.calibration.motions import motion_content
+from odokit.calibration.runs import RunWithTruth, check_robot, check_runs
+from odokit.calibration.trajectory import NAMES, TrajectoryCalibration, calibrate_trajectory
+from odokit.core.checks import FloatArray
+from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
+from odokit.core.robot import DiffDrive
+from odokit.core.stats import CHI2_3DOF_95
+from odokit.errors import OdokitInputError
+
+__all__ = ["CrossValidation", "KindCV", "RobotCalibration", "calibrate_robot"]
+
+Progress = Callable[[str], None]
+KIND_ORDER = ("square", "circular", "line", "turn", "arc", "mixed")
+
+
+@dataclass(frozen=True)
+class KindCV:
+    """Cross-validated scores of one kind of run: the share of end poses inside the 95 %
+    region, its binomial standard error, the mean NEES (3 when honest)."""
+
+    kind: str
+    runs: int
+    inside: float
+    inside_se: float
+    nees_mean: float
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "runs": self.runs,
+            "inside": self.inside,
+            "inside_se": self.inside_se,
+            "nees_mean": self.nees_mean,
+        }
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """Leave-one-set-out scores: per kind and pooled (``all``), and each fold's model."""
+
+    kinds: tuple[KindCV, ...]
+    pooled: KindCV
+    folds: tuple[tuple[str, tuple[str, ...]], ...]  # (set left out, the terms selected)
+    nees: tuple[tuple[str, str, float], ...]  # (set, kind, NEES) per run
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "method": "leave one set out",
+            "folds": len(self.folds),
+            **{k.kind: k.as_dict() for k in self.kinds},
+            "all": self.pooled.as_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class RobotCalibration:
+    """What :func:`calibrate_robot` found (module docstring).
+
+    ``noise`` is the model to write: the fit's, or with ``conservative`` the upper ends of its
+    robot terms' intervals. ``between_sets`` is the between-set covariance of the relative
+    systematic parameters (None until ``odokit.calibration.between_sets`` provides it).
+    """
+
+    sets: tuple[str, ...]
+    runs_per_set: tuple[int, ...]
+    days: tuple[str, ...]
+    nominal: DiffDrive
+    geometry: TrajectoryCalibration
+    fit: ErrorModelFit
+    identifiability: Identifiability
+    noise: WheelNoise | ErrorModel
+    conservative: bool
+    cross_validation: CrossValidation | None
+    between_sets: FloatArray | None = None
+
+    @property
+    def robot(self) -> DiffDrive:
+        return self.geometry.robot
+
+    @property
+    def determined(self) -> bool:
+        return self.identifiability.determined
+
+    def parameters(self) -> dict[str, dict[str, object]]:
+        """Every parameter with its uncertainty: the geometry (value, sd), each term of the
+        error model (value, 95 % profile interval), and the values written."""
+        out: dict[str, dict[str, object]] = {}
+        sd = np.sqrt(np.maximum(np.diag(self.geometry.cov), 0.0))
+        for k, s in zip(NAMES, sd.tolist(), strict=True):
+            out[k] = {"value": getattr(self.robot, k), "sd": s, "unit": "m"}
+        written = self.noise.parameters()
+        for k, v in self.fit.parameters.items():
+            lo, hi = self.fit.intervals.get(k, (math.nan, math.nan))
+            row: dict[str, object] = {"value": v, "lo": lo, "hi": hi, "unit": _UNITS.get(k, "")}
+            if k in ROBOT_TERMS:
+                row["written"] = written.get(k, 0.0)
+            out[k] = row
+        return out
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "sets": list(self.sets),
+            "runs_per_set": list(self.runs_per_set),
+            "runs": int(sum(self.runs_per_set)),
+            "days": list(self.days),
+            "nominal": _geometry(self.nominal),
+            "robot": _geometry(self.robot),
+            "model": [t for t in self.fit.terms if t in ROBOT_TERMS],
+            "nuisance": [t for t in self.fit.terms if t not in ROBOT_TERMS],
+            "noise": self.noise.parameters(),
+            "parameters": self.parameters(),
+            "conservative": self.conservative,
+            "determined": self.determined,
+            "identifiability": self.identifiability.as_dict(),
+            "cross_validation": None
+            if self.cross_validation is None
+            else self.cross_validation.as_dict(),
+            "between_sets": None if self.between_sets is None else self.between_sets.tolist(),
+            "geometry": self.geometry.as_dict(),
+            "fit": self.fit.as_dict(),
+        }
+
+    def provenance(self) -> dict[str, object]:
+        """The ``[calibration]`` table of the robot file: the runs and days, the model, every
+        parameter with its interval, the decision and the cross-validated shares."""
+        widths: dict[str, dict[str, float]] = {}
+        for w in self.identifiability.widths:
+            widths.setdefault(w.motion, {})[w.component] = w.half_width
+        cv = self.cross_validation
+        out: dict[str, object] = {
+            "method": "odokit calibrate robot",
+            "conservative": self.conservative,
+            "determined": self.determined,
+            "sets": list(self.sets),
+            "runs": int(sum(self.runs_per_set)),
+            "days": list(self.days),
+            "model": [t for t in self.fit.terms if t in ROBOT_TERMS],
+            "nuisance": [t for t in self.fit.terms if t not in ROBOT_TERMS],
+            "parameters": self.parameters(),
+            "identifiability": {
+                "rule": "relative half-width of the 95 % interval of each predicted "
+                "end-pose variance (docs/calibration.md)",
+                "threshold": self.identifiability.threshold,
+                "reason": self.identifiability.reason,
+                **widths,
+            },
+        }
+        if cv is not None:
+            out["cross_validation"] = cv.as_dict()
+        return out
+
+
+_UNITS = {
+    "k_left": "m^1/2",
+    "k_right": "m^1/2",
+    "along": "m^1/2",
+    "turn_along": "m/rad^1/2",
+    "turn_heading": "rad^1/2",
+    "gt_pos": "m",
+    "gt_head": "rad",
+    "tau": "s",
+    "mu_tau": "s",
+    "lever_x": "m",
+    "lever_y": "m",
+}
+
+
+def _geometry(robot: DiffDrive) -> dict[str, float]:
+    return {k: float(getattr(robot, k)) for k in ("wheel_base", *NAMES[:2], "ticks_per_rev")}
+
+
+def _check_sets(
+    runs_by_set: object, kinds: object
+) -> tuple[list[str], list[list[RunWithTruth]], list[list[str]] | None]:
+    if not isinstance(runs_by_set, Mapping) or not runs_by_set:
+        raise OdokitInputError(
+            "Expected `runs_by_set` to map set names to runs with ground truth, got "
+            f"{type(runs_by_set).__name__ if runs_by_set else 'nothing'}"
+        )
+    names = [str(k) for k in runs_by_set]
+    sets = [check_runs(v, f"runs_by_set[{k!r}]") for k, v in runs_by_set.items()]
+    empty = [n for n, s in zip(names, sets, strict=True) if not s]
+    if empty:
+        raise OdokitInputError(f"Expected every set to hold runs, got none in {empty[0]!r}")
+    if kinds is None:
+        return names, sets, None
+    if not isinstance(kinds, Mapping) or set(map(str, kinds)) != set(names):
+        raise OdokitInputError("Expected `kinds` to give every set of `runs_by_set` its kinds")
+    labels = []
+    for n, s in zip(names, sets, strict=True):
+        k = list(kinds[n])
+        if len(k) != len(s):
+            raise OdokitInputError(
+                f"Expected `kinds[{n!r}]` to hold one kind per run ({len(s)}), got {len(k)}"
+            )
+        labels.append([str(x) for x in k])
+    return names, sets, labels
+
+
+def _between_sets(
+    sets: Sequence[Sequence[RunWithTruth]], geometry: TrajectoryCalibration
+) -> FloatArray | None:
+    """Step 3: the between-set covariance of the relative systematic parameters
+    ``(dD_L / D_L, dD_R / D_R, dB / B)``, to enter the error fit as its ``calibration_cov``
+    (derivation 5 of :mod:`odokit.calibration._fit_blocks`) and the robot file beside the
+    geometry. Here ``odokit.calibration.between_sets`` will estimate it from the spread of the
+    per-set geometries; until it does, none (the fit's calibration term is off)."""
+    return None
+
+
+def conservative_noise(fit: ErrorModelFit) -> WheelNoise | ErrorModel:
+    """The upper ends of the 95 % intervals of the fit's robot terms (the others 0)."""
+    hi = {}
+    for k in ROBOT_TERMS:
+        if k in fit.terms:
+            top = fit.intervals[k][1]
+            if not math.isfinite(top):
+                raise OdokitInputError(
+                    f"no conservative model: {k} has no upper end to its 95 % interval"
+                )
+            hi[k] = top
+    wheels = WheelNoise(hi.get("k_left", 0.0), hi.get("k_right", 0.0))
+    slip = SlipNoise(*(hi.get(k, 0.0) for k in ROBOT_TERMS[2:]))
+    return wheels + slip if slip else wheels
+
+
+def _conservative_fit(fit: ErrorModelFit) -> ErrorModelFit:
+    params = dict(fit.parameters)
+    params.update(conservative_noise(fit).parameters())
+    return replace(fit, parameters={k: v for k, v in params.items() if k in fit.parameters})
+
+
+def _cross_validate(
+    names: Sequence[str],
+    sets: Sequence[Sequence[RunWithTruth]],
+    kinds: Sequence[Sequence[str]],
+    nominal: DiffDrive,
+    window: int | None,
+    conservative: bool,
+    progress: Progress,
+) -> CrossValidation:
+    folds = []
+    nees: list[tuple[str, str, float]] = []
+    for i, name in enumerate(names):
+        progress(f"fold {i + 1} of {len(names)}: {name} left out")
+        train = [r for j, s in enumerate(sets) if j != i for r in s]
+        groups = [names[j] for j, s in enumerate(sets) if j != i for _ in s]
+        geometry = calibrate_trajectory(train, nominal, window=window)
+        robot = geometry.robot
+        cal = _between_sets([s for j, s in enumerate(sets) if j != i], geometry)
+        fit = fit_error_model(train, robot, groups=groups, calibration_cov=cal)
+        if conservative:
+            fit = _conservative_fit(fit)
+        folds.append((name, fit.terms))
+        for run, kind in zip(sets[i], kinds[i], strict=True):
+            mean, cov = end_prediction(fit, run, robot)
+            d = end_error(run, robot) - mean
+            nees.append((name, kind, float(d @ np.linalg.solve(cov, d))))
+    order = [k for k in KIND_ORDER if any(x[1] == k for x in nees)]
+    order += sorted({x[1] for x in nees} - set(order))
+    per_kind = tuple(_score(k, [x[2] for x in nees if x[1] == k]) for k in order)
+    return CrossValidation(per_kind, _score("all", [x[2] for x in nees]), tuple(folds), tuple(nees))
+
+
+def _score(kind: str, values: Sequence[float]) -> KindCV:
+    v = np.asarray(values, dtype=float)
+    share = float(np.mean(v <= CHI2_3DOF_95))
+    se = math.sqrt(max(share * (1.0 - share), 0.25 / v.size) / v.size)  # floored at p = 1/2n
+    return KindCV(kind, int(v.size), share, se, float(v.mean()))
+
+
+def calibrate_robot(
+    runs_by_set: Mapping[str, Sequence[RunWithTruth]],
+    nominal: DiffDrive,
+    *,
+    kinds: Mapping[str, Sequence[str]] | None = None,
+    days: Sequence[str] = (),
+    window: int | None = 40,
+    align_clocks: bool = True,
+    conservative: bool = False,
+    cross_validate: bool = True,
+    progress: Progress | None = None,
+) -> RobotCalibration:
+    """Calibrate a robot from sets of runs with ground truth (module docstring).
+
+    Parameters
+    ----------
+    runs_by_set : mapping of str to sequence of RunWithTruth
+        The runs, by recording set (the unit left out by the cross-validation).
+    nominal : DiffDrive
+        The nominal geometry (start values, ticks per revolution).
+    kinds : mapping of str to sequence of str, optional
+        Each run's kind, for the cross-validation's table (e.g. ``square``, ``circular``,
+        ``line``, ``turn``); default what the run holds
+        (:attr:`~odokit.calibration.motions.MotionContent.label`).
+    days : sequence of str
+        The recording days, for the provenance.
+    window : int or None
+        The trajectory calibration's window (samples).
+    align_clocks : bool
+        Remove each run's clock offset first (step 1).
+    conservative : bool
+        Write (and cross-validate) the upper ends of the robot terms' intervals.
+    cross_validate : bool
+        Run step 6 (when determined or conservative); False skips it.
+    progress : callable, optional
+        Called with a short description before each step.
+
+    Returns
+    -------
+    RobotCalibration
+        Whether or not the runs determine the robot (``determined``; when not, the
+        cross-validation is skipped unless ``conservative``).
+    """
+    names, sets, labels = _check_sets(runs_by_set, kinds)
+    nominal = check_robot(nominal, "nominal")
+    say: Progress = progress or (lambda _: None)
+    if align_clocks:
+        say("aligning the clocks")
+        sets = [[align_run(r, estimate_clock(r, nominal)) for r in s] for s in sets]
+    if labels is None:
+        labels = [[motion_content(r, nominal).label for r in s] for s in sets]
+    runs = [r for s in sets for r in s]
+    groups = [n for n, s in zip(names, sets, strict=True) for _ in s]
+    say("trajectory calibration")
+    geometry = calibrate_trajectory(runs, nominal, window=window)
+    between = _between_sets(sets, geometry)
+    say("error model")
+    fit = fit_error_model(
+        runs,
+        geometry.robot,
+        kinds=[k for ks in labels for k in ks],
+        groups=groups,
+        calibration_cov=between,
+    )
+    say("identifiability")
+    ident = judge(runs, geometry.robot, fit, geometry, nominal=nominal)
+    noise = conservative_noise(fit) if conservative else fit.noise
+    cv = None
+    if cross_validate and len(sets) > 1 and (ident.determined or conservative):
+        cv = _cross_validate(names, sets, labels, nominal, window, conservative, say)
+    return RobotCalibration(
+        tuple(names),
+        tuple(len(s) for s in sets),
+        tuple(str(d) for d in days),
+        nominal,
+        geometry,
+        fit,
+        ident,
+        noise,
+        conservative,
+        cv,
+        between,
+    )
