@@ -4,12 +4,23 @@ noise-free simulated ground truth."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from odokit.calibration.error_fit import fit_error_model
-from test_error_fit import ROBOT, TRUTH, synthetic_runs
+from test_error_fit import (
+    DT,
+    ROBOT,
+    TRUTH,
+    SyntheticRun,
+    integrate_many,
+    path,
+    synthetic_runs,
+    true_wheels,
+)
 
 
 def _no_standstill(runs: list) -> list:
@@ -40,3 +51,225 @@ def test_noise_fit_on_a_noise_free_ground_truth_gives_a_result() -> None:
     quiet = _no_standstill(synthetic_runs(dict.fromkeys(TRUTH, 0.0), 3, seed=3))
     fit = fit_error_model(quiet, ROBOT)
     assert fit.parameters["k_left"] == fit.parameters["k_right"] == 0.0
+
+
+# ------------------------------------------------------------------ synthetic runs both ways
+def _mirror(dl: np.ndarray, dr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return dr.copy(), dl.copy()  # the same path turning the other way
+
+
+def _draw(dl, dr, truth, reps, rng):  # type: ignore[no-untyped-def]
+    """``reps`` runs of the wheel path ``dl, dr`` (test_error_fit.draw_runs, any path)."""
+    tl, tr = true_wheels(dl, dr, truth, reps, rng)
+    true = integrate_many(tl, tr, ROBOT.wheel_base)
+    sd = np.array([truth["gt_pos"]] * 2 + [truth["gt_head"]])
+    m = true + rng.standard_normal(true.shape) * sd
+    d = m - m[:, :1]
+    c, s = np.cos(m[:, :1, 2]), np.sin(m[:, :1, 2])
+    gt = np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], d[..., 2]], -1)
+    t = np.arange(dl.size + 1) * DT
+    ticks = dl / ROBOT.left_distance_per_tick, dr / ROBOT.right_distance_per_tick
+    return [SyntheticRun(t, g, *ticks) for g in gt]
+
+
+SYNTHETIC = {**TRUTH, "turn_heading": 0.0, "turn_along": 2e-3}
+
+
+def _runs(kinds: tuple[str, ...], reps: int, seed: int) -> dict[str, list]:
+    """Synthetic sets: each kind of test_error_fit.path, and its mirror image."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for k in kinds:
+        dl, dr = path(k)
+        out[f"{k} a"] = _draw(dl, dr, SYNTHETIC, reps, rng)
+        if k != "line":
+            out[f"{k} b"] = _draw(*_mirror(dl, dr), SYNTHETIC, reps, rng)
+    return out
+
+
+def test_motion_content_of_the_synthetic_paths() -> None:
+    """Lines, spot turns, circles and squares are told apart, each sense by itself."""
+    from odokit.calibration.motions import motion_content
+
+    expect = {
+        "line": {"line"},
+        "turn": {"spot_left"},
+        "circle": {"arc_right"},
+        "square": {"line", "spot_left"},
+    }
+    for kind, held in expect.items():
+        dl, dr = path(kind)
+        run = _draw(dl, dr, SYNTHETIC, 1, np.random.default_rng(1))[0]
+        assert set(motion_content(run, ROBOT).holds()) == held, kind
+        mirrored = _draw(*_mirror(dl, dr), SYNTHETIC, 1, np.random.default_rng(1))[0]
+        flip = {m.replace("left", "L").replace("right", "left").replace("L", "right") for m in held}
+        assert set(motion_content(mirrored, ROBOT).holds()) == flip, kind
+    c = motion_content(_draw(*path("circle"), SYNTHETIC, 1, np.random.default_rng(1))[0], ROBOT)
+    assert c.arc_right == pytest.approx(2 * np.pi, rel=0.05) and c.label == "arc"
+
+
+@pytest.fixture(scope="module")
+def synthetic() -> dict[str, tuple[dict[str, list], object]]:
+    """Fits on synthetic runs of known truth: every kind both ways, and lines only."""
+    out = {}
+    for name, kinds in (("all", ("line", "turn", "circle")), ("lines", ("line",))):
+        sets = _runs(kinds, 8, seed=5)
+        runs = [r for s in sets.values() for r in s]
+        out[name] = (sets, fit_error_model(runs, ROBOT))
+    return out
+
+
+def test_identifiability_on_synthetic_runs(synthetic) -> None:  # type: ignore[no-untyped-def]
+    """Lines, circles and spot turns both ways determine the model (every predicted variance
+    of the representative motions within +-100 %); lines alone do not, and the reason says
+    to record arcs and turns on the spot. The check before any fit says the same."""
+    from odokit.calibration.identifiability import check_runs_suffice, judge
+
+    sets, fit = synthetic["all"]
+    runs = [r for s in sets.values() for r in s]
+    ident = judge(runs, ROBOT, fit)
+    assert ident.determined, ident.reason
+    assert {w.motion for w in ident.widths} == {
+        "line", "arc_left", "arc_right", "spot_left", "spot_right"
+    }  # fmt: skip
+    assert all(0 < w.half_width <= 1.0 for w in ident.widths)
+    assert check_runs_suffice(runs, ROBOT).determined
+    sets, fit = synthetic["lines"]
+    runs = [r for s in sets.values() for r in s]
+    for q in (judge(runs, ROBOT, fit), check_runs_suffice(runs, ROBOT)):
+        assert not q.determined
+        assert "lack arcs" in q.reason and "turns on the spot" in q.reason
+        assert "record circles" in q.reason
+
+
+def test_judged_on_the_motions_not_on_each_constant(synthetic) -> None:  # type: ignore[no-untyped-def]
+    """A constant alone may be poorly known while what the motions depend on is known: the
+    widths are of the predicted variances (their sum on a spot turn), never wider than the
+    widest constant's own relative interval."""
+    from odokit.calibration.identifiability import judge
+
+    sets, fit = synthetic["all"]
+    ident = judge([r for s in sets.values() for r in s], ROBOT, fit)
+    spot = next(w for w in ident.widths if w.motion == "spot_left" and w.component == "heading")
+    rel = {
+        k: (fit.intervals[k][1] ** 2 - fit.intervals[k][0] ** 2) / (2 * fit.parameters[k] ** 2)
+        for k in ("k_left", "k_right")
+    }
+    assert spot.half_width < min(rel.values())
+    assert set(spot.terms) == {"k_left", "k_right"}
+
+
+# ------------------------------------------------------------------ the robot file's table
+def test_calibration_table_round_trip(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The [calibration] table is TOML that read_robot accepts and read_calibration reads
+    back: nested tables, inline tables, lists, an infinite interval end, None left out."""
+    from odokit.core.error_model import WheelNoise
+    from odokit.io.robot_file import read_calibration, read_robot, write_robot
+
+    table = {
+        "method": 'odokit "calibrate" robot',
+        "determined": False,
+        "runs": 3,
+        "sets": ["a", "b c"],
+        "skipped": None,
+        "parameters": {"k_left": {"value": 1e-3, "lo": 0.0, "hi": float("inf"), "unit": "m^1/2"}},
+        "cross_validation": {"folds": 2, "all": {"runs": 3, "inside": 1.0}},
+    }
+    p = write_robot(tmp_path / "r.toml", ROBOT, WheelNoise(1e-3, 2e-3), calibration=table)
+    assert read_robot(p).noise == WheelNoise(1e-3, 2e-3)
+    back = read_calibration(p)
+    assert back is not None and "skipped" not in back
+    assert back["parameters"] == {"k_left": {"value": 1e-3, "lo": 0.0, "hi": float("inf"),
+                                             "unit": "m^1/2"}}  # fmt: skip
+    assert {k: back[k] for k in ("method", "determined", "runs", "sets")} == {
+        k: table[k] for k in ("method", "determined", "runs", "sets")
+    }
+    assert back["cross_validation"] == table["cross_validation"]
+    assert read_calibration(write_robot(tmp_path / "plain.toml", ROBOT)) is None
+
+
+# ------------------------------------------------------------------ the command
+def _one_line(capsys, argv: list[str]) -> str:  # type: ignore[no-untyped-def]
+    from odokit.cli import main
+
+    assert main(argv) == 2, argv
+    cap = capsys.readouterr()
+    err = cap.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("odokit: error:"), (argv, cap.err)
+    assert cap.out == ""
+    return err[0]
+
+
+def test_squares_only_are_refused_with_what_to_record(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """UMBmark's squares hold lines and turns on the spot but no arc: calibrate robot (and
+    calibrate noise --write-robot) refuse the file, naming the arcs and what to record;
+    --check says so before any fit."""
+    out = tmp_path / "robot.toml"
+    err = _one_line(capsys, ["calibrate", "robot", "--bundled", "square", "-o", str(out)])
+    assert "lack arcs" in err and "record circles" in err and "--conservative" in err
+    assert not out.exists()
+    err = _one_line(capsys, ["calibrate", "robot", "--check", "--bundled", "square"])
+    assert "will not suffice" in err and "lack arcs" in err
+
+
+def test_check_passes_every_december_kind(capsys) -> None:  # type: ignore[no-untyped-def]
+    from odokit.cli import main
+
+    assert main(["calibrate", "robot", "--check", "--bundled", "all"]) == 0
+    out = capsys.readouterr().out
+    assert "should suffice" in out and "62 runs in 15 sets" in out
+
+
+def test_conservative_file_is_marked(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """--conservative writes the upper interval ends even for runs that do not determine the
+    robot (lines and turns, no arcs), marked in the comment and the [calibration] table."""
+    from odokit.cli import main
+    from odokit.io.optiodom import bundled_set_dirs
+    from odokit.io.robot_file import read_calibration, read_robot
+
+    out = tmp_path / "robot.toml"
+    one = str(bundled_set_dirs("ivanjko")[0])  # one set of lines and turns: no arcs
+    argv = ["calibrate", "robot", "--optiodom", one, "--conservative", "-o", str(out)]
+    assert main([*argv, "--json", "--no-progress"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["conservative"] is True and res["determined"] is False
+    text = out.read_text()
+    assert "--conservative" in text.splitlines()[0]
+    table = read_calibration(out)
+    assert table is not None and table["conservative"] is True and table["determined"] is False
+    noise = read_robot(out).noise
+    assert noise is not None
+    for k, row in table["parameters"].items():  # type: ignore[union-attr]
+        if "written" in row:
+            assert row["written"] == pytest.approx(row["hi"]) == noise.parameters()[k]
+    assert "cross_validation" not in table  # one set: nothing to leave out
+    assert "not run (one set only)" in out_text(main, argv, tmp_path)
+
+
+def out_text(main, argv, tmp_path) -> str:  # type: ignore[no-untyped-def]
+    """The table calibrate robot prints (to a second file)."""
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    argv = [*argv[:-1], str(tmp_path / "again.toml"), "--no-progress"]
+    with contextlib.redirect_stdout(buf):
+        assert main(argv) == 0
+    return buf.getvalue()
+
+
+def test_bad_input_is_one_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    o = str(tmp_path / "r.toml")
+    cases = {
+        "needs -o": ["calibrate", "robot", "--bundled", "square"],
+        "-o applies": ["calibrate", "trajectory", "--bundled", "square", "-o", o],
+        "--check applies": ["calibrate", "umbmark", "--bundled", "square", "--check"],
+        "not --write-robot": ["calibrate", "robot", "--bundled", "square", "--write-robot", o],
+        "fits nothing": ["calibrate", "robot", "--bundled", "square", "--check", "-o", o],
+        "--every applies": ["calibrate", "robot", "--bundled", "all", "-o", o, "--every", "2"],
+        "--conservative applies": ["calibrate", "trajectory", "--bundled", "all", "--conservative"],
+        "not a folder": ["calibrate", "robot", "--optiodom", str(tmp_path / "none"), "-o", o],
+    }
+    for expect, argv in cases.items():
+        assert expect in _one_line(capsys, argv), argv
+    assert not (tmp_path / "r.toml").exists()

@@ -292,7 +292,12 @@ def _run_robot(args: argparse.Namespace) -> int:
         return 0
     inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
     check_output(args.output, kind="robot", force=args.force, inputs=inputs, name="-o")
+    from odokit.calibration.motions import coverage
     from odokit.calibration.robot import calibrate_robot
+
+    lack = coverage([r for s in sets.values() for r in s], nominal).lack()
+    if lack and not args.conservative:  # no fit supplies a kind of motion: refuse at once
+        raise CliError(_undetermined(args.output, lack))
 
     days = [args.day] if args.bundled else []
     with Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar:
@@ -307,17 +312,20 @@ def _run_robot(args: argparse.Namespace) -> int:
             progress=lambda step: bar.update(1, step),
         )
     if not res.determined and not args.conservative:
-        raise CliError(
-            f"calibrate robot: not writing {args.output}: the runs do not determine the robot: "
-            f"{res.identifiability.reason} (or give --conservative for a deliberately "
-            "conservative file)"
-        )
+        raise CliError(_undetermined(args.output, res.identifiability.reason))
     _write_calibrated(args, res)
     if args.json:
         print(json.dumps(res.as_dict()))
     else:
         print(robot_table(res, args.output))
     return 0
+
+
+def _undetermined(path: str, reason: str) -> str:
+    return (
+        f"calibrate robot: not writing {path}: the runs do not determine the robot: {reason} "
+        "(or give --conservative for a deliberately conservative file)"
+    )
 
 
 def _nominal(args: argparse.Namespace) -> DiffDrive:
