@@ -59,9 +59,35 @@ def _document(doc: str, folder: Path) -> list[str]:
     return strictly(run_commands, doc, folder, commands_env())
 
 
-# name -> (the test that uses it, the job, given a fresh empty folder of its own), in the
-# order the suite reaches them
-EARLY: dict[str, tuple[str, Callable[[Path], object]]] = {
+def _figures(folder: Path) -> tuple[list[str], dict[str, str]]:
+    """The figures docs/calibration.md and docs/validation.md quote, checked in one folder
+    (their commands include ``calibrate robot --bundled all -o robot.toml``); the failures
+    and the robot files the commands wrote."""
+    from test_readme_commands import commands_env, run_commands
+
+    failures: list[str] = []
+    printed: dict[str, str] = {}  # one folder: a command two documents quote runs once
+    for doc in FIGURE_DOCS:
+        failures += strictly(
+            run_commands, doc, folder, commands_env(), commands=False, printed=printed
+        )
+    return failures, {p.name: p.read_text() for p in sorted(folder.glob("*.toml"))}
+
+
+# the documents whose quoted figures only are checked (their commands are the README's)
+FIGURE_DOCS = ("docs/calibration.md", "docs/validation.md")
+
+
+# name -> (the test or tests that use it, the job, given a fresh empty folder of its own),
+# in the order the suite reaches them
+EARLY: dict[str, tuple[str | tuple[str, ...], Callable[[Path], object]]] = {
+    "figures": (
+        (
+            "test_calibrate_robot.py::test_every_december_run_writes_a_file_with_provenance",
+            "test_docs.py::test_quoted_figures_are_what_the_commands_print",
+        ),
+        _figures,
+    ),
     "demo": ("test_ecosystem.py::test_demo_report", _demo),
     "consistency": ("test_online.py::test_consistency_on_the_real_robot", _consistency),
     **{
@@ -82,11 +108,12 @@ def early(
     process that runs them one after the other (two processes, side by side, when no test
     of another module is selected: there is nothing else to run beside them)."""
     ids = [item.nodeid.removeprefix("tests/") for item in request.session.items]
-    names = [name for name, (test, _) in EARLY.items() if test in ids]
+    tests = {name: (t,) if isinstance(t, str) else t for name, (t, _) in EARLY.items()}
+    names = [name for name, ts in tests.items() if any(t in ids for t in ts)]
     if not names:
         yield {}
         return
-    modules = {EARLY[name][0].split("::")[0] for name in names}
+    modules = {t.split("::")[0] for name in names for t in tests[name]}
     alone = all(i.split("::")[0] in modules for i in ids)  # no other module to run beside
     workers = 2 if alone else 1
     ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads

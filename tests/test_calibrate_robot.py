@@ -273,3 +273,32 @@ def test_bad_input_is_one_line(tmp_path, capsys) -> None:  # type: ignore[no-unt
     for expect, argv in cases.items():
         assert expect in _one_line(capsys, argv), argv
     assert not (tmp_path / "r.toml").exists()
+
+
+def test_every_december_run_writes_a_file_with_provenance(early) -> None:  # type: ignore[no-untyped-def]
+    """``calibrate robot --bundled all -o robot.toml`` (run in the background for the docs'
+    figures, conftest.py): every December run determines the robot; the file records the
+    runs, the day, the model, every parameter with its interval, the decision and the
+    leave-one-set-out share inside the 95 % region per kind."""
+    import tomllib
+
+    _, files = early["figures"].result()
+    text = files["robot.toml"]
+    table = tomllib.loads(text)["calibration"]
+    assert table["determined"] is True and table["conservative"] is False
+    assert table["runs"] == 62 and len(table["sets"]) == 15 and table["days"] == ["2020-12"]
+    assert table["model"] == ["k_left", "k_right", "turn_along"]
+    params = table["parameters"]
+    for k in ("k_left", "k_right", "turn_along", "gt_pos", "gt_head", "tau"):
+        assert params[k]["lo"] <= params[k]["value"] <= params[k]["hi"] < float("inf"), k
+    assert params["wheel_base"]["sd"] > 0
+    widths = table["identifiability"]
+    assert widths["threshold"] == 1.0 and widths["reason"] == ""
+    assert max(widths["spot_left"].values()) <= 1.0
+    cv = table["cross_validation"]
+    assert cv["folds"] == 15
+    assert {k: cv[k]["runs"] for k in ("square", "circular", "line", "turn", "all")} == {
+        "square": 16, "circular": 22, "line": 8, "turn": 16, "all": 62
+    }  # fmt: skip
+    assert all(cv[k]["inside"] >= 0.85 for k in ("square", "circular", "line", "turn"))
+    assert 0.90 <= cv["all"]["inside"] <= 0.99

@@ -7,7 +7,15 @@ with this virtual environment's ``odokit`` first on the PATH; each must exit wit
 0. In a ```console block the lines after a command, up to the next, are its expected
 output and must match. A command with a trailing ``# not run`` comment is skipped; the
 skipped ones are listed in :data:`NOT_RUN` with the reason, so none is skipped silently.
-No command may hide outside a fenced block (an indented block would escape this test).
+A trailing ``# exit N`` says the command must exit with status N instead of 0 (a refusal
+shown on purpose); a console block then shows its stderr. No command may hide outside a
+fenced block (an indented block would escape this test).
+
+Figures quoted in the prose (:func:`extract_quotes`): an HTML comment ``<!-- figures from:
+CMD -->`` names the command that prints them, and every backticked span holding a digit in
+the paragraph that follows the comment must appear, as written (whitespace runs count as
+one space), in that command's output. ``CMD`` runs at that point of the document in the
+same folder, unless the document ran exactly that command before (its output is reused).
 
 Each document's commands start with the session, in the background beside the rest of the
 suite (the ``early`` fixture of ``conftest.py``); this test then asserts their outcome.
@@ -47,6 +55,44 @@ class Command:
     expected: list[str] | None = None  # console blocks: the output shown
     not_run: bool = False
     output: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Quote:
+    """Figures quoted from a command's output (module docstring)."""
+
+    command: str
+    line: int
+    spans: list[str] = field(default_factory=list)
+
+
+QUOTE = re.compile(r"<!--\s*figures from:\s*(.+?)\s*-->")
+SPAN = re.compile(r"`([^`]*\d[^`]*)`")
+
+
+def extract_quotes(text: str) -> list[Quote]:
+    """The quoted figures of a Markdown text: each ``<!-- figures from: CMD -->`` and the
+    backticked spans with a digit of the paragraph after it (up to a blank line)."""
+    out: list[Quote] = []
+    current: Quote | None = None
+    for no, line in enumerate(text.splitlines(), 1):
+        m = QUOTE.search(line)
+        if m:
+            current = Quote(m.group(1), no)
+            out.append(current)
+            line = line[m.end() :]
+            if not line.strip():
+                continue
+        if current is not None:
+            if not line.strip():
+                current = None if current.spans else current
+                continue
+            current.spans += SPAN.findall(line)
+    return out
+
+
+def _norm(text: str) -> str:
+    return " ".join(text.split())
 
 
 def _is_command(line: str) -> bool:
@@ -111,26 +157,60 @@ def commands_env() -> dict[str, str]:
     return env
 
 
-def run_commands(doc: str, folder: Path, env: dict[str, str]) -> list[str]:
-    """Run the commands of ``doc`` one after the other in ``folder``; their failures."""
+def _run(cmd: str, folder: Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        cmd,
+        shell=True,
+        executable="/bin/bash",
+        cwd=folder,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,  # calibrate robot on every bundled run, on a loaded machine
+    )
+
+
+def _status(cmd: str) -> int:
+    m = re.search(r"#\s*exit\s+(\d+)\s*$", cmd)
+    return int(m.group(1)) if m else 0
+
+
+def run_commands(
+    doc: str,
+    folder: Path,
+    env: dict[str, str],
+    *,
+    commands: bool = True,
+    printed: dict[str, str] | None = None,
+) -> list[str]:
+    """Run the commands of ``doc`` one after the other in ``folder``, and check the figures
+    it quotes (module docstring); their failures. ``commands=False``: the quotes only;
+    ``printed``: the outputs of commands already run in ``folder`` (command -> stdout and
+    stderr), updated."""
+    text = (ROOT / doc).read_text()
+    steps: list[Command | Quote] = [*(extract(text) if commands else []), *extract_quotes(text)]
     failures = []
-    for c in extract((ROOT / doc).read_text()):
+    printed = {} if printed is None else printed
+    for c in sorted(steps, key=lambda x: x.line):
+        if isinstance(c, Quote):
+            out = printed.get(c.command)
+            if out is None:
+                r = _run(c.command, folder, env)
+                out = printed[c.command] = r.stdout + r.stderr
+            missing = [x for x in c.spans if _norm(x) not in _norm(out)]
+            if missing:
+                failures.append(f"{doc}:{c.line}: {c.command}\n  did not print {missing}")
+            continue
         if c.not_run:
             continue
-        r = subprocess.run(
-            c.text,
-            shell=True,
-            executable="/bin/bash",
-            cwd=folder,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        if r.returncode != 0:
+        r = _run(c.text, folder, env)
+        printed[_strip_comment(c.text)] = r.stdout + r.stderr
+        want = _status(c.text)
+        if r.returncode != want:
             failures.append(f"{doc}:{c.line}: {c.text}\n  exit {r.returncode}: {r.stderr[-500:]}")
         elif c.expected is not None:
-            got = [ln.rstrip() for ln in r.stdout.rstrip("\n").splitlines()]
+            shown = r.stdout if want == 0 else r.stderr
+            got = [ln.rstrip() for ln in shown.rstrip("\n").splitlines()]
             if got != [ln for ln in c.expected if ln] and got != c.expected:
                 failures.append(f"{doc}:{c.line}: {c.text}\n  printed {got}, shown {c.expected}")
     return failures

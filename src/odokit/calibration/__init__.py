@@ -20,10 +20,20 @@ if TYPE_CHECKING:
     from odokit.calibration.error_fit import end_error as end_error
     from odokit.calibration.error_fit import end_prediction as end_prediction
     from odokit.calibration.error_fit import fit_error_model as fit_error_model
+    from odokit.calibration.identifiability import Identifiability as Identifiability
+    from odokit.calibration.identifiability import check_runs_suffice as check_runs_suffice
+    from odokit.calibration.identifiability import judge as judge
+    from odokit.calibration.motions import Coverage as Coverage
+    from odokit.calibration.motions import MotionContent as MotionContent
+    from odokit.calibration.motions import coverage as coverage
+    from odokit.calibration.motions import motion_content as motion_content
     from odokit.calibration.noise import NoiseFit as NoiseFit
     from odokit.calibration.noise import NoiseGroup as NoiseGroup
     from odokit.calibration.noise import fit_noise as fit_noise
     from odokit.calibration.noise import group_from_runs as group_from_runs
+    from odokit.calibration.robot import CrossValidation as CrossValidation
+    from odokit.calibration.robot import RobotCalibration as RobotCalibration
+    from odokit.calibration.robot import calibrate_robot as calibrate_robot
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
     from odokit.calibration.runs import RunWithTruth as RunWithTruth
     from odokit.calibration.runs import as_gt_sigma as as_gt_sigma
@@ -53,6 +63,16 @@ _LAZY = {
     "end_error": "odokit.calibration.error_fit",
     "end_prediction": "odokit.calibration.error_fit",
     "fit_error_model": "odokit.calibration.error_fit",
+    "Identifiability": "odokit.calibration.identifiability",
+    "check_runs_suffice": "odokit.calibration.identifiability",
+    "judge": "odokit.calibration.identifiability",
+    "Coverage": "odokit.calibration.motions",
+    "MotionContent": "odokit.calibration.motions",
+    "coverage": "odokit.calibration.motions",
+    "motion_content": "odokit.calibration.motions",
+    "CrossValidation": "odokit.calibration.robot",
+    "RobotCalibration": "odokit.calibration.robot",
+    "calibrate_robot": "odokit.calibration.robot",
     "NoiseFit": "odokit.calibration.noise",
     "NoiseGroup": "odokit.calibration.noise",
     "fit_noise": "odokit.calibration.noise",

@@ -62,7 +62,7 @@ DESCRIPTION = {
 }
 RECORD = {
     "line": "straight lines of a metre or more",
-    "arc": "circles or arcs (radius under 10 wheel bases) driven both ways",
+    "arc": "circles driven both ways (arcs of radius under 10 wheel bases)",
     "spot": "turns on the spot both ways",
 }
 SPOT_WINDOW = 5  # samples (0.25 s at 20 Hz)
@@ -180,11 +180,14 @@ class Coverage:
             gone = [m for m in self.missing if m.startswith(family)]
             if not gone:
                 continue
-            held = ", ".join(
-                f"{m.split('_')[1] if '_' in m else 'held'} by {self.runs_holding[m]}" for m in gone
+            held = " and ".join(
+                f"{self.runs_holding[m]} {m.split('_')[1]}"
+                if "_" in m
+                else str(self.runs_holding[m])
+                for m in gone
             )
             name = {"line": "straight lines", "arc": "arcs", "spot": "turns on the spot"}[family]
-            parts.append(f"{name} ({held} runs of the {MIN_RUNS} needed)")
+            parts.append(f"{name} (runs holding them: {held}; {MIN_RUNS} needed)")
             record.append(RECORD[family])
         return f"the runs lack {' and '.join(parts)}: record {' and '.join(record)}"
 

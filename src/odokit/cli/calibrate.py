@@ -27,8 +27,9 @@ NAME = "calibrate"
 
 EPILOG = """\
 examples, on the real robot shipped with odokit (--bundled all: its December runs):
-  odokit calibrate robot --bundled all -o robot.toml      # the whole calibration, checked
-  odokit calibrate robot --check --bundled square         # will these runs suffice?
+  odokit calibrate robot --bundled all -o robot.toml
+  odokit calibrate robot --check --bundled all
+the steps one by one (for experts):
   odokit calibrate umbmark --bundled square --json
   odokit calibrate trajectory --bundled all --write-robot geometry.toml
   odokit calibrate noise --bundled all --robot geometry.toml --write-robot robot-noise.toml
@@ -622,21 +623,23 @@ def robot_table(res: object, path: str) -> str:
     rows.append(("ground truth noise, position", f"{gt[0] * 1e3:.3g}", "mm"))
     rows.append(("ground truth noise, heading", f"{gt[1] * 1e3:.3g}", "mrad"))
     rows.append(("start clock sd after alignment", f"{res.fit.start_clock[1] * 1e3:.3g}", "ms"))
-    rows.append(("terms selected", ", ".join(res.fit.terms), ""))
+    lever = res.fit.lever_arm
+    if "lever" in res.fit.terms:
+        rows.append(("marker lever arm x, y", f"{lever[0] * 1e3:.2f}, {lever[1] * 1e3:.2f}", "mm"))
     w = res.identifiability.widest
     if w is not None:
-        rows.append(
-            (
-                "widest predicted variance",
-                f"+-{100 * w.half_width:.0f} % ({w.motion}, {w.component})",
-                "",
-            )
-        )
+        rows.append(("widest predicted variance", f"+-{100 * w.half_width:.0f} %", "(95 %)"))
     rows.append(("runs, sets", f"{sum(res.runs_per_set)}, {len(res.sets)}", "(count)"))
     width = max(len(v) for _, v, _ in rows)
     title = "calibrate robot" + (" --conservative" if res.conservative else "")
     lines = [title, f"{'quantity':<30} {'value':>{width}}  unit"]
     lines += [f"{k:<30} {v:>{width}}  {u}".rstrip() for k, v, u in rows]
+    nuisance = ", ".join(t for t in res.fit.terms if t not in NOISE_UNITS)
+    lines.append(
+        f"model: {', '.join(t for t in res.fit.terms if t in NOISE_UNITS)}; nuisance: {nuisance}"
+    )
+    if w is not None:
+        lines.append(f"widest: the {w.component} variance after {w.motion.replace('_', ' ')}")
     cv = res.cross_validation
     if cv is not None:
         lines += [

@@ -24,9 +24,8 @@ NAME = "validate"
 EPILOG = """\
 examples, on the real robot shipped with odokit: calibrate on its December 2020 runs, then
 score on the June 2020 runs of the same robot, which the calibration never saw:
-  odokit calibrate trajectory --bundled square --write-robot robot.toml
-  odokit calibrate noise --bundled square --robot robot.toml --write-robot robot-noise.toml
-  odokit validate --bundled all --day 2020-06 --robot robot-noise.toml --fix-every 10
+  odokit calibrate robot --bundled all -o robot.toml
+  odokit validate --bundled all --day 2020-06 --robot robot.toml --fix-every 10
 your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders) or --csv FILE [FILE ...]
   (plain CSV runs with a header t,x,y,theta,ticks_left,ticks_right, ticks as increments,
   ground truth relative to the start; one group per file)"""

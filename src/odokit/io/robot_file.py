@@ -20,6 +20,11 @@ told ``--no-noise``. A key that is not one of
 :data:`GEOMETRY_KEYS`, :data:`OPTIONAL_GEOMETRY_KEYS` or (in ``[noise]``)
 :data:`NOISE_KEYS`, or a value that is not a number, is an error naming the file and key.
 
+A ``[calibration]`` table (written by ``odokit calibrate robot``) records what made the
+file: the runs and days, the model, every parameter with its interval, the identifiability
+decision and the cross-validated scores; :func:`read_robot` ignores it and
+:func:`read_calibration` reads it.
+
 Read with :func:`read_robot`, written by ``odokit calibrate ... --write-robot FILE``
 (:func:`write_robot`, which never replaces a file unless told to).
 """
