@@ -42,12 +42,13 @@ def test_quote_markers_are_read() -> None:
     text = (
         "intro `1.5` not quoted\n\n<!-- figures from: odokit a --b -->\n"
         "The wheel base is `0.2019 +- 0.0001` m and `k_left` has no digit;\n"
-        "the share `95.2 %` (and `x 3`).\n\nafter `7` not quoted\n"
+        "the share `95.2 %` (and `x 3`), `k_right` at 0 (interval `0 to 1`).\n\n"
+        "after `7` not quoted\n"
         "<!-- figures from: odokit c --> inline `2.5` here\n"
     )
     q = extract_quotes(text)
     assert [(x.command, x.spans) for x in q] == [
-        ("odokit a --b", ["0.2019 +- 0.0001", "95.2 %", "x 3"]),
+        ("odokit a --b", ["0.2019 +- 0.0001", "95.2 %", "x 3", "0 to 1"]),
         ("odokit c", ["2.5"]),
     ]
 

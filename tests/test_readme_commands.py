@@ -67,7 +67,7 @@ class Quote:
 
 
 QUOTE = re.compile(r"<!--\s*figures from:\s*(.+?)\s*-->")
-SPAN = re.compile(r"`([^`]*\d[^`]*)`")
+SPAN = re.compile(r"`([^`]*)`")
 
 
 def extract_quotes(text: str) -> list[Quote]:
@@ -87,7 +87,7 @@ def extract_quotes(text: str) -> list[Quote]:
             if not line.strip():
                 current = None if current.spans else current
                 continue
-            current.spans += SPAN.findall(line)
+            current.spans += [x for x in SPAN.findall(line) if re.search(r"\d", x)]
     return out
 
 
