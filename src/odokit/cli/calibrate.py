@@ -6,6 +6,14 @@ import argparse
 import math
 from typing import TYPE_CHECKING
 
+from odokit.cli._calibrate_robot import (
+    add_robot_options,
+    check_robot_options,
+    fmt,
+    geometry_rows,
+    load_runs,
+    run_robot,
+)
 from odokit.cli._inputs import Progress, add_run_sources
 from odokit.cli._options import (
     CliError,
@@ -38,7 +46,6 @@ your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [F
   ground truth relative to the start; the geometry from --robot FILE or --wheel-base,
   --left-diameter, --right-diameter and --ticks-per-rev)"""
 
-GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
 SLIP = ("along", "turn_along", "turn_heading")
 
 
@@ -84,33 +91,8 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="write the calibrated robot description (TOML; --force overwrites it)",
     )
     _add_noise_options(p)
-    _add_robot_options(p)
+    add_robot_options(p)
     return p
-
-
-def _add_robot_options(p: argparse.ArgumentParser) -> None:
-    """``calibrate robot``'s output, its check mode and the conservative file."""
-    p.add_argument(
-        "-o",
-        "--output",
-        metavar="FILE",
-        default=None,
-        help="robot: the robot file to write (TOML, with a [calibration] table of its "
-        "provenance; --force overwrites an earlier robot file)",
-    )
-    p.add_argument(
-        "--check",
-        action="store_true",
-        help="robot: only say, before any fit, whether the runs will suffice (the kinds of "
-        "motion and a quick information check): exit 0 if so, 2 with what to record if not",
-    )
-    p.add_argument(
-        "--conservative",
-        action="store_true",
-        help="robot, noise --write-robot: write the upper ends of the noise terms' 95 %% "
-        "intervals instead of the estimates, marked as such, even when the runs do not "
-        "determine the model",
-    )
 
 
 def _add_noise_options(p: argparse.ArgumentParser) -> None:
@@ -170,9 +152,9 @@ def run(args: argparse.Namespace) -> int:
         kind = None if args.bundled == "all" else args.bundled
         args.optiodom = [str(d) for d in bundled_set_dirs(kind, args.day)]
     apply_robot_file(args)
-    _check_robot_options(args)
+    check_robot_options(args)
     if args.method == "robot":
-        return _run_robot(args)
+        return run_robot(args)
     if args.every is not None and (args.method != "noise" or args.fit != "runs"):
         raise CliError("--every applies to calibrate noise --fit runs only")
     if args.every is not None and not args.every > 0:
@@ -184,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
         )
     steps = len(args.optiodom or ()) + (1 if args.csv else 0) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
-        groups, labels, robot, side = _load(args, bar)
+        groups, labels, robot, side = load_runs(args, bar)
         bar.update(0, f"{args.method} fit")
         res = _fit(args, groups, labels, robot, side)
         bar.update(1)
@@ -195,31 +177,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(result_table(args.method, res))
     return 0
-
-
-def _check_robot_options(args: argparse.Namespace) -> None:
-    """The options of one method refused with another (one line, exit 2)."""
-    if args.method != "robot":
-        for flag, given in (("-o", args.output), ("--check", args.check)):
-            if given:
-                raise CliError(
-                    f"{flag} applies to calibrate robot; calibrate {args.method} writes "
-                    "with --write-robot FILE"
-                )
-        if args.conservative and not (args.method == "noise" and args.write_robot):
-            raise CliError("--conservative applies to calibrate robot and noise --write-robot")
-        return
-    if args.write_robot:
-        raise CliError("calibrate robot writes its robot file with -o FILE, not --write-robot")
-    for flag, bad in (("--every", args.every is not None), ("--fit repeats", args.fit != "runs")):
-        if bad:
-            raise CliError(f"{flag} applies to calibrate noise, not to calibrate robot")
-    if args.check and (args.output or args.conservative):
-        raise CliError(
-            "calibrate robot --check fits nothing and writes nothing: drop -o and --conservative"
-        )
-    if not args.check and not args.output:
-        raise CliError("calibrate robot needs -o FILE (the robot file to write), or --check")
 
 
 def _refuse_undetermined(
@@ -241,167 +198,6 @@ def _refuse_undetermined(
             f"calibrate noise: not writing {args.write_robot}: the runs do not determine the "
             f"robot: {reason} (or give --conservative for a deliberately conservative file)"
         )
-
-
-def _run_sets(args: argparse.Namespace) -> tuple[dict[str, list[Run]], dict[str, list[str]]]:
-    """The runs by set (an OptiOdom folder; with --csv, each file its own set) and their kinds."""
-    from odokit.studies.validation import run_kind
-
-    with Progress(False, None, unit="set", desc=NAME) as bar:
-        groups, labels, _, _ = _load(args, bar)
-    sets: dict[str, list[Run]] = {}
-    kinds: dict[str, list[str]] = {}
-    if args.csv:
-        for f, r in zip(args.csv, groups[0], strict=True):
-            key = f if f not in sets else f"{f} ({len(sets)})"
-            sets[key], kinds[key] = [r], ["run"]
-        return sets, kinds
-    for (set_kind, set_id), g in zip(labels, groups, strict=True):
-        key = set_id if set_id not in sets else f"{set_id} ({len(sets)})"
-        sets[key] = g
-        kinds[key] = [run_kind(set_kind, r) for r in g]
-    return sets, kinds
-
-
-def _sources(args: argparse.Namespace) -> list[str]:
-    if args.bundled:
-        return [f"odokit bundled OptiOdom: {args.bundled}, {args.day}"]
-    return [str(x) for x in (args.optiodom or args.csv or ())]
-
-
-def _run_robot(args: argparse.Namespace) -> int:
-    """``calibrate robot``: the flow of :func:`odokit.calibration.robot.calibrate_robot`."""
-    import json
-
-    from odokit.io.outputs import check_output
-
-    sets, kinds = _run_sets(args)
-    nominal = _nominal(args)
-    if args.check:
-        from odokit.calibration.identifiability import check_runs_suffice
-
-        q = check_runs_suffice([r for s in sets.values() for r in s], nominal)
-        if not q.determined:
-            raise CliError(f"calibrate robot --check: these runs will not suffice: {q.reason}")
-        held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
-        w = q.widest
-        print(
-            f"calibrate robot --check: these runs should suffice ({sum(map(len, sets.values()))} "
-            f"runs in {len(sets)} sets; runs holding each motion: {held}; widest predicted "
-            f"variance at typical values +-{100 * (w.half_width if w else 0):.0f} %)"
-        )
-        return 0
-    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
-    check_output(args.output, kind="robot", force=args.force, inputs=inputs, name="-o")
-    from odokit.calibration.motions import coverage
-    from odokit.calibration.robot import calibrate_robot
-
-    lack = coverage([r for s in sets.values() for r in s], nominal).lack()
-    if lack and not args.conservative:  # no fit supplies a kind of motion: refuse at once
-        raise CliError(_undetermined(args.output, lack))
-
-    days = [args.day] if args.bundled else []
-    with Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar:
-        res = calibrate_robot(
-            sets,
-            nominal,
-            kinds=kinds,
-            days=days,
-            window=args.window,
-            align_clocks=args.align_clocks,
-            conservative=args.conservative,
-            progress=lambda step: bar.update(1, step),
-        )
-    if not res.determined and not args.conservative:
-        raise CliError(_undetermined(args.output, res.identifiability.reason))
-    _write_calibrated(args, res)
-    if args.json:
-        print(json.dumps(res.as_dict()))
-    else:
-        print(robot_table(res, args.output))
-    return 0
-
-
-def _undetermined(path: str, reason: str) -> str:
-    return (
-        f"calibrate robot: not writing {path}: the runs do not determine the robot: {reason} "
-        "(or give --conservative for a deliberately conservative file)"
-    )
-
-
-def _nominal(args: argparse.Namespace) -> DiffDrive:
-    from odokit.core.robot import DiffDrive
-
-    meta = None
-    if args.optiodom:
-        from odokit.io.optiodom import read_set
-
-        meta = read_set(args.optiodom[0]).robot()
-    given = {k: getattr(args, k) for k in GEOMETRY}
-    if meta is None:
-        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
-        if missing:
-            raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return DiffDrive(*(float(v) for v in given.values()))
-    return DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
-
-
-def _write_calibrated(args: argparse.Namespace, res: object) -> None:
-    import odokit
-    from odokit.calibration.robot import RobotCalibration
-    from odokit.io.robot_file import write_robot
-
-    assert isinstance(res, RobotCalibration)
-    table = {
-        "by": f"odokit {odokit.__version__} calibrate robot",
-        "sources": _sources(args),
-        **res.provenance(),
-    }
-    comment = "by odokit calibrate robot"
-    if res.conservative:
-        comment += " --conservative: the noise terms at the upper ends of their 95 % intervals"
-    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
-    write_robot(
-        args.output, res.robot, res.noise, force=args.force, comment=comment, inputs=inputs,
-        calibration=table,
-    )  # fmt: skip
-
-
-def _load(
-    args: argparse.Namespace, bar: Progress
-) -> tuple[list[list[Run]], list[tuple[str, str]], DiffDrive, float | None]:
-    """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
-    path, as the noise fit needs them), each group's (kind, set id), the nominal robot and
-    the UMBmark side (flag, else metadata)."""
-    from odokit.core.robot import DiffDrive
-    from odokit.io.optiodom import read_run_csv, read_set
-
-    groups: list[list[Run]] = []
-    labels: list[tuple[str, str]] = []
-    side = args.side
-    meta_robot = None
-    if args.optiodom:
-        for d in args.optiodom:
-            bar.update(0, f"reading {d}")
-            st = read_set(d)
-            bar.update(1)
-            meta_robot = meta_robot or st.robot()
-            side = side if side is not None else st.side
-            groups.append(list(st.runs))
-            labels.append((st.kind or "run", st.set_id))
-    else:
-        bar.update(0, "reading the CSV runs")
-        groups = [[read_run_csv(f) for f in args.csv]]
-        labels = [("run", "csv")]
-        bar.update(1)
-    given = {k: getattr(args, k) for k in GEOMETRY}
-    if meta_robot is None:
-        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
-        if missing:
-            raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return groups, labels, DiffDrive(*(float(v) for v in given.values())), side
-    robot = DiffDrive(*(v if v is not None else getattr(meta_robot, k) for k, v in given.items()))
-    return groups, labels, robot, side
 
 
 def _fit(
@@ -516,36 +312,17 @@ def _write_robot(
 
 
 # ----------------------------------------------------------------- the printed results
-def _g(v: object, digits: int = 4) -> str:
-    return f"{num(v):.{digits}g}"
-
-
 def _pair(v: object, fmt: str = "{:.1f}", scale: float = 1e3) -> str:
     vals = v if isinstance(v, list) else []
     return ", ".join(fmt.format(num(x) * scale) for x in vals)
 
 
-def _geometry(res: dict[str, object]) -> list[tuple[str, str, str]]:
-    std = res.get("std")
-    rows = []
-    for key, label in (
-        ("wheel_base", "wheel base"),
-        ("left_diameter", "left wheel diameter"),
-        ("right_diameter", "right wheel diameter"),
-    ):
-        value = f"{num(res[key]):.6f}"  # m, to the micrometre
-        if isinstance(std, dict):
-            value += f" +- {num(std[key]):.6f}"
-        rows.append((label, value, "m"))
-    return rows
-
-
 def _umbmark_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
     after = res["emax_after"]
     return [
-        *_geometry(res),
-        ("alpha (turn error)", _g(res["alpha"]), "rad"),
-        ("beta (curvature error)", _g(res["beta"]), "rad"),
+        *geometry_rows(res),
+        ("alpha (turn error)", fmt(res["alpha"]), "rad"),
+        ("beta (curvature error)", fmt(res["beta"]), "rad"),
         ("E_d (diameter ratio R/L)", f"{num(res['e_d']):.6f}", "(ratio)"),
         ("E_b (wheel-base factor)", f"{num(res['e_b']):.6f}", "(ratio)"),
         ("centre of gravity cw (x, y)", _pair(res["cg_cw"]), "mm"),
@@ -566,7 +343,7 @@ def _trajectory_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
     det = res["determined"]
     undetermined = [k for k, ok in det.items() if not ok] if isinstance(det, dict) else []
     return [
-        *_geometry(res),
+        *geometry_rows(res),
         ("correlation L-R, L-B, R-B", f"{corr[0, 1]:.2f}, {corr[0, 2]:.2f}, {corr[1, 2]:.2f}", ""),
         ("chi2 / dof", f"{num(res['chi2']):.1f} / {res['dof']}", ""),
         ("reduced chi2", f"{num(res['reduced_chi2']):.3g}", ""),
@@ -585,8 +362,8 @@ def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
             continue
         ci = res.get(f"{key}_ci")
         lo, hi = ci if isinstance(ci, list) else (math.nan, math.nan)
-        rows.append((key, _g(res[key], 3), unit))
-        ends = ["n/a" if v is None else _g(v, 3) for v in (lo, hi)]
+        rows.append((key, fmt(res[key], 3), unit))
+        ends = ["n/a" if v is None else fmt(v, 3) for v in (lo, hi)]
         rows.append((f"{key} 95 % interval", f"{ends[0]} to {ends[1]}", unit))
     if res.get("fit") == "runs":
         gt = res["gt_sigma"]
@@ -599,61 +376,6 @@ def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
         if isinstance(clock, list):
             rows.append(("start clock sd after alignment", f"{num(clock[1]) * 1e3:.3g}", "ms"))
     return [*rows, ("runs", str(res["runs"]), "(count)")]
-
-
-def robot_table(res: object, path: str) -> str:
-    """What ``calibrate robot`` found and wrote, as tables."""
-    from odokit.calibration.robot import RobotCalibration
-    from odokit.io.robot_file import NOISE_UNITS
-
-    assert isinstance(res, RobotCalibration)
-    geo = res.geometry.as_dict()
-    rows = _geometry(geo)
-    params = res.parameters()
-    written = res.noise.parameters()
-    for k, unit in NOISE_UNITS.items():
-        if k not in res.fit.terms:
-            continue
-        row = params[k]
-        ends = ["n/a" if not math.isfinite(num(v)) else _g(v, 3) for v in (row["lo"], row["hi"])]
-        value = _g(row["value"], 3) + (f" (writes {_g(written[k], 3)})" if res.conservative else "")
-        rows.append((k, value, unit))
-        rows.append((f"{k} 95 % interval", f"{ends[0]} to {ends[1]}", unit))
-    gt = res.fit.gt_sigma
-    rows.append(("ground truth noise, position", f"{gt[0] * 1e3:.3g}", "mm"))
-    rows.append(("ground truth noise, heading", f"{gt[1] * 1e3:.3g}", "mrad"))
-    rows.append(("start clock sd after alignment", f"{res.fit.start_clock[1] * 1e3:.3g}", "ms"))
-    lever = res.fit.lever_arm
-    if "lever" in res.fit.terms:
-        rows.append(("marker lever arm x, y", f"{lever[0] * 1e3:.2f}, {lever[1] * 1e3:.2f}", "mm"))
-    w = res.identifiability.widest
-    if w is not None:
-        rows.append(("widest predicted variance", f"+-{100 * w.half_width:.0f} %", "(95 %)"))
-    rows.append(("runs, sets", f"{sum(res.runs_per_set)}, {len(res.sets)}", "(count)"))
-    width = max(len(v) for _, v, _ in rows)
-    title = "calibrate robot" + (" --conservative" if res.conservative else "")
-    lines = [title, f"{'quantity':<30} {'value':>{width}}  unit"]
-    lines += [f"{k:<30} {v:>{width}}  {u}".rstrip() for k, v, u in rows]
-    nuisance = ", ".join(t for t in res.fit.terms if t not in NOISE_UNITS)
-    lines.append(
-        f"model: {', '.join(t for t in res.fit.terms if t in NOISE_UNITS)}; nuisance: {nuisance}"
-    )
-    if w is not None:
-        lines.append(f"widest: the {w.component} variance after {w.motion.replace('_', ' ')}")
-    cv = res.cross_validation
-    if cv is not None:
-        lines += [
-            "",
-            "leave-one-set-out: end poses inside the 95 % region",
-            "kind        runs  inside        mean NEES",
-        ]
-        for score in (*cv.kinds, cv.pooled):
-            share = f"{100 * score.inside:5.1f} % +- {100 * score.inside_se:3.1f}"
-            lines.append(f"{score.kind:<10} {score.runs:>5}  {share}  {score.nees_mean:9.2f}")
-    else:
-        lines += ["", "leave-one-set-out: not run (one set only)"]
-    lines += ["", f"wrote {path}" + (" (conservative)" if res.conservative else "")]
-    return "\n".join(lines)
 
 
 def result_table(method: str, res: dict[str, object]) -> str:

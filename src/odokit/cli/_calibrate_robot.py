@@ -1,0 +1,321 @@
+"""``odokit calibrate robot``: the whole calibration in one command (its options, its run,
+its table), and what the other methods of ``odokit calibrate`` share with it: the runs read
+from the run sources (:func:`load_runs`) and the geometry rows of the tables.
+
+The flow itself is the library's, :func:`odokit.calibration.robot.calibrate_robot`; this
+module parses, calls and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import TYPE_CHECKING
+
+from odokit.cli._inputs import Progress
+from odokit.cli._options import CliError, num, show_progress
+
+if TYPE_CHECKING:
+    from odokit.core.robot import DiffDrive
+    from odokit.io.optiodom import OptiOdomRun as Run
+
+__all__ = [
+    "GEOMETRY",
+    "add_robot_options",
+    "check_robot_options",
+    "fmt",
+    "geometry_rows",
+    "load_runs",
+    "robot_table",
+    "run_robot",
+]
+
+NAME = "calibrate"
+GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
+
+
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    """``calibrate robot``'s output, its check mode and the conservative file."""
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        default=None,
+        help="robot: the robot file to write (TOML, with a [calibration] table of its "
+        "provenance; --force overwrites an earlier robot file)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="robot: only say, before any fit, whether the runs will suffice (the kinds of "
+        "motion and a quick information check): exit 0 if so, 2 with what to record if not",
+    )
+    p.add_argument(
+        "--conservative",
+        action="store_true",
+        help="robot, noise --write-robot: write the upper ends of the noise terms' 95 %% "
+        "intervals instead of the estimates, marked as such, even when the runs do not "
+        "determine the model",
+    )
+
+
+def check_robot_options(args: argparse.Namespace) -> None:
+    """The options of one method refused with another (one line, exit 2)."""
+    if args.method != "robot":
+        for flag, given in (("-o", args.output), ("--check", args.check)):
+            if given:
+                raise CliError(
+                    f"{flag} applies to calibrate robot; calibrate {args.method} writes "
+                    "with --write-robot FILE"
+                )
+        if args.conservative and not (args.method == "noise" and args.write_robot):
+            raise CliError("--conservative applies to calibrate robot and noise --write-robot")
+        return
+    if args.write_robot:
+        raise CliError("calibrate robot writes its robot file with -o FILE, not --write-robot")
+    for flag, bad in (("--every", args.every is not None), ("--fit repeats", args.fit != "runs")):
+        if bad:
+            raise CliError(f"{flag} applies to calibrate noise, not to calibrate robot")
+    if args.check and (args.output or args.conservative):
+        raise CliError(
+            "calibrate robot --check fits nothing and writes nothing: drop -o and --conservative"
+        )
+    if not args.check and not args.output:
+        raise CliError("calibrate robot needs -o FILE (the robot file to write), or --check")
+
+
+def run_sets(args: argparse.Namespace) -> tuple[dict[str, list[Run]], dict[str, list[str]]]:
+    """The runs by set (an OptiOdom folder; with --csv, each file its own set) and their kinds."""
+    from odokit.studies.validation import run_kind
+
+    with Progress(False, None, unit="set", desc=NAME) as bar:
+        groups, labels, _, _ = load_runs(args, bar)
+    sets: dict[str, list[Run]] = {}
+    kinds: dict[str, list[str]] = {}
+    if args.csv:
+        for f, r in zip(args.csv, groups[0], strict=True):
+            key = f if f not in sets else f"{f} ({len(sets)})"
+            sets[key], kinds[key] = [r], ["run"]
+        return sets, kinds
+    for (set_kind, set_id), g in zip(labels, groups, strict=True):
+        key = set_id if set_id not in sets else f"{set_id} ({len(sets)})"
+        sets[key] = g
+        kinds[key] = [run_kind(set_kind, r) for r in g]
+    return sets, kinds
+
+
+def sources(args: argparse.Namespace) -> list[str]:
+    if args.bundled:
+        return [f"odokit bundled OptiOdom: {args.bundled}, {args.day}"]
+    return [str(x) for x in (args.optiodom or args.csv or ())]
+
+
+def run_robot(args: argparse.Namespace) -> int:
+    """``calibrate robot``: the flow of :func:`odokit.calibration.robot.calibrate_robot`."""
+    import json
+
+    from odokit.io.outputs import check_output
+
+    sets, kinds = run_sets(args)
+    nominal = nominal_robot(args)
+    if args.check:
+        from odokit.calibration.identifiability import check_runs_suffice
+
+        q = check_runs_suffice([r for s in sets.values() for r in s], nominal)
+        if not q.determined:
+            raise CliError(f"calibrate robot --check: these runs will not suffice: {q.reason}")
+        held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
+        w = q.widest
+        print(
+            f"calibrate robot --check: these runs should suffice ({sum(map(len, sets.values()))} "
+            f"runs in {len(sets)} sets; runs holding each motion: {held}; widest predicted "
+            f"variance at typical values +-{100 * (w.half_width if w else 0):.0f} %)"
+        )
+        return 0
+    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+    check_output(args.output, kind="robot", force=args.force, inputs=inputs, name="-o")
+    from odokit.calibration.motions import coverage
+    from odokit.calibration.robot import calibrate_robot
+
+    lack = coverage([r for s in sets.values() for r in s], nominal).lack()
+    if lack and not args.conservative:  # no fit supplies a kind of motion: refuse at once
+        raise CliError(undetermined(args.output, lack))
+
+    days = [args.day] if args.bundled else []
+    with Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar:
+        res = calibrate_robot(
+            sets,
+            nominal,
+            kinds=kinds,
+            days=days,
+            window=args.window,
+            align_clocks=args.align_clocks,
+            conservative=args.conservative,
+            progress=lambda step: bar.update(1, step),
+        )
+    if not res.determined and not args.conservative:
+        raise CliError(undetermined(args.output, res.identifiability.reason))
+    write_calibrated(args, res)
+    if args.json:
+        print(json.dumps(res.as_dict()))
+    else:
+        print(robot_table(res, args.output))
+    return 0
+
+
+def undetermined(path: str, reason: str) -> str:
+    return (
+        f"calibrate robot: not writing {path}: the runs do not determine the robot: {reason} "
+        "(or give --conservative for a deliberately conservative file)"
+    )
+
+
+def nominal_robot(args: argparse.Namespace) -> DiffDrive:
+    from odokit.core.robot import DiffDrive
+
+    meta = None
+    if args.optiodom:
+        from odokit.io.optiodom import read_set
+
+        meta = read_set(args.optiodom[0]).robot()
+    given = {k: getattr(args, k) for k in GEOMETRY}
+    if meta is None:
+        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
+        if missing:
+            raise CliError(f"plain CSV runs need {', '.join(missing)}")
+        return DiffDrive(*(float(v) for v in given.values()))
+    return DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
+
+
+def write_calibrated(args: argparse.Namespace, res: object) -> None:
+    from odokit import __version__
+    from odokit.calibration.robot import RobotCalibration
+    from odokit.io.robot_file import write_robot
+
+    assert isinstance(res, RobotCalibration)
+    table = {
+        "by": f"odokit {__version__} calibrate robot",
+        "sources": sources(args),
+        **res.provenance(),
+    }
+    comment = "by odokit calibrate robot"
+    if res.conservative:
+        comment += " --conservative: the noise terms at the upper ends of their 95 % intervals"
+    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+    write_robot(
+        args.output, res.robot, res.noise, force=args.force, comment=comment, inputs=inputs,
+        calibration=table,
+    )  # fmt: skip
+
+
+def load_runs(
+    args: argparse.Namespace, bar: Progress
+) -> tuple[list[list[Run]], list[tuple[str, str]], DiffDrive, float | None]:
+    """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
+    path, as the noise fit needs them), each group's (kind, set id), the nominal robot and
+    the UMBmark side (flag, else metadata)."""
+    from odokit.core.robot import DiffDrive
+    from odokit.io.optiodom import read_run_csv, read_set
+
+    groups: list[list[Run]] = []
+    labels: list[tuple[str, str]] = []
+    side = args.side
+    meta_robot = None
+    if args.optiodom:
+        for d in args.optiodom:
+            bar.update(0, f"reading {d}")
+            st = read_set(d)
+            bar.update(1)
+            meta_robot = meta_robot or st.robot()
+            side = side if side is not None else st.side
+            groups.append(list(st.runs))
+            labels.append((st.kind or "run", st.set_id))
+    else:
+        bar.update(0, "reading the CSV runs")
+        groups = [[read_run_csv(f) for f in args.csv]]
+        labels = [("run", "csv")]
+        bar.update(1)
+    given = {k: getattr(args, k) for k in GEOMETRY}
+    if meta_robot is None:
+        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
+        if missing:
+            raise CliError(f"plain CSV runs need {', '.join(missing)}")
+        return groups, labels, DiffDrive(*(float(v) for v in given.values())), side
+    robot = DiffDrive(*(v if v is not None else getattr(meta_robot, k) for k, v in given.items()))
+    return groups, labels, robot, side
+
+
+def fmt(v: object, digits: int = 4) -> str:
+    return f"{num(v):.{digits}g}"
+
+
+def geometry_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
+    std = res.get("std")
+    rows = []
+    for key, label in (
+        ("wheel_base", "wheel base"),
+        ("left_diameter", "left wheel diameter"),
+        ("right_diameter", "right wheel diameter"),
+    ):
+        value = f"{num(res[key]):.6f}"  # m, to the micrometre
+        if isinstance(std, dict):
+            value += f" +- {num(std[key]):.6f}"
+        rows.append((label, value, "m"))
+    return rows
+
+
+def robot_table(res: object, path: str) -> str:
+    """What ``calibrate robot`` found and wrote, as tables."""
+    from odokit.calibration.robot import RobotCalibration
+    from odokit.io.robot_file import NOISE_UNITS
+
+    assert isinstance(res, RobotCalibration)
+    geo = res.geometry.as_dict()
+    rows = geometry_rows(geo)
+    params = res.parameters()
+    written = res.noise.parameters()
+    for k, unit in NOISE_UNITS.items():
+        if k not in res.fit.terms:
+            continue
+        row = params[k]
+        ends = ["n/a" if not math.isfinite(num(v)) else fmt(v, 3) for v in (row["lo"], row["hi"])]
+        value = fmt(row["value"], 3) + (
+            f" (writes {fmt(written[k], 3)})" if res.conservative else ""
+        )
+        rows.append((k, value, unit))
+        rows.append((f"{k} 95 % interval", f"{ends[0]} to {ends[1]}", unit))
+    gt = res.fit.gt_sigma
+    rows.append(("ground truth noise, position", f"{gt[0] * 1e3:.3g}", "mm"))
+    rows.append(("ground truth noise, heading", f"{gt[1] * 1e3:.3g}", "mrad"))
+    rows.append(("start clock sd after alignment", f"{res.fit.start_clock[1] * 1e3:.3g}", "ms"))
+    lever = res.fit.lever_arm
+    if "lever" in res.fit.terms:
+        rows.append(("marker lever arm x, y", f"{lever[0] * 1e3:.2f}, {lever[1] * 1e3:.2f}", "mm"))
+    w = res.identifiability.widest
+    if w is not None:
+        rows.append(("widest predicted variance", f"+-{100 * w.half_width:.0f} %", "(95 %)"))
+    rows.append(("runs, sets", f"{sum(res.runs_per_set)}, {len(res.sets)}", "(count)"))
+    width = max(len(v) for _, v, _ in rows)
+    title = "calibrate robot" + (" --conservative" if res.conservative else "")
+    lines = [title, f"{'quantity':<30} {'value':>{width}}  unit"]
+    lines += [f"{k:<30} {v:>{width}}  {u}".rstrip() for k, v, u in rows]
+    nuisance = ", ".join(t for t in res.fit.terms if t not in NOISE_UNITS)
+    lines.append(
+        f"model: {', '.join(t for t in res.fit.terms if t in NOISE_UNITS)}; nuisance: {nuisance}"
+    )
+    if w is not None:
+        lines.append(f"widest: the {w.component} variance after {w.motion.replace('_', ' ')}")
+    cv = res.cross_validation
+    if cv is not None:
+        lines += [
+            "",
+            "leave-one-set-out: end poses inside the 95 % region",
+            "kind        runs  inside        mean NEES",
+        ]
+        for score in (*cv.kinds, cv.pooled):
+            share = f"{100 * score.inside:5.1f} % +- {100 * score.inside_se:3.1f}"
+            lines.append(f"{score.kind:<10} {score.runs:>5}  {share}  {score.nees_mean:9.2f}")
+    else:
+        lines += ["", "leave-one-set-out: not run (one set only)"]
+    lines += ["", f"wrote {path}" + (" (conservative)" if res.conservative else "")]
+    return "\n".join(lines)
