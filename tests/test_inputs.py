@@ -342,7 +342,7 @@ def test_calibrate_help_examples_name_real_paths(
         code, _, err = cli(capsys, *argv)
         assert code == 0, (argv, err)
     rf = read_robot(tmp_path / "robot-noise.toml")
-    assert rf.noise is not None and rf.noise.k_right > 0
+    assert rf.noise is not None and rf.noise.parameters()["k_right"] > 0
 
 
 def test_float_readings_beyond_2_53_are_refused() -> None:

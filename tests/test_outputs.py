@@ -373,13 +373,15 @@ def test_bad_output_paths_are_one_line_before_the_work(
 ) -> None:
     """Cause 9 (outputs): missing folder, a file as folder, unknown format, refused outputs
     of `--write-robot` and `reproduce` found before their computation."""
+    import odokit.cli._calibrate_robot as cal_robot
     import odokit.cli.calibrate as cal
     import odokit.studies.reproduce as rep
 
     def never(*a: object, **k: object) -> None:
         raise AssertionError("the work ran before the output was checked")
 
-    monkeypatch.setattr(cal, "_load", never)
+    monkeypatch.setattr(cal, "load_runs", never)
+    monkeypatch.setattr(cal_robot, "load_runs", never)
     monkeypatch.setattr(rep, "reproduce_chong_kleeman", never)
     log = make_log(tmp_path / "log.csv", n=20)
     afile = tmp_path / "afile"
@@ -396,6 +398,9 @@ def test_bad_output_paths_are_one_line_before_the_work(
     cal_args = ["calibrate", "umbmark", "--optiodom", "x", "--write-robot"]
     one_error(capsys, [*cal_args, str(afile / "r.toml")], "is not a folder")
     one_error(capsys, [*cal_args, str(log), "--force"], "is not an earlier odokit robot")
+    robot_args = ["calibrate", "robot", "--optiodom", "x", "-o"]
+    one_error(capsys, [*robot_args, str(afile / "r.toml")], "is not a folder")
+    one_error(capsys, [*robot_args, str(log), "--force"], "is not an earlier odokit robot")
     repro = ["reproduce", "chong-kleeman-1997", "-o"]
     one_error(capsys, [*repro, str(afile), "--force"], "is not an earlier odokit")
     one_error(capsys, [*repro, str(tmp_path / "no" / "r")], "does not exist")

@@ -116,6 +116,9 @@ def run_robot(args: argparse.Namespace) -> int:
 
     from odokit.io.outputs import check_output
 
+    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
+    if not args.check:  # before the work: a refused output fails at once
+        check_output(args.output, kind="robot", force=args.force, inputs=inputs, name="-o")
     sets, kinds = run_sets(args)
     nominal = nominal_robot(args)
     if args.check:
@@ -132,8 +135,6 @@ def run_robot(args: argparse.Namespace) -> int:
             f"variance at typical values +-{100 * (w.half_width if w else 0):.0f} %)"
         )
         return 0
-    inputs = (args.robot, *(args.csv or ()), *(args.optiodom or ()))
-    check_output(args.output, kind="robot", force=args.force, inputs=inputs, name="-o")
     from odokit.calibration.motions import coverage
     from odokit.calibration.robot import calibrate_robot
 
