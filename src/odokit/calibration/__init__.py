@@ -19,16 +19,44 @@ if TYPE_CHECKING:
     from odokit.calibration.clock import ClockFit as ClockFit
     from odokit.calibration.clock import align_run as align_run
     from odokit.calibration.clock import estimate_clock as estimate_clock
+    from odokit.calibration.error_fit import ROBOT_TERMS as ROBOT_TERMS
     from odokit.calibration.error_fit import TERMS as TERMS
     from odokit.calibration.error_fit import ErrorModelFit as ErrorModelFit
     from odokit.calibration.error_fit import SelectionStep as SelectionStep
     from odokit.calibration.error_fit import end_error as end_error
     from odokit.calibration.error_fit import end_prediction as end_prediction
     from odokit.calibration.error_fit import fit_error_model as fit_error_model
+    from odokit.calibration.error_fit.identifiability import COMPONENTS as COMPONENTS
+    from odokit.calibration.error_fit.identifiability import (
+        MAX_RELATIVE_HALF_WIDTH as MAX_RELATIVE_HALF_WIDTH,
+    )
+    from odokit.calibration.error_fit.identifiability import Identifiability as Identifiability
+    from odokit.calibration.error_fit.identifiability import MotionWidth as MotionWidth
+    from odokit.calibration.error_fit.identifiability import (
+        check_runs_suffice as check_runs_suffice,
+    )
+    from odokit.calibration.error_fit.identifiability import judge as judge
+    from odokit.calibration.error_fit.identifiability import prediction_widths as prediction_widths
+    from odokit.calibration.error_fit.identifiability import (
+        representative_motions as representative_motions,
+    )
+    from odokit.calibration.motions import MIN_AMOUNT as MIN_AMOUNT
+    from odokit.calibration.motions import MIN_RUNS as MIN_RUNS
+    from odokit.calibration.motions import MOTIONS as MOTIONS
+    from odokit.calibration.motions import PIECE_LENGTH as PIECE_LENGTH
+    from odokit.calibration.motions import SPOT_WINDOW as SPOT_WINDOW
+    from odokit.calibration.motions import Coverage as Coverage
+    from odokit.calibration.motions import MotionContent as MotionContent
+    from odokit.calibration.motions import coverage as coverage
+    from odokit.calibration.motions import motion_content as motion_content
     from odokit.calibration.noise import NoiseFit as NoiseFit
     from odokit.calibration.noise import NoiseGroup as NoiseGroup
     from odokit.calibration.noise import fit_noise as fit_noise
     from odokit.calibration.noise import group_from_runs as group_from_runs
+    from odokit.calibration.robot import CrossValidation as CrossValidation
+    from odokit.calibration.robot import KindCV as KindCV
+    from odokit.calibration.robot import RobotCalibration as RobotCalibration
+    from odokit.calibration.robot import calibrate_robot as calibrate_robot
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
     from odokit.calibration.runs import START_VELOCITY_SAMPLES as START_VELOCITY_SAMPLES
     from odokit.calibration.runs import RunWithTruth as RunWithTruth
@@ -61,15 +89,37 @@ _LAZY = {
     "align_run": "odokit.calibration.clock",
     "estimate_clock": "odokit.calibration.clock",
     "ErrorModelFit": "odokit.calibration.error_fit",
+    "ROBOT_TERMS": "odokit.calibration.error_fit",
     "SelectionStep": "odokit.calibration.error_fit",
     "TERMS": "odokit.calibration.error_fit",
     "end_error": "odokit.calibration.error_fit",
     "end_prediction": "odokit.calibration.error_fit",
     "fit_error_model": "odokit.calibration.error_fit",
+    "COMPONENTS": "odokit.calibration.error_fit.identifiability",
+    "Identifiability": "odokit.calibration.error_fit.identifiability",
+    "MAX_RELATIVE_HALF_WIDTH": "odokit.calibration.error_fit.identifiability",
+    "MotionWidth": "odokit.calibration.error_fit.identifiability",
+    "check_runs_suffice": "odokit.calibration.error_fit.identifiability",
+    "judge": "odokit.calibration.error_fit.identifiability",
+    "prediction_widths": "odokit.calibration.error_fit.identifiability",
+    "representative_motions": "odokit.calibration.error_fit.identifiability",
+    "Coverage": "odokit.calibration.motions",
+    "MIN_AMOUNT": "odokit.calibration.motions",
+    "MIN_RUNS": "odokit.calibration.motions",
+    "MOTIONS": "odokit.calibration.motions",
+    "MotionContent": "odokit.calibration.motions",
+    "PIECE_LENGTH": "odokit.calibration.motions",
+    "SPOT_WINDOW": "odokit.calibration.motions",
+    "coverage": "odokit.calibration.motions",
+    "motion_content": "odokit.calibration.motions",
     "NoiseFit": "odokit.calibration.noise",
     "NoiseGroup": "odokit.calibration.noise",
     "fit_noise": "odokit.calibration.noise",
     "group_from_runs": "odokit.calibration.noise",
+    "CrossValidation": "odokit.calibration.robot",
+    "KindCV": "odokit.calibration.robot",
+    "RobotCalibration": "odokit.calibration.robot",
+    "calibrate_robot": "odokit.calibration.robot",
     "GROUND_TRUTH_SIGMA": "odokit.calibration.runs",
     "RunWithTruth": "odokit.calibration.runs",
     "START_VELOCITY_SAMPLES": "odokit.calibration.runs",

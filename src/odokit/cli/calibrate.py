@@ -6,6 +6,14 @@ import argparse
 import math
 from typing import TYPE_CHECKING
 
+from odokit.cli._calibrate_robot import (
+    add_robot_options,
+    check_robot_options,
+    fmt,
+    geometry_rows,
+    load_runs,
+    run_robot,
+)
 from odokit.cli._inputs import Progress, add_run_sources
 from odokit.cli._options import (
     CliError,
@@ -22,21 +30,23 @@ from odokit.cli._options import (
 if TYPE_CHECKING:
     from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import OptiOdomRun as Run
-    from odokit.io.optiodom import RunSources
 
 NAME = "calibrate"
 
 EPILOG = """\
-examples, on the real robot shipped with odokit (--bundled square: its OptiOdom squares):
+examples, on the real robot shipped with odokit (--bundled all: its December runs):
+  odokit calibrate robot --bundled all -o robot.toml
+  odokit calibrate robot --check --bundled all
+the steps one by one (for experts):
   odokit calibrate umbmark --bundled square --json
-  odokit calibrate trajectory --bundled square --write-robot robot.toml
-  odokit calibrate noise --bundled square --robot robot.toml --write-robot robot-noise.toml
+  odokit calibrate trajectory --bundled all --write-robot geometry.toml
+  odokit calibrate noise --bundled all --robot geometry.toml --write-robot robot-noise.toml
 your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [FILE ...]
   (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right, ticks as increments,
   ground truth relative to the start; the geometry from --robot FILE or --wheel-base,
   --left-diameter, --right-diameter and --ticks-per-rev)"""
 
-GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
+SLIP = ("along", "turn_along", "turn_heading")
 
 
 def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
@@ -44,15 +54,18 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         subparsers,
         NAME,
         help="calibrate systematic (umbmark, trajectory) or random (noise) odometry errors",
-        description="Calibrate from runs with ground truth: UMBmark from square runs in both "
+        description="Calibrate from runs with ground truth. 'robot': the whole calibration "
+        "(trajectory, noise with its selection, leave-one-set-out validation), writing a "
+        "robot file with its provenance only if the runs determine the model (else exit 2, "
+        "saying what to record). For experts: UMBmark from square runs in both "
         "senses; trajectory calibration (weighted least squares over windows of whole "
-        "runs) of both wheel diameters and the wheel base; or a maximum-likelihood fit of "
-        "k_left, k_right to repeated runs (each folder and sense one group; give the "
-        "calibrated parameters). Nominal parameters default to the OptiOdom metadata.",
+        "runs) of both wheel diameters and the wheel base; or the maximum-likelihood noise "
+        "fit (give the calibrated parameters). Nominal parameters default to the OptiOdom "
+        "metadata.",
         epilog=EPILOG,
         parents=[parents.robot, parents.force, parents.json, parents.progress],
     )
-    p.add_argument("method", choices=["umbmark", "trajectory", "noise"])
+    p.add_argument("method", choices=["robot", "umbmark", "trajectory", "noise"])
     add_run_sources(
         p, "plain CSV runs (see below); for noise, repeats of one path (a group per sense)"
     )
@@ -78,6 +91,7 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="write the calibrated robot description (TOML; --force overwrites it)",
     )
     _add_noise_options(p)
+    add_robot_options(p)
     return p
 
 
@@ -135,6 +149,9 @@ def run(args: argparse.Namespace) -> int:
 
     sources = run_sources(optiodom=args.optiodom, csv=args.csv, bundled=args.bundled, day=args.day)
     apply_robot_file(args)
+    check_robot_options(args)
+    if args.method == "robot":
+        return run_robot(args, sources)
     if args.every is not None and (args.method != "noise" or args.fit != "runs"):
         raise CliError("--every applies to calibrate noise --fit runs only")
     if args.every is not None and not args.every > 0:
@@ -146,12 +163,12 @@ def run(args: argparse.Namespace) -> int:
         )
     steps = len(sources.folders) + len(sources.files) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
-        groups, labels, robot, side = _load(args, sources, bar)
+        groups, labels, robot, side = load_runs(args, sources, bar)
         bar.update(0, f"{args.method} fit")
         res = _fit(args, groups, labels, robot, side)
         bar.update(1)
     if args.write_robot:
-        _write_robot(args, robot, res)
+        _write_robot(args, robot, res, groups)
     if args.json:
         print(json.dumps(res))
     else:
@@ -159,33 +176,25 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load(
-    args: argparse.Namespace, sources: RunSources, bar: Progress
-) -> tuple[list[list[Run]], list[tuple[str, str]], DiffDrive, float | None]:
-    """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
-    path, as the noise fit needs them), each group's (kind, set id), the nominal robot and
-    the UMBmark side (flag, else metadata)."""
-    from odokit.core.robot import DiffDrive
-    from odokit.io.optiodom import read_run_groups
+def _refuse_undetermined(
+    args: argparse.Namespace, robot: DiffDrive, groups: list[list[Run]], res: dict[str, object]
+) -> None:
+    """calibrate noise --write-robot: the identifiability decision of calibrate robot (the
+    kinds of motion for --fit repeats, which fits one path): refuse an undetermined robot
+    unless --conservative."""
+    ident = getattr(args, "identifiability", None)
+    if ident is None:
+        from odokit.calibration.motions import coverage
 
-    bar.update(0, "reading the runs")
-    read = []
-    for g in read_run_groups(sources):
-        read.append(g)
-        bar.update(1)
-    sets = [g for g in read if g.robot is not None]
-    groups = [list(g.runs) for g in sets] or [[r for g in read for r in g.runs]]
-    labels = [(g.kind, g.name) for g in sets] or [("run", "csv")]
-    side = next((x for x in [args.side, *(g.side for g in sets)] if x is not None), None)
-    given = {k: getattr(args, k) for k in GEOMETRY}
-    if not sets:
-        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
-        if missing:
-            raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return groups, labels, DiffDrive(*(float(v) for v in given.values())), side
-    meta = sets[0].robot
-    robot = DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
-    return groups, labels, robot, side
+        cover = coverage([r for g in groups for r in g], robot)
+        reason = cover.lack()
+    else:
+        reason = ident.reason
+    if reason and not args.conservative:
+        raise CliError(
+            f"calibrate noise: not writing {args.write_robot}: the runs do not determine the "
+            f"robot: {reason} (or give --conservative for a deliberately conservative file)"
+        )
 
 
 def _fit(
@@ -250,6 +259,11 @@ def _fit_runs(
     if args.align_clocks:
         runs = _aligned(runs, robot)
     fit = fit_error_model(runs, robot, kinds=kinds, groups=names, every=args.every)
+    if args.write_robot:  # the same decision as calibrate robot's, before the file is written
+        from odokit.calibration.error_fit.identifiability import judge
+
+        args.identifiability = judge(runs, robot, fit)
+        args.fitted = fit
     res = fit.as_dict()
     params = {k: v for k, v in fit.noise.parameters().items() if k in fit.terms}
     res.update(params)
@@ -261,15 +275,28 @@ def _fit_runs(
     return res
 
 
-def _write_robot(args: argparse.Namespace, robot: DiffDrive, res: dict[str, object]) -> None:
+def _write_robot(
+    args: argparse.Namespace,
+    robot: DiffDrive,
+    res: dict[str, object],
+    groups: list[list[Run]],
+) -> None:
     from odokit.core.error_model import SlipNoise, WheelNoise
     from odokit.io.robot_file import write_robot
 
     if args.method == "noise":
+        _refuse_undetermined(args, robot, groups, res)
+        if args.conservative:  # the upper ends of the intervals
+            ends = {k: res.get(f"{k}_ci") for k in ("k_left", "k_right", *SLIP)}
+            res = {k: v[1] for k, v in ends.items() if isinstance(v, list) and k in res}
+            if any(v is None for v in res.values()):
+                raise CliError("no conservative file: a noise term has no upper end")
         wheels = WheelNoise(num(res["k_left"]), num(res["k_right"]))
-        slip = SlipNoise(*(num(res.get(k, 0.0)) for k in ("along", "turn_along", "turn_heading")))
+        slip = SlipNoise(*(num(res.get(k, 0.0)) for k in SLIP))
         noise = wheels + slip if slip else wheels
         comment = "noise constants by odokit calibrate noise"
+        if args.conservative:
+            comment += " --conservative (the upper ends of their 95 % intervals)"
         write_robot(args.write_robot, robot, noise, force=args.force, comment=comment)
         return
     new = robot.with_parameters(
@@ -282,36 +309,17 @@ def _write_robot(args: argparse.Namespace, robot: DiffDrive, res: dict[str, obje
 
 
 # ----------------------------------------------------------------- the printed results
-def _g(v: object, digits: int = 4) -> str:
-    return f"{num(v):.{digits}g}"
-
-
 def _pair(v: object, fmt: str = "{:.1f}", scale: float = 1e3) -> str:
     vals = v if isinstance(v, list) else []
     return ", ".join(fmt.format(num(x) * scale) for x in vals)
 
 
-def _geometry(res: dict[str, object]) -> list[tuple[str, str, str]]:
-    std = res.get("std")
-    rows = []
-    for key, label in (
-        ("wheel_base", "wheel base"),
-        ("left_diameter", "left wheel diameter"),
-        ("right_diameter", "right wheel diameter"),
-    ):
-        value = f"{num(res[key]):.6f}"  # m, to the micrometre
-        if isinstance(std, dict):
-            value += f" +- {num(std[key]):.6f}"
-        rows.append((label, value, "m"))
-    return rows
-
-
 def _umbmark_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
     after = res["emax_after"]
     return [
-        *_geometry(res),
-        ("alpha (turn error)", _g(res["alpha"]), "rad"),
-        ("beta (curvature error)", _g(res["beta"]), "rad"),
+        *geometry_rows(res),
+        ("alpha (turn error)", fmt(res["alpha"]), "rad"),
+        ("beta (curvature error)", fmt(res["beta"]), "rad"),
         ("E_d (diameter ratio R/L)", f"{num(res['e_d']):.6f}", "(ratio)"),
         ("E_b (wheel-base factor)", f"{num(res['e_b']):.6f}", "(ratio)"),
         ("centre of gravity cw (x, y)", _pair(res["cg_cw"]), "mm"),
@@ -332,7 +340,7 @@ def _trajectory_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
     det = res["determined"]
     undetermined = [k for k, ok in det.items() if not ok] if isinstance(det, dict) else []
     return [
-        *_geometry(res),
+        *geometry_rows(res),
         ("correlation L-R, L-B, R-B", f"{corr[0, 1]:.2f}, {corr[0, 2]:.2f}, {corr[1, 2]:.2f}", ""),
         ("chi2 / dof", f"{num(res['chi2']):.1f} / {res['dof']}", ""),
         ("reduced chi2", f"{num(res['reduced_chi2']):.3g}", ""),
@@ -351,8 +359,8 @@ def _noise_rows(res: dict[str, object]) -> list[tuple[str, str, str]]:
             continue
         ci = res.get(f"{key}_ci")
         lo, hi = ci if isinstance(ci, list) else (math.nan, math.nan)
-        rows.append((key, _g(res[key], 3), unit))
-        ends = ["n/a" if v is None else _g(v, 3) for v in (lo, hi)]
+        rows.append((key, fmt(res[key], 3), unit))
+        ends = ["n/a" if v is None else fmt(v, 3) for v in (lo, hi)]
         rows.append((f"{key} 95 % interval", f"{ends[0]} to {ends[1]}", unit))
     if res.get("fit") == "runs":
         gt = res["gt_sigma"]

@@ -97,9 +97,8 @@ def _gate(text: str) -> float | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
 
-    from odokit.core.stats import GROUND_TRUTH_SIGMA, nees_summary
+    from odokit.core.stats import GROUND_TRUTH_SIGMA
     from odokit.io.fixes import read_fixes
     from odokit.io.log_odometry import filter_log
     from odokit.io.trajectories import TrajectoryWriter
@@ -143,8 +142,25 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+    return _report(args, n, counts, len(fixes), values, sigma)
+
+
+def _report(
+    args: argparse.Namespace,
+    n: int,
+    counts: Any,
+    fixes: int,
+    values: list[Any],
+    sigma: Any,
+) -> int:
+    """What became of the fixes (``counts``, a :class:`odokit.core.ekf.FixCounts`; None when
+    the log had no rows) and, scored, the NEES summary: a line, or JSON with --json."""
+    import json
+
+    from odokit.core.stats import nees_summary
+
     tally = {"fixes_applied": 0, "fixes_rejected": 0, "fixes_no_effect": 0}
-    tally |= {"fixes_outside": len(fixes)} if counts is None else counts.as_dict()
+    tally |= {"fixes_outside": fixes} if counts is None else counts.as_dict()
     if not args.json:
         print(
             f"wrote {n} filtered poses to {args.output} ({tally['fixes_applied']} fixes "

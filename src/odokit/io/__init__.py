@@ -61,6 +61,8 @@ if TYPE_CHECKING:
     from odokit.io.outputs import rename_noreplace as rename_noreplace
     from odokit.io.outputs import write_manifest as write_manifest
     from odokit.io.robot_file import RobotFile as RobotFile
+    from odokit.io.robot_file import provenance_toml as provenance_toml
+    from odokit.io.robot_file import read_calibration as read_calibration
     from odokit.io.robot_file import read_robot as read_robot
     from odokit.io.robot_file import write_robot as write_robot
     from odokit.io.ros2_control import HEADER as HEADER
@@ -144,6 +146,8 @@ _LAZY = {
     "rename_noreplace": "odokit.io.outputs",
     "write_manifest": "odokit.io.outputs",
     "RobotFile": "odokit.io.robot_file",
+    "provenance_toml": "odokit.io.robot_file",
+    "read_calibration": "odokit.io.robot_file",
     "read_robot": "odokit.io.robot_file",
     "write_robot": "odokit.io.robot_file",
     "DiffDriveParameters": "odokit.io.ros2_control",

@@ -23,7 +23,8 @@ for a variance on its boundary, chi-square for fixed effects; derivation 9).
 
 Public face: :func:`fit_error_model`, :class:`ErrorModelFit`, :class:`SelectionStep`,
 :data:`TERMS`, :func:`end_error`, :func:`end_prediction`. The private modules, by concept:
-``_blocks`` (per-run blocks: derivations 1-5, 7), ``_likelihood`` (6), ``_optimize`` (10,
+``identifiability`` (whether runs determine the model, public), ``_blocks`` (per-run
+blocks: derivations 1-5, 7), ``_likelihood`` (6), ``_optimize`` (10,
 11), ``_profile`` (8, 9), ``_select`` (the forward selection), ``_windows`` (12), ``_fit``
 (the fit and its result).
 
@@ -142,6 +143,7 @@ candidates and then the robot candidates, each forward: the candidate with the s
 
 from __future__ import annotations
 
+from odokit.calibration.error_fit._blocks import ROBOT_TERMS
 from odokit.calibration.error_fit._fit import (
     TERMS,
     ErrorModelFit,
@@ -152,6 +154,7 @@ from odokit.calibration.error_fit._fit import (
 )
 
 __all__ = [
+    "ROBOT_TERMS",
     "TERMS",
     "ErrorModelFit",
     "SelectionStep",
