@@ -148,7 +148,9 @@ def read_robot(path: str | Path) -> RobotFile:
 
     known = (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS, "noise", "systematic", "limits")
     _check_keys(p, data, known, GEOMETRY_KEYS, "robot file")
-    geometry = {k: _number(p, data, k, k) for k in known[:-2] if k in data}
+    geometry = {
+        k: _number(p, data, k, k) for k in (*GEOMETRY_KEYS, *OPTIONAL_GEOMETRY_KEYS) if k in data
+    }
     try:
         robot = check_geometry(DiffDrive(**geometry))
     except OdokitInputError as exc:
