@@ -29,6 +29,12 @@ from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.error_fit import ErrorModelFit, fit_error_model
 from odokit.calibration.runs import RunWithTruth, wheel_distances
 from odokit.calibration.trajectory import calibrate_trajectory
+from odokit.calibration.validation import (
+    FIX_SIGMA,
+    lever_arm_gls,
+    lever_columns,
+    validate,
+)
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kelly import transition_matrix
 from odokit.core.kinematics import integrate
@@ -37,12 +43,6 @@ from odokit.core.stats import CHI2_3DOF_95, nees, wrap_angle
 from odokit.core.systematic_uncertainty import SystematicUncertainty, consider_update
 from odokit.io.optiodom import bundled_set_dirs, read_set
 from odokit.studies.held_out import CALIBRATION_DAY, HELD_OUT_DAY, Labelled, load_day
-from odokit.studies.validation import (
-    FIX_SIGMA,
-    lever_arm_gls,
-    lever_columns,
-    validate,
-)
 
 KINDS = ("square", "circular", "line", "turn")
 MODELS = ("A", "B", "C", "K")

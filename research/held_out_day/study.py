@@ -26,6 +26,7 @@ from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.error_fit import ErrorModelFit
 from odokit.calibration.runs import RunWithTruth, wheel_distances
 from odokit.calibration.umbmark import endpoint_errors, umbmark
+from odokit.calibration.validation import Validation, validate
 from odokit.core.error_model import ErrorModel, WheelNoise
 from odokit.core.kelly import transition_matrix
 from odokit.core.kinematics import integrate
@@ -40,7 +41,6 @@ from odokit.studies.held_out import (
     load_day,
 )
 from odokit.studies.real_robot import run_study
-from odokit.studies.validation import Validation, validate
 
 # results live in docs/, beside the protocol and findings
 HERE = Path(__file__).resolve().parents[2] / "docs" / "research" / "held_out_day"

@@ -1,4 +1,4 @@
-"""odokit validate and odokit.studies.validation: the scorer itself is honest.
+"""odokit validate and odokit.calibration.validation: the scorer itself is honest.
 
 On synthetic runs drawn from a known wheel-noise model, with a known clock offset and
 ground-truth noise, scoring with the true model must give ~95 % of runs inside the 95 %
@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from odokit.calibration.runs import run_kind
+from odokit.calibration.validation import validate
 from odokit.core.error_model import WheelNoise
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError
-from odokit.studies.validation import validate
 
 ROBOT = DiffDrive(0.2, 0.084, 0.084, 2796.8)
 K = 2e-3  # m^1/2, large enough that the end heading spread is ~0.05 rad

@@ -76,6 +76,12 @@ if TYPE_CHECKING:
     from odokit.calibration.umbmark import square_moves as square_moves
     from odokit.calibration.umbmark import umbmark as umbmark
     from odokit.calibration.umbmark import umbmark_from_errors as umbmark_from_errors
+    from odokit.calibration.validation import KindScore as KindScore
+    from odokit.calibration.validation import RunScore as RunScore
+    from odokit.calibration.validation import Validation as Validation
+    from odokit.calibration.validation import lever_arm_gls as lever_arm_gls
+    from odokit.calibration.validation import lever_columns as lever_columns
+    from odokit.calibration.validation import validate as validate
 
 # public name -> the module that defines it (imported on first access)
 _LAZY = {
@@ -139,6 +145,12 @@ _LAZY = {
     "square_moves": "odokit.calibration.umbmark",
     "umbmark": "odokit.calibration.umbmark",
     "umbmark_from_errors": "odokit.calibration.umbmark",
+    "KindScore": "odokit.calibration.validation",
+    "RunScore": "odokit.calibration.validation",
+    "Validation": "odokit.calibration.validation",
+    "lever_arm_gls": "odokit.calibration.validation",
+    "lever_columns": "odokit.calibration.validation",
+    "validate": "odokit.calibration.validation",
 }
 
 __all__ = sorted(_LAZY)

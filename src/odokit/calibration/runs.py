@@ -73,7 +73,7 @@ def start_velocity(run: RunWithTruth) -> FloatArray:
     samples; zero for a run whose first samples do not advance in time.
 
     A start-clock offset ``tau`` between ground truth and encoders moves the GT's origin by
-    ``m_0 tau`` (:mod:`odokit.calibration.error_fit`, :mod:`odokit.studies.validation`).
+    ``m_0 tau`` (:mod:`odokit.calibration.error_fit`, :mod:`odokit.calibration.validation`).
     """
     t, gt = np.asarray(run.t, float), np.asarray(run.gt, float)
     j = min(START_VELOCITY_SAMPLES, t.size - 1)

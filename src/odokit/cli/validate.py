@@ -19,8 +19,8 @@ from odokit.cli._options import (
 )
 
 if TYPE_CHECKING:
+    from odokit.calibration.validation import KindScore, Validation
     from odokit.io.optiodom import OptiOdomRun, RunSources
-    from odokit.studies.validation import KindScore, Validation
 
 NAME = "validate"
 
@@ -114,9 +114,9 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
+    from odokit.calibration.validation import FIX_SIGMA, validate
     from odokit.io.optiodom import run_sources
     from odokit.io.outputs import check_output
-    from odokit.studies.validation import FIX_SIGMA, validate
 
     _check(args)
     robot, noise = robot_and_noise(args, NAME)

@@ -9,7 +9,7 @@ The protocol of ``docs/research/held_out_day/PROTOCOL.md`` (pre-registered), as 
 3. Error model: :func:`~odokit.calibration.error_fit.fit_error_model` with its forward
    selection (wheel noise of eq. 4, then the slip terms the calibration runs justify).
 4. Held-out runs: all bundled June 2020 runs of the same robot (0.75 m squares, circles,
-   lines, turns), scored by :func:`~odokit.studies.validation.validate` per kind: end poses
+   lines, turns), scored by :func:`~odokit.calibration.validation.validate` per kind: end poses
    against the predicted 95 % region, and the EKF with ground-truth fixes.
 
 Beside it, today's two-constant model as the command line fitted it before (trajectory
@@ -25,10 +25,10 @@ from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.error_fit import ErrorModelFit, fit_error_model
 from odokit.calibration.runs import RunWithTruth, run_kind
 from odokit.calibration.trajectory import TrajectoryCalibration, calibrate_trajectory
+from odokit.calibration.validation import Validation, validate
 from odokit.core.robot import DiffDrive
 from odokit.io.optiodom import bundled_set_dirs, read_set
 from odokit.studies.real_robot import RealRobotStudy, run_study
-from odokit.studies.validation import Validation, validate
 
 __all__ = ["HeldOutStudy", "Labelled", "calibrate_on", "load_day", "run_held_out"]
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from odokit.calibration.runs import GROUND_TRUTH_SIGMA
 from odokit.calibration.umbmark import endpoint_errors
+from odokit.calibration.validation import Validation
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kinematics import integrate
 from odokit.core.montecarlo import simulate
@@ -39,7 +40,6 @@ from odokit.plot import (
 from odokit.studies.held_out import HeldOutStudy, run_held_out
 from odokit.studies.paper_tables import load_tables, theory_value
 from odokit.studies.real_robot import RealRobotStudy, run_study
-from odokit.studies.validation import Validation
 
 __all__ = ["write_report"]
 
