@@ -19,7 +19,7 @@ from odokit.cli._options import (
 )
 
 if TYPE_CHECKING:
-    from odokit.io.rosbag import JointLog
+    from odokit.io.rosbag import WheelReadings
 
 NAME = "ros-odometry"
 
@@ -69,6 +69,14 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="ROS 2 storage of the output (default sqlite3)",
     )
     p.add_argument(
+        "--bag-version",
+        type=int,
+        choices=[8, 9],
+        default=8,
+        help="rosbag2 metadata version of a ROS 2 output: 8 (default) opens in ROS 2 "
+        "Humble and later, 9 (Jazzy's) only in Jazzy and later",
+    )
+    p.add_argument(
         "--unobserved-variance",
         type=finite,
         default=1e6,
@@ -91,10 +99,8 @@ def _output(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from odokit.core.dead_reckoning import dead_reckon
-    from odokit.core.error_model import robot_noise
-    from odokit.core.online import twist
-    from odokit.io.rosbag import read_joint_states, write_odometry
+    from odokit.io.joint_odometry import JointStateOdometry
+    from odokit.io.rosbag import read_wheel_readings, write_odometry
 
     robot, noise = robot_and_noise(args, NAME)
     out = refuse_overwrite(_output(args), args.force, kind="rosbag", inputs=(args.input,))
@@ -102,42 +108,48 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"odokit {NAME}: --storage {args.storage} is for ROS 2; {out} is ROS 1")
     with Progress(show_progress(args), 3, unit="step", desc=NAME) as bar:
         bar.update(0, f"reading {args.input}")
-        log = read_joint_states(args.input, args.left_joint, args.right_joint, args.topic)
-        dl = np.diff(log.left) * robot.left_diameter / 2
-        dr = np.diff(log.right) * robot.right_diameter / 2
+        log = read_wheel_readings(args.input, args.left_joint, args.right_joint, args.topic)
+        if len(log.readings) < 2:
+            raise CliError(
+                f"{args.input}: fewer than 2 JointState messages with the wheel joints on "
+                f"{log.topic}"
+            )
         bar.update(1, "dead reckoning")
-        r = dead_reckon(dl, dr, robot.wheel_base, noise=noise)  # WheelNoise + SlipNoise
-        dt = np.diff(log.stamp_ns) / 1e9
-        twists = np.full((log.t.size, 2), np.nan)
-        tc = np.zeros((log.t.size, 2, 2))
-        wheels, slip = robot_noise(noise)
-        var = wheels.variances(dl, dr)
-        twists[1:], tc[1:] = twist(dl, dr, dt, robot.wheel_base, *var, slip=slip)
+        # the step `odokit node` runs per message (odokit.io.joint_odometry), so that the
+        # node publishes what this command writes
+        stream = JointStateOdometry(robot, noise, args.left_joint, args.right_joint)
+        steps = [s for s in map(stream.update_reading, log.readings) if s is not None]
+        if stream.counts.rejected:  # positions in one message, only velocities in the next
+            raise CliError(
+                f"{args.input}: {stream.counts.rejected} JointState messages share neither "
+                "positions nor velocities of the wheel joints with the previous one"
+            )
         bar.update(1, f"writing {out}")
         write_odometry(
             out,
-            log.stamp_ns,
-            r.poses,
-            r.covs,
+            np.array([s.stamp_ns for s in steps], dtype=np.int64),
+            np.array([s.pose for s in steps]),
+            np.array([s.cov for s in steps]),
             topic=args.odom_topic,
             frame_id=args.frame_id,
             child_frame_id=args.child_frame_id,
             unobserved_variance=args.unobserved_variance,
             force=args.force,
-            twists=twists,
-            twist_covs=tc,
+            twists=np.array([s.twist for s in steps]),
+            twist_covs=np.array([s.twist_cov for s in steps]),
             tf_topic=None if args.no_tf else args.tf_topic,
             storage=args.storage,
+            bag_version=args.bag_version,
         )
         bar.update(1)
-    n = int(log.t.shape[0])
-    _report(args, log, n, str(out))
+    n = len(steps)
+    _report(args, log, stream.source, n, str(out))
     return 0
 
 
-def _report(args: argparse.Namespace, log: JointLog, n: int, out: str) -> None:
+def _report(args: argparse.Namespace, log: WheelReadings, source: str, n: int, out: str) -> None:
     skipped, reordered = log.skipped, log.reordered
-    duplicates, source = log.duplicates, log.source
+    duplicates = log.duplicates
     tf = 0 if args.no_tf else n
     if args.json:
         res = {

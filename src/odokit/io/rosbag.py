@@ -50,10 +50,25 @@ from odokit.io.ros_messages import (
     wheel_reading,
 )
 
-__all__ = ["JointLog", "read_joint_states", "write_joint_states", "write_odometry"]
+__all__ = [
+    "BAG_VERSIONS",
+    "HUMBLE_BAG_VERSION",
+    "JointLog",
+    "WheelReadings",
+    "read_joint_states",
+    "read_wheel_readings",
+    "write_joint_states",
+    "write_odometry",
+]
 
 JOINT_STATE = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 STORAGES = ("sqlite3", "mcap")
+# rosbag2 metadata versions written. Humble's reader (rosbag2_storage metadata_io.cpp,
+# branch humble; its own version is 5) takes ``offered_qos_profiles`` as a string, which
+# versions up to 8 write; version 9 (Jazzy on) writes it as a YAML list, and Humble fails
+# ("Exception on parsing info file: ... bad conversion"). rosbags writes 8 or 9.
+HUMBLE_BAG_VERSION = 8
+BAG_VERSIONS = (8, 9)
 _TF_ROS1 = "geometry_msgs/TransformStamped[] transforms"
 
 
@@ -166,16 +181,46 @@ def _in_order(p: Path, readings: list[WheelReading]) -> tuple[list[WheelReading]
     return out, reordered, len(ordered) - len(out)
 
 
+@dataclass(frozen=True)
+class WheelReadings:
+    """The wheel readings of a bag's JointState messages in stamp order, repeated
+    messages dropped, and the reader's notes (as :class:`JointLog`'s)."""
+
+    readings: list[WheelReading]
+    skipped: int
+    reordered: int
+    duplicates: int
+    topic: str
+
+
+def read_wheel_readings(
+    path: str | Path, left_joint: str, right_joint: str, topic: str | None = None
+) -> WheelReadings:
+    """The wheel joints' readings of the JointState messages of a ROS 1 or ROS 2 bag,
+    sorted by stamp (module docstring), one per message, for
+    :class:`odokit.io.joint_odometry.JointStateOdometry`."""
+    p = Path(path)
+    if not p.exists():
+        raise OdokitInputError(f"{p}: no such bag")
+    readings, skipped, used = _read_readings(p, left_joint, right_joint, topic)
+    readings, reordered, dups = _in_order(p, readings)
+    return WheelReadings(readings, skipped, reordered, dups, used)
+
+
 def read_joint_states(
     path: str | Path, left_joint: str, right_joint: str, topic: str | None = None
 ) -> JointLog:
     """The wheel joints of the JointState messages of a ROS 1 or ROS 2 bag (module
     docstring: skipped messages, unwrapping, velocity-only messages, stamp order)."""
     p = Path(path)
-    if not p.exists():
-        raise OdokitInputError(f"{p}: no such bag")
-    readings, skipped, used = _read_readings(p, left_joint, right_joint, topic)
-    readings, reordered, dups = _in_order(p, readings)
+    w = read_wheel_readings(p, left_joint, right_joint, topic)
+    readings, skipped, reordered, dups, used = (
+        w.readings,
+        w.skipped,
+        w.reordered,
+        w.duplicates,
+        w.topic,
+    )
     if len(readings) < 2:
         raise OdokitInputError(
             f"{p}: fewer than 2 JointState messages with the wheel joints on {used}"
@@ -208,13 +253,15 @@ def _typestore(ros1: bool) -> Any:
     return store
 
 
-def _writer(path: Path, ros1: bool, storage: str) -> Any:
+def _writer(path: Path, ros1: bool, storage: str, version: int = HUMBLE_BAG_VERSION) -> Any:
     rb = _rosbags()
     if ros1:
         return rb.rosbag1.Writer(path)
+    if version not in BAG_VERSIONS:
+        raise OdokitInputError(f"Expected `bag_version` in {BAG_VERSIONS}, got {version!r}")
     plugin = rb.rosbag2.StoragePlugin.MCAP if storage == "mcap" else None
     kw = {} if plugin is None else {"storage_plugin": plugin}
-    return rb.rosbag2.Writer(path, version=9, **kw)
+    return rb.rosbag2.Writer(path, version=version, **kw)
 
 
 def _stamps(t: ArrayLike, n: int) -> list[int]:
@@ -266,6 +313,7 @@ def write_odometry(
     twist_covs: FloatArray | None = None,
     tf_topic: str | None = "/tf",
     storage: str = "sqlite3",
+    bag_version: int = HUMBLE_BAG_VERSION,
 ) -> Path:
     """A bag of ``nav_msgs/Odometry`` and ``tf2_msgs/TFMessage``, one of each per pose.
 
@@ -274,7 +322,9 @@ def write_odometry(
     ``[v, omega]`` in the body frame and ``twist_covs`` (N, 2, 2) fill the twist; where a
     row is NaN (the first message, before any interval) the twist covariance is marked
     unknown (``covariance[0] = -1``). ``tf_topic=None`` writes no transforms. ``storage``:
-    ``"sqlite3"`` or ``"mcap"`` (ROS 2 only). An existing bag at ``path`` is replaced
+    ``"sqlite3"`` or ``"mcap"`` (ROS 2 only). ``bag_version``: the rosbag2 metadata
+    version (:data:`BAG_VERSIONS`; the default 8 is the newest ROS 2 Humble opens). An
+    existing bag at ``path`` is replaced
     only with ``force``; anything else there is never deleted
     (:func:`odokit.io.outputs.check_output`, kind ``"rosbag"``).
     """
@@ -283,12 +333,14 @@ def write_odometry(
     n = _check_arrays(poses, covs, twists, twist_covs, unobserved_variance, storage)
     if ros1 and storage != "sqlite3":
         raise OdokitInputError(f"`storage` {storage!r} is for ROS 2 bags; {p} is ROS 1 (.bag)")
+    if not ros1 and bag_version not in BAG_VERSIONS:
+        raise OdokitInputError(f"Expected `bag_version` in {BAG_VERSIONS}, got {bag_version!r}")
     stamps = _stamps(t, n)
     uv = unobserved_variance
     store = _typestore(ros1)
     ser = store.serialize_ros1 if ros1 else store.serialize_cdr
     check_output(p, kind="rosbag", force=force)
-    with atomic_dir(p, create=False) as tmp, _writer(tmp, ros1, storage) as writer:
+    with atomic_dir(p, create=False) as tmp, _writer(tmp, ros1, storage, bag_version) as writer:
         odom = writer.add_connection(topic, "nav_msgs/msg/Odometry", typestore=store)
         tf = None
         if tf_topic is not None:

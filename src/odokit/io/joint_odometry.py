@@ -1,0 +1,190 @@
+"""JointState messages to odometry, one message at a time: the step both
+``odokit ros-odometry`` (a bag) and ``odokit node`` (live, rclpy) run.
+
+:class:`JointStateOdometry` keeps the previous wheel reading and an
+:class:`~odokit.core.online.OdometryEstimator`. Per message (:meth:`~JointStateOdometry.update`)
+or per wheel reading already taken out of one (:meth:`~JointStateOdometry.update_reading`):
+
+1. the wheel joints' reading (:func:`odokit.io.ros_messages.wheel_reading`); a message
+   without both wheel joints, or without a finite position or velocity for them, is
+   skipped and counted (``skipped``);
+2. the increment since the previous reading (:func:`odokit.io.ros_messages.joint_increment`:
+   wrapped positions unwrapped, velocity-only messages integrated by the trapezoidal rule)
+   times the wheel radii;
+3. ``OdometryEstimator.update_distances(dt, d_left, d_right)``: pose, propagated covariance,
+   twist and twist covariance.
+
+It returns an :class:`OdometryStep` (stamp, pose, covariances, twist) for every message it
+uses, the first included (the start pose and covariance, the twist unknown), and None for
+the others. A bag is read whole and put in stamp order first (:mod:`odokit.io.rosbag`); a
+live stream cannot be, so a message whose stamp does not increase is dropped and counted:
+``duplicates`` (the same stamp and values as the previous reading, as the bag reader drops
+them) or ``out_of_order`` (an earlier stamp, or the same stamp with other values); one that
+shares neither positions nor velocities with the previous reading is counted in
+``rejected`` (the bag reader refuses such a bag). Nothing here raises on a message.
+:meth:`~JointStateOdometry.odometry_message` and :meth:`~JointStateOdometry.tf_message` turn
+a step into ``nav_msgs/Odometry`` and ``tf2_msgs/TFMessage``
+(:func:`odokit.io.ros_messages.odometry_message`), for rosbags' or rclpy's classes alike.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from odokit.core.checks import FloatArray
+from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
+from odokit.core.online import OdometryEstimator
+from odokit.core.robot import DiffDrive
+from odokit.errors import OdokitInputError
+from odokit.io.ros_messages import (
+    NS,
+    WheelReading,
+    joint_increment,
+    odometry_message,
+    tf_message,
+    wheel_reading,
+)
+
+__all__ = ["JointStateOdometry", "OdometryStep"]
+
+_NAN_TWIST = np.full(2, np.nan)
+
+
+@dataclass(frozen=True)
+class OdometryStep:
+    """The odometry at one JointState stamp: ``stamp_ns`` (int, exact), ``pose``
+    ``[x, y, theta]`` (3,), ``cov`` (3, 3), ``twist`` ``[v, omega]`` over the interval
+    since the previous message (NaN for the first) and ``twist_cov`` (2, 2)."""
+
+    stamp_ns: int
+    pose: FloatArray
+    cov: FloatArray
+    twist: FloatArray
+    twist_cov: FloatArray
+
+
+@dataclass
+class _Counts:
+    used: int = 0
+    skipped: int = 0
+    duplicates: int = 0
+    out_of_order: int = 0
+    rejected: int = 0
+    sources: set[str] = field(default_factory=set)
+
+
+class JointStateOdometry:
+    """The per-message odometry of a differential drive from JointState (module docstring).
+
+    Parameters
+    ----------
+    robot : DiffDrive
+    noise : WheelNoise, SlipNoise or their sum, optional
+    left_joint, right_joint : str
+        The wheel joints' names.
+    frame_id, child_frame_id : str
+        Frames of the messages built (``odom``, ``base_link``).
+    unobserved_variance : float
+        Variance of the unobserved pose and twist entries of the messages (1e6).
+    """
+
+    def __init__(
+        self,
+        robot: DiffDrive,
+        noise: WheelNoise | SlipNoise | ErrorModel | None,
+        left_joint: str = "left_wheel_joint",
+        right_joint: str = "right_wheel_joint",
+        *,
+        frame_id: str = "odom",
+        child_frame_id: str = "base_link",
+        unobserved_variance: float = 1e6,
+    ) -> None:
+        uv = unobserved_variance
+        if (
+            isinstance(uv, bool)
+            or not isinstance(uv, int | float)
+            or not (math.isfinite(uv) and uv > 0)
+        ):
+            raise OdokitInputError(f"Expected `unobserved_variance` > 0, got {uv!r}")
+        self.estimator = OdometryEstimator(robot, noise)
+        self.joints = (left_joint, right_joint)
+        self.radii = (0.5 * robot.left_diameter, 0.5 * robot.right_diameter)
+        self.frames = {"frame_id": frame_id, "child_frame_id": child_frame_id}
+        self.unobserved_variance = float(uv)
+        self.last: WheelReading | None = None
+        self.counts = _Counts()
+
+    # ------------------------------------------------------------------ stepping
+    def update(self, msg: Any) -> OdometryStep | None:
+        """One ``sensor_msgs/JointState`` (any object with its fields)."""
+        reading = wheel_reading(msg, *self.joints)
+        if reading is None:
+            self.counts.skipped += 1
+            return None
+        return self.update_reading(reading)
+
+    def update_reading(self, cur: WheelReading) -> OdometryStep | None:
+        """One wheel reading (:func:`odokit.io.ros_messages.wheel_reading`)."""
+        c, est, prev = self.counts, self.estimator, self.last
+        if prev is None:
+            self.last = cur
+            c.used += 1
+            return self._step(cur.stamp_ns, _NAN_TWIST)
+        if cur.stamp_ns <= prev.stamp_ns:
+            if cur == prev:
+                c.duplicates += 1
+            else:
+                c.out_of_order += 1
+            return None
+        try:
+            al, ar, how = joint_increment(prev, cur)
+            est.update_distances(
+                (cur.stamp_ns - prev.stamp_ns) / NS, al * self.radii[0], ar * self.radii[1]
+            )
+        except OdokitInputError:  # no common data, or a step the estimator refuses
+            c.rejected += 1
+            return None
+        self.last = cur
+        c.used += 1
+        c.sources.add(how)
+        return self._step(cur.stamp_ns, est.twist)
+
+    def _step(self, ns: int, twist: FloatArray) -> OdometryStep:
+        est = self.estimator
+        return OdometryStep(ns, est.pose, est.cov, twist, est.twist_cov)
+
+    def reset(self, pose: ArrayLike = (0.0, 0.0, 0.0), cov: ArrayLike | None = None) -> None:
+        """Restart the pose and covariance (the wheel reference is kept)."""
+        self.estimator.reset(pose, cov)
+
+    @property
+    def source(self) -> str:
+        """``"position"``, ``"velocity"`` or ``"position+velocity"``: what the increments
+        came from so far (as :class:`odokit.io.rosbag.JointLog` says)."""
+        s = self.counts.sources
+        return "+".join(k for k in ("position", "velocity") if k in s) or "position"
+
+    # ------------------------------------------------------------------ messages
+    def odometry_message(self, types: Mapping[str, Any], step: OdometryStep, **kw: Any) -> Any:
+        """``nav_msgs/Odometry`` of ``step`` (``kw``: ``seq`` for ROS 1)."""
+        return odometry_message(
+            types,
+            step.stamp_ns,
+            step.pose,
+            step.cov,
+            step.twist,
+            step.twist_cov,
+            unobserved_variance=self.unobserved_variance,
+            **self.frames,
+            **kw,
+        )
+
+    def tf_message(self, types: Mapping[str, Any], step: OdometryStep, **kw: Any) -> Any:
+        """``tf2_msgs/TFMessage`` (``frame_id -> child_frame_id``) of ``step``."""
+        return tf_message(types, step.stamp_ns, step.pose, **self.frames, **kw)
