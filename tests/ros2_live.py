@@ -44,12 +44,33 @@ def require_rclpy() -> None:
         pytest.skip(f"ROS 2 rclpy is not installed (pip install 'odokit[ros2]'): {exc}")
 
 
-def have_tf2_msgs() -> bool:
+def tf2_msgs_missing() -> str | None:
+    """None when ``tf2_msgs`` imports here (installed, or built by
+    :mod:`tf2_msgs_build` and loaded), else why not."""
     try:
-        import tf2_msgs.msg  # noqa: F401
+        import tf2_msgs.msg
     except ImportError:
-        return False
-    return True
+        pass
+    else:
+        return None
+    from tf2_msgs_build import ensure_tf2_msgs, load_tf2_msgs
+
+    why = ensure_tf2_msgs()
+    if why is not None:
+        return why
+    load_tf2_msgs()
+    import tf2_msgs.msg  # noqa: F401
+
+    return None
+
+
+def node_env(env: dict[str, str]) -> dict[str, str]:
+    """The node's environment: ``env``, with the tf2_msgs built here if it was."""
+    from tf2_msgs_build import PREFIX, site_packages, tf2_msgs_env
+
+    if site_packages(PREFIX).is_dir():
+        return tf2_msgs_env(env)
+    return env
 
 
 @contextmanager
@@ -72,7 +93,7 @@ def start_node(env: dict[str, str], *args: str) -> subprocess.Popen[str]:
     """``python -m odokit.io.ros2_node ARGS`` in ``env`` (checked loopback-only)."""
     check_env(env)
     return subprocess.Popen(
-        [*NODE, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [*NODE, *args], env=node_env(env), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
 
 

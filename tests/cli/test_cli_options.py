@@ -42,6 +42,7 @@ def test_every_command_is_registered_and_writes_with_dash_o() -> None:
         "demo",
         "dead-reckon",
         "ros-odometry",
+        "node",
         "export",
         "example-data",
     ]

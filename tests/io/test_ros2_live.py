@@ -21,12 +21,12 @@ pytest.importorskip("rosbags")
 from ros2_live import (
     DOMAIN_ID,
     dds_env,
-    have_tf2_msgs,
     require_rclpy,
     sockets,
     spin_until,
     start_node,
     stop,
+    tf2_msgs_missing,
 )
 
 WINDOW = 20  # messages in flight at most: far below every queue's depth (100)
@@ -40,6 +40,7 @@ class Run:
     expected_tf: list[Any]
     odom: list[Any] = field(default_factory=list)
     tf: list[Any] = field(default_factory=list)
+    no_tf: str | None = None  # why /tf could not be received
     extra: list[Any] = field(default_factory=list)  # Odometry after the bag (reset)
     socks: list[tuple[str, str, int]] = field(default_factory=list)
     status: int = -1
@@ -91,6 +92,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Run:
     )
     res = Run(_bag_messages(out, "/odom"), _bag_messages(out, "/tf"))
     inputs = [_joint_state(m) for m in _bag_messages(ex / "joint_states", "/joint_states")]
+    res.no_tf = tf2_msgs_missing()
 
     with dds_env(DOMAIN_ID) as env:
         import rclpy
@@ -116,7 +118,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Run:
             got: list[Any] = []
             node.create_subscription(Odometry, "odom", got.append, qos)
             tf_sub = None
-            if have_tf2_msgs():
+            if res.no_tf is None:
                 from tf2_msgs.msg import TFMessage
 
                 tf_sub = node.create_subscription(TFMessage, "/tf", res.tf.append, 100)
@@ -222,8 +224,8 @@ def test_live_odometry_equals_ros_odometry(run: Run) -> None:
 
 def test_live_tf(run: Run) -> None:
     """odom -> base_link on /tf, one per Odometry, with its stamp and pose."""
-    if not have_tf2_msgs():
-        pytest.skip("tf2_msgs is not installed (ROS 2's PyPI wheels have none)")
+    if run.no_tf is not None:
+        pytest.skip(f"no tf2_msgs: {run.no_tf}")
     assert len(run.tf) >= len(run.expected_tf)
     for got, want in zip(run.tf, run.expected_tf, strict=False):
         (g,), (w,) = got.transforms, want.transforms

@@ -47,6 +47,7 @@ COMMAND_HELP = {
     "demo": "the whole story on the bundled real robot: writes a report",
     "dead-reckon": "a whole encoder log to a trajectory with covariance (CSV, NPZ or TUM)",
     "ros-odometry": "JointState bag in, nav_msgs/Odometry (propagated covariance) and /tf out",
+    "node": "run the ROS 2 node: JointState in, Odometry (propagated covariance) and /tf out",
     "export": "a calibrated robot to other software's configuration (ros2-control)",
     "example-data": "write a small example (log, fixes, robot file, ROS 2 bag) from a real run",
 }

@@ -115,7 +115,7 @@ class JointStateOdometry:
         self.estimator = OdometryEstimator(robot, noise)
         self.joints = (left_joint, right_joint)
         self.radii = (0.5 * robot.left_diameter, 0.5 * robot.right_diameter)
-        self.frames = {"frame_id": frame_id, "child_frame_id": child_frame_id}
+        self.frame_id, self.child_frame_id = frame_id, child_frame_id
         self.unobserved_variance = float(uv)
         self.last: WheelReading | None = None
         self.counts = _Counts()
@@ -181,10 +181,18 @@ class JointStateOdometry:
             step.twist,
             step.twist_cov,
             unobserved_variance=self.unobserved_variance,
-            **self.frames,
+            frame_id=self.frame_id,
+            child_frame_id=self.child_frame_id,
             **kw,
         )
 
     def tf_message(self, types: Mapping[str, Any], step: OdometryStep, **kw: Any) -> Any:
         """``tf2_msgs/TFMessage`` (``frame_id -> child_frame_id``) of ``step``."""
-        return tf_message(types, step.stamp_ns, step.pose, **self.frames, **kw)
+        return tf_message(
+            types,
+            step.stamp_ns,
+            step.pose,
+            frame_id=self.frame_id,
+            child_frame_id=self.child_frame_id,
+            **kw,
+        )

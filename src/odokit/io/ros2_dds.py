@@ -173,8 +173,8 @@ def check_profile(xml: str) -> None:
             # without one, Fast DDS listens for discovery on multicast 239.255.0.1
             raise OdokitInputError(f"participant {name!r}: no metatrafficUnicastLocatorList")
         for loc in part.iter(f"{_NS}locator"):
-            for a in loc.iter(f"{_NS}address"):
-                _loopback(a.text or "", f"participant {name!r} has the locator")
+            for el in loc.iter(f"{_NS}address"):
+                _loopback(el.text or "", f"participant {name!r} has the locator")
 
 
 def check_env(env: Mapping[str, str]) -> None:

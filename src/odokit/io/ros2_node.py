@@ -91,8 +91,6 @@ class OdokitNode:
 
     def __init__(self, robot_file: str | None = None, context: Any = None) -> None:
         import rclpy
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from sensor_msgs.msg import JointState
 
         from odokit.io.robot_file import read_robot
 
@@ -115,6 +113,17 @@ class OdokitNode:
             unobserved_variance=float(p["unobserved_variance"]),
         )
         self.types = message_classes()
+        self.received = self.published = self.resets = 0
+        self.callback_ns: list[int] = []
+        self._connect(p)
+
+    def _connect(self, p: dict[str, Any]) -> None:
+        """Publishers, subscriptions, the reset service and the report timer."""
+        from geometry_msgs.msg import PoseWithCovarianceStamped
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        node = self.node
         rel = {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT}
         if p["qos_reliability"] not in rel:
             raise OdokitInputError(
@@ -138,8 +147,6 @@ class OdokitNode:
             from sensor_msgs.msg import Imu
 
             node.create_subscription(Imu, p["imu_topic"], self.on_imu, qos)
-        from geometry_msgs.msg import PoseWithCovarianceStamped
-
         node.create_subscription(PoseWithCovarianceStamped, p["reset_topic"], self.on_reset, 10)
         try:
             from std_srvs.srv import Empty
@@ -147,8 +154,6 @@ class OdokitNode:
             pass
         else:
             node.create_service(Empty, "~/reset", self.on_reset_service)
-        self.received = self.published = self.resets = 0
-        self.callback_ns: list[int] = []
         if float(p["report_period"]) > 0:
             node.create_timer(float(p["report_period"]), self.report)
 
