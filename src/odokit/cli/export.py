@@ -25,7 +25,18 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         "--speed 0.5 --rate 50",
         parents=[parents.robot_file, parents.output, parents.json],
     )
-    p.add_argument("target", choices=["ros2-control"], help="what to export to")
+    p.add_argument(
+        "target",
+        choices=["ros2-control", "nav2-amcl", "robot-localization"],
+        help="what to export to: ros2_control's diff_drive_controller, nav2 amcl's "
+        "odometry noise (alpha1-alpha5, fitted; the fit quality is printed), or "
+        "robot_localization ekf_node's odometry source",
+    )
+    p.add_argument("--odom-topic", default="/odom", help="robot-localization: odokit's topic")
+    p.add_argument(
+        "--imu-topic", default="/imu", help="robot-localization: IMU topic ('' for none)"
+    )
+    p.add_argument("--node-name", help="the node's name (default amcl, ekf_filter_node)")
     p.add_argument(
         "--speed", type=finite, default=0.5, metavar="V", help="speed, m/s (default 0.5)"
     )
@@ -48,6 +59,10 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.target != "ros2-control":
+        from odokit.cli._export_nav import run_nav
+
+        return run_nav(args)
     from dataclasses import asdict
 
     from odokit.io.robot_file import read_robot
