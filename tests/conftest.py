@@ -69,7 +69,7 @@ EARLY: dict[str, tuple[str, Callable[[Path], object]]] = {
             f"contract/test_readme_commands.py::test_commands_run_as_written[{doc}]",
             partial(_document, doc),
         )
-        for doc in ("README.md", "docs/cli.md")
+        for doc in ("README.md", "docs/cli.md", "docs/ros2_node.md")
     },
 }
 

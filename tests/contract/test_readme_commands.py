@@ -1,4 +1,4 @@
-"""The shell commands of README.md and docs/cli.md run as written, in order.
+"""The shell commands of README.md, docs/cli.md and docs/ros2_node.md run as written, in order.
 
 Every line of a fenced ```sh, ```bash, ```console or plain ``` block that starts with
 ``odokit `` or ``$ odokit `` is a command (continued over lines ending in ``\\``). The
@@ -28,7 +28,7 @@ import pytest
 from hang_guard import HANG_GUARD_S
 
 ROOT = Path(__file__).resolve().parents[2]
-DOCS = ("README.md", "docs/cli.md")
+DOCS = ("README.md", "docs/cli.md", "docs/ros2_node.md")
 BIN = Path(sys.executable).parent
 FENCE = re.compile(r"^```(\w*)\s*$")
 LANGS = {"sh", "bash", "console", "shell", ""}
@@ -39,6 +39,11 @@ NOT_RUN = {
     # needs OptiOdom set folders of the user's own; the bundled sets are read by
     # `calibrate --bundled`, which `plot` does not have
     "docs/cli.md": {"odokit plot trajectories --optiodom DIR DIR -o trajectories.png"},
+    # spins until Ctrl-C; tests/io/test_ros2_live.py runs the node on real rclpy
+    "docs/ros2_node.md": {
+        "odokit node --robot example/robot.toml --ros-args -p left_joint:=wheel_left_joint "
+        "-p right_joint:=wheel_right_joint"
+    },
 }
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("rosbags")
 
 from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from odokit.errors import OdokitInputError
 from odokit.io import ros_messages as rm
@@ -32,6 +32,8 @@ from ros_bags import (
     run_cli,
     write_bag,
 )
+
+TF = "tf2_msgs/msg/TFMessage"
 
 
 @pytest.fixture
@@ -97,52 +99,16 @@ def test_message_classes_from_modules() -> None:
     assert classes["nav_msgs/msg/Odometry"] is store.types["nav_msgs/msg/Odometry"]
 
 
-def _node_code() -> str:
-    text = (Path(__file__).resolve().parents[2] / "docs" / "ros2_node.md").read_text()
-    code = text.split("```python\n", 1)[1].split("```", 1)[0]
-    assert len(code.splitlines()) < 60  # glue only
-    return code
-
-
-class _FakeNode:
-    """What the node uses of rclpy.node.Node: parameters, publishers, a subscription."""
-
-    params: ClassVar[dict[str, Any]] = {}
-
-    def __init__(self, name: str) -> None:
-        self.published: dict[str, list[Any]] = {}
-        self.callbacks: dict[str, Any] = {}
-
-    def declare_parameter(self, name: str, default: Any) -> Any:
-        return SimpleNamespace(value=self.params.get(name, default))
-
-    def create_publisher(self, cls: Any, topic: str, qos: int) -> Any:
-        out = self.published.setdefault(topic, [])
-        return SimpleNamespace(publish=out.append)
-
-    def create_subscription(self, cls: Any, topic: str, callback: Any, qos: int) -> None:
-        self.callbacks[topic] = callback
-
-
-def _fake_ros(monkeypatch: pytest.MonkeyPatch, store: Any) -> None:
-    """rclpy and the ROS 2 message packages, with rosbags' message classes."""
-    import sys
-
-    packages: dict[str, dict[str, Any]] = {}
-    for name, cls in store.types.items():
-        pkg, sub, short = name.split("/")
-        packages.setdefault(f"{pkg}.{sub}", {})[short] = cls
-    for module, classes in packages.items():
-        monkeypatch.setitem(sys.modules, module, SimpleNamespace(**classes))
-    monkeypatch.setitem(sys.modules, "rclpy", SimpleNamespace(init=None, spin=None))
-    monkeypatch.setitem(sys.modules, "rclpy.node", SimpleNamespace(Node=_FakeNode))
-
-
-def test_the_documented_node_equals_the_bag_command(
-    tmp_path: Path, robot: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+def test_the_node_step_equals_the_bag_command(
+    tmp_path: Path, robot: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """docs/ros2_node.md's node, run on a bag's messages with rosbags' classes in place of
-    ROS 2's, publishes what ros-odometry writes (pose, covariances, twist, stamps, /tf)."""
+    """The node's per-message step (JointStateOdometry, what odokit node runs), fed a bag's
+    messages one at a time with rosbags' classes in place of ROS 2's (wrapped positions, a
+    gripper on the topic), gives what ros-odometry writes (pose, covariances, twist,
+    stamps, /tf); tests/io/test_ros2_live.py does the same through real rclpy."""
+    from odokit.io.joint_odometry import JointStateOdometry
+    from odokit.io.robot_file import read_robot
+
     stamps, left, right = motion(40)
     wl, wr = np.angle(np.exp(1j * left)), np.angle(np.exp(1j * right))
     msgs = plain(stamps, wl, wr)
@@ -151,22 +117,19 @@ def test_the_documented_node_equals_the_bag_command(
     odometry(capsys, bag, robot, tmp_path / "out")
     written = read_output(tmp_path / "out")
     store = get_typestore(Stores.ROS2_HUMBLE)
-    _fake_ros(monkeypatch, store)
-    monkeypatch.setattr(
-        _FakeNode, "params", {"robot_file": str(robot), "left_joint": "wl", "right_joint": "wr"}
-    )
-    namespace: dict[str, Any] = {"__name__": "odokit_odometry"}
-    exec(compile(_node_code(), "docs/ros2_node.md", "exec"), namespace)
-    node = namespace["OdokitOdometry"]()
+    store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", TF))
+    rf = read_robot(robot)
+    stream = JointStateOdometry(rf.robot, rf.noise, "wl", "wr")
+    odom, tf = [], []
     with AnyReader([bag]) as reader:
         for conn, _, raw in reader.messages():
-            node.callbacks["joint_states"](reader.deserialize(raw, conn.msgtype))
-    assert node.increments.skipped == 1
-    odom, tf = node.published["odom"], node.published["/tf"]
-    assert len(odom) == len(tf) == 39  # every message after the first
-    for o, t, (_, wo), (_, wt) in zip(
-        odom, tf, written["/odom"][1:], written["/tf"][1:], strict=True
-    ):
+            step = stream.update(reader.deserialize(raw, conn.msgtype))
+            if step is not None:
+                odom.append(stream.odometry_message(store.types, step))
+                tf.append(stream.tf_message(store.types, step))
+    assert stream.counts.skipped == 1
+    assert len(odom) == len(tf) == 40  # every message, the first included
+    for o, t, (_, wo), (_, wt) in zip(odom, tf, written["/odom"], written["/tf"], strict=True):
         # through the wire format, as a subscriber gets them
         o = store.deserialize_cdr(store.serialize_cdr(o, o.__msgtype__), o.__msgtype__)
         t = store.deserialize_cdr(store.serialize_cdr(t, t.__msgtype__), t.__msgtype__)
