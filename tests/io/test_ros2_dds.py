@@ -102,7 +102,11 @@ def test_the_node_command_sets_loopback_before_rclpy(monkeypatch: pytest.MonkeyP
 
 def test_every_rclpy_process_of_the_project_goes_through_the_checked_env() -> None:
     """A file of tests/ or benchmarks/ that starts rclpy or the node does so through
-    ros2_live's helpers (which check :func:`check_env`) or ``loopback_env`` + check_env."""
+    ros2_live's helpers (which check :func:`check_env`), ``loopback_env`` + check_env, or
+    ``odokit node`` without ``--network``; no documented command passes --network."""
+    for doc in ("README.md", "docs/cli.md", "docs/ros2_node.md"):
+        for line in (ROOT / doc).read_text().splitlines():
+            assert not (line.startswith("odokit node") and "--network" in line), line
     starts = re.compile(r"rclpy\.init|odokit\.io\.ros2_node|\[\"node\"|odokit node")
     for folder in ("tests", "benchmarks", "examples"):
         for f in (ROOT / folder).rglob("*.py"):
@@ -112,4 +116,6 @@ def test_every_rclpy_process_of_the_project_goes_through_the_checked_env() -> No
             safe = ("dds_env(" in text or "start_node(" in text) or (
                 "loopback_env(" in text and "check_env(" in text
             )
+            # `odokit node` itself keeps DDS on loopback unless given --network
+            safe = safe or ("odokit node" in text and "--network" not in text)
             assert safe, f"{f.relative_to(ROOT)} starts rclpy without the loopback environment"
