@@ -51,6 +51,7 @@ UNITLESS = {
     "--workers": "a number of processes",
     "--chunk-rows": "a number of rows read at a time",
     "--window": "a number of samples per window",
+    "--bag-version": "a file format version",
 }
 
 

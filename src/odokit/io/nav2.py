@@ -206,9 +206,12 @@ def fit_alphas(
 
 
 def _num(v: float) -> str:
-    from odokit.io.ros2_control import _num as num
-
-    return num(float(f"{v:.6g}"))
+    """6 significant digits, as a float YAML 1.1 and 1.2 readers both take (``1.0e-06``)."""
+    s = repr(float(f"{v:.6g}"))
+    if "e" in s and "." not in s.split("e")[0]:
+        m, e = s.split("e")
+        s = f"{m}.0e{e if e[0] in '+-' else '+' + e}"
+    return s
 
 
 def amcl_yaml(
