@@ -19,7 +19,7 @@ from odokit.cli._options import (
 )
 
 if TYPE_CHECKING:
-    from odokit.io.rosbag import JointLog
+    from odokit.io.rosbag import WheelReadings
 
 NAME = "ros-odometry"
 
@@ -69,6 +69,14 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
         help="ROS 2 storage of the output (default sqlite3)",
     )
     p.add_argument(
+        "--bag-version",
+        type=int,
+        choices=[8, 9],
+        default=8,
+        help="rosbag2 metadata version of a ROS 2 output: 8 (default) opens in ROS 2 "
+        "Humble and later, 9 (Jazzy's) only in Jazzy and later",
+    )
+    p.add_argument(
         "--unobserved-variance",
         type=finite,
         default=1e6,
@@ -91,7 +99,7 @@ def _output(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     from odokit.io.ros_messages import check_topic
     from odokit.io.ros_odometry import joint_state_odometry
-    from odokit.io.rosbag import read_joint_states, write_odometry
+    from odokit.io.rosbag import read_wheel_readings, write_odometry
 
     robot, noise = robot_and_noise(args, NAME)
     inputs = (args.input, args.robot)
@@ -106,13 +114,17 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"odokit {NAME}: --storage {args.storage} is for ROS 2; {out} is ROS 1")
     with Progress(show_progress(args), 3, unit="step", desc=NAME) as bar:
         bar.update(0, f"reading {args.input}")
-        log = read_joint_states(args.input, args.left_joint, args.right_joint, args.topic)
+        log = read_wheel_readings(args.input, args.left_joint, args.right_joint, args.topic)
         bar.update(1, "dead reckoning")
-        odo = joint_state_odometry(log, robot, noise)  # WheelNoise + SlipNoise
+        # the step `odokit node` runs per message (odokit.io.joint_odometry), so that the
+        # node publishes what this command writes
+        odo = joint_state_odometry(
+            log, robot, noise, args.left_joint, args.right_joint, source=str(args.input)
+        )
         bar.update(1, f"writing {out}")
         write_odometry(
             out,
-            log.stamp_ns,
+            odo.stamp_ns,
             odo.poses,
             odo.covs,
             topic=args.odom_topic,
@@ -124,16 +136,16 @@ def run(args: argparse.Namespace) -> int:
             twist_covs=odo.twist_covs,
             tf_topic=None if args.no_tf else args.tf_topic,
             storage=args.storage,
+            bag_version=args.bag_version,
         )
         bar.update(1)
-    n = int(log.t.shape[0])
-    _report(args, log, n, str(out))
+    _report(args, log, odo.source, int(odo.stamp_ns.shape[0]), str(out))
     return 0
 
 
-def _report(args: argparse.Namespace, log: JointLog, n: int, out: str) -> None:
+def _report(args: argparse.Namespace, log: WheelReadings, source: str, n: int, out: str) -> None:
     skipped, reordered = log.skipped, log.reordered
-    duplicates, source = log.duplicates, log.source
+    duplicates = log.duplicates
     tf = 0 if args.no_tf else n
     if args.json:
         res = {

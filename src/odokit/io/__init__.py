@@ -17,6 +17,8 @@ if TYPE_CHECKING:
     from odokit.io.example_data import write_example as write_example
     from odokit.io.fixes import FIX_COLUMNS as FIX_COLUMNS
     from odokit.io.fixes import read_fixes as read_fixes
+    from odokit.io.joint_odometry import JointStateOdometry as JointStateOdometry
+    from odokit.io.joint_odometry import OdometryStep as OdometryStep
     from odokit.io.log_odometry import GROUND_TRUTH_COLUMNS as GROUND_TRUTH_COLUMNS
     from odokit.io.log_odometry import FilteredRows as FilteredRows
     from odokit.io.log_odometry import LogHistory as LogHistory
@@ -34,6 +36,14 @@ if TYPE_CHECKING:
     from odokit.io.logs import log_header as log_header
     from odokit.io.logs import read_columns as read_columns
     from odokit.io.logs import read_wheel_log as read_wheel_log
+    from odokit.io.nav2 import MOTIONS as MOTIONS
+    from odokit.io.nav2 import AmclFit as AmclFit
+    from odokit.io.nav2 import amcl_covariance as amcl_covariance
+    from odokit.io.nav2 import amcl_yaml as amcl_yaml
+    from odokit.io.nav2 import check_ros_name as check_ros_name
+    from odokit.io.nav2 import fit_alphas as fit_alphas
+    from odokit.io.nav2 import odokit_covariance as odokit_covariance
+    from odokit.io.nav2 import write_export_yaml as write_export_yaml
     from odokit.io.optiodom import OptiOdomRun as OptiOdomRun
     from odokit.io.optiodom import OptiOdomSet as OptiOdomSet
     from odokit.io.optiodom import RunGroup as RunGroup
@@ -65,6 +75,9 @@ if TYPE_CHECKING:
     from odokit.io.robot_file import read_calibration as read_calibration
     from odokit.io.robot_file import read_robot as read_robot
     from odokit.io.robot_file import write_robot as write_robot
+    from odokit.io.robot_localization import IMU0_CONFIG as IMU0_CONFIG
+    from odokit.io.robot_localization import ODOM0_CONFIG as ODOM0_CONFIG
+    from odokit.io.robot_localization import ekf_yaml as ekf_yaml
     from odokit.io.ros2_control import HEADER as HEADER
     from odokit.io.ros2_control import DiffDriveParameters as DiffDriveParameters
     from odokit.io.ros2_control import check_joint_name as check_joint_name
@@ -73,6 +86,12 @@ if TYPE_CHECKING:
     from odokit.io.ros2_control import geometry as geometry
     from odokit.io.ros2_control import to_yaml as to_yaml
     from odokit.io.ros2_control import write_diff_drive_yaml as write_diff_drive_yaml
+    from odokit.io.ros2_dds import LOOPBACK_PROFILE as LOOPBACK_PROFILE
+    from odokit.io.ros2_dds import PROFILE_ENV as PROFILE_ENV
+    from odokit.io.ros2_dds import check_env as check_env
+    from odokit.io.ros2_dds import check_profile as check_profile
+    from odokit.io.ros2_dds import loopback_env as loopback_env
+    from odokit.io.ros2_dds import write_profile as write_profile
     from odokit.io.ros_messages import MESSAGE_TYPES as MESSAGE_TYPES
     from odokit.io.ros_messages import TOPIC_MAX as TOPIC_MAX
     from odokit.io.ros_messages import JointStateIncrements as JointStateIncrements
@@ -87,8 +106,12 @@ if TYPE_CHECKING:
     from odokit.io.ros_messages import wheel_reading as wheel_reading
     from odokit.io.ros_odometry import JointOdometry as JointOdometry
     from odokit.io.ros_odometry import joint_state_odometry as joint_state_odometry
+    from odokit.io.rosbag import BAG_VERSIONS as BAG_VERSIONS
+    from odokit.io.rosbag import HUMBLE_BAG_VERSION as HUMBLE_BAG_VERSION
     from odokit.io.rosbag import JointLog as JointLog
+    from odokit.io.rosbag import WheelReadings as WheelReadings
     from odokit.io.rosbag import read_joint_states as read_joint_states
+    from odokit.io.rosbag import read_wheel_readings as read_wheel_readings
     from odokit.io.rosbag import write_joint_states as write_joint_states
     from odokit.io.rosbag import write_odometry as write_odometry
     from odokit.io.trajectories import TrajectoryWriter as TrajectoryWriter
@@ -102,6 +125,8 @@ _LAZY = {
     "write_example": "odokit.io.example_data",
     "FIX_COLUMNS": "odokit.io.fixes",
     "read_fixes": "odokit.io.fixes",
+    "JointStateOdometry": "odokit.io.joint_odometry",
+    "OdometryStep": "odokit.io.joint_odometry",
     "FilteredRows": "odokit.io.log_odometry",
     "GROUND_TRUTH_COLUMNS": "odokit.io.log_odometry",
     "LogHistory": "odokit.io.log_odometry",
@@ -119,6 +144,14 @@ _LAZY = {
     "log_header": "odokit.io.logs",
     "read_columns": "odokit.io.logs",
     "read_wheel_log": "odokit.io.logs",
+    "AmclFit": "odokit.io.nav2",
+    "MOTIONS": "odokit.io.nav2",
+    "amcl_covariance": "odokit.io.nav2",
+    "amcl_yaml": "odokit.io.nav2",
+    "check_ros_name": "odokit.io.nav2",
+    "fit_alphas": "odokit.io.nav2",
+    "odokit_covariance": "odokit.io.nav2",
+    "write_export_yaml": "odokit.io.nav2",
     "OptiOdomRun": "odokit.io.optiodom",
     "OptiOdomSet": "odokit.io.optiodom",
     "RunGroup": "odokit.io.optiodom",
@@ -150,6 +183,9 @@ _LAZY = {
     "read_calibration": "odokit.io.robot_file",
     "read_robot": "odokit.io.robot_file",
     "write_robot": "odokit.io.robot_file",
+    "IMU0_CONFIG": "odokit.io.robot_localization",
+    "ODOM0_CONFIG": "odokit.io.robot_localization",
+    "ekf_yaml": "odokit.io.robot_localization",
     "DiffDriveParameters": "odokit.io.ros2_control",
     "HEADER": "odokit.io.ros2_control",
     "check_joint_name": "odokit.io.ros2_control",
@@ -158,6 +194,12 @@ _LAZY = {
     "geometry": "odokit.io.ros2_control",
     "to_yaml": "odokit.io.ros2_control",
     "write_diff_drive_yaml": "odokit.io.ros2_control",
+    "LOOPBACK_PROFILE": "odokit.io.ros2_dds",
+    "PROFILE_ENV": "odokit.io.ros2_dds",
+    "check_env": "odokit.io.ros2_dds",
+    "check_profile": "odokit.io.ros2_dds",
+    "loopback_env": "odokit.io.ros2_dds",
+    "write_profile": "odokit.io.ros2_dds",
     "JointStateIncrements": "odokit.io.ros_messages",
     "MESSAGE_TYPES": "odokit.io.ros_messages",
     "TOPIC_MAX": "odokit.io.ros_messages",
@@ -172,8 +214,12 @@ _LAZY = {
     "wheel_reading": "odokit.io.ros_messages",
     "JointOdometry": "odokit.io.ros_odometry",
     "joint_state_odometry": "odokit.io.ros_odometry",
+    "BAG_VERSIONS": "odokit.io.rosbag",
+    "HUMBLE_BAG_VERSION": "odokit.io.rosbag",
     "JointLog": "odokit.io.rosbag",
+    "WheelReadings": "odokit.io.rosbag",
     "read_joint_states": "odokit.io.rosbag",
+    "read_wheel_readings": "odokit.io.rosbag",
     "write_joint_states": "odokit.io.rosbag",
     "write_odometry": "odokit.io.rosbag",
     "TrajectoryWriter": "odokit.io.trajectories",
