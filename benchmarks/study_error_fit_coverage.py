@@ -2,7 +2,8 @@
 
 The larger version of ``tests/calibration/test_error_fit_coverage.py`` (same paths and
 fixed model; its module docstring describes the data sets), at the test's noise (end
-heading sd 0.06-0.12 rad) and at 1.43 times that (0.09-0.17 rad, where the first-order model starts to fail).
+heading sd 0.06-0.12 rad) and at 1.43 times that (0.09-0.17 rad, where the first-order
+model starts to fail).
 Prints, per parameter, the truth, the mean and sd of the estimates, the mean's bias in
 standard errors of the mean for the standard deviation (``z(sd)``) and for the variance
 (``z(var)``), and the interval coverage with its binomial standard error.
