@@ -123,7 +123,8 @@ def test_ros_odometry_dash_o_as_the_old_positional(
     from odokit.core.error_model import WheelNoise
     from odokit.core.robot import DiffDrive
     from odokit.io.robot_file import write_robot
-    from odokit.io.rosbag import JointLog, write_joint_states
+    from odokit.io.rosbag import JointLog
+    from odokit.io.rosbag_write import write_joint_states
 
     robot = write_robot(tmp_path / "r.toml", DiffDrive(0.3, 0.1, 0.1, 1000), WheelNoise(2e-3, 3e-3))
     t = 1.0 + np.arange(50) * 0.05

@@ -273,3 +273,19 @@ def test_one_form_of_each_shared_option() -> None:
             for flag in a.option_strings:
                 forms.setdefault(flag, set()).add((a.type, a.nargs, type(a)))
     assert {f: v for f, v in forms.items() if len(v) > 1} == {}
+
+
+@pytest.mark.parametrize("package", ["odokit.core", "odokit.calibration", "odokit.io"])
+def test_each_public_face_lists_names_that_resolve_and_shadow_no_submodule(package: str) -> None:
+    """A subpackage's face (its ``__init__``) re-exports names lazily; each resolves to the
+    object its module defines, and none is also the name of a submodule (which importing
+    that submodule would then replace, or the name would replace it)."""
+    import importlib
+    import pkgutil
+
+    face = importlib.import_module(package)
+    submodules = {m.name for m in pkgutil.iter_modules(face.__path__)}
+    assert not set(face.__all__) & submodules
+    for name in face.__all__:
+        module = face._LAZY[name]
+        assert getattr(face, name) is getattr(importlib.import_module(module), name), name

@@ -11,7 +11,7 @@ import pytest
 from odokit.errors import OdokitInputError
 
 pytest.importorskip("rosbags")
-from odokit.io.rosbag import write_odometry
+from odokit.io.rosbag_write import write_odometry
 
 POSES = np.zeros((3, 3))
 COVS = np.tile(np.eye(3) * 1e-6, (3, 1, 1))

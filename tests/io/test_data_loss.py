@@ -91,7 +91,8 @@ def robot_file(tmp_path: Path) -> Path:
 def joint_bag(path: Path, n: int = 50) -> Path:
     """A small ROS 2 (sqlite3) JointState bag folder written by odokit."""
     pytest.importorskip("rosbags")
-    from odokit.io.rosbag import JointLog, write_joint_states
+    from odokit.io.rosbag import JointLog
+    from odokit.io.rosbag_write import write_joint_states
 
     ns = 1_700_000_000 * 10**9 + np.arange(n, dtype=np.int64) * 20_000_000
     left = np.cumsum(np.full(n, 0.3))
@@ -245,7 +246,7 @@ def test_a_file_created_while_dead_reckon_runs_is_not_overwritten(
 ) -> None:
     """The no-clobber check ran only at the start: a file created at `-o u.csv` while the
     command ran was overwritten. Here it is created from inside the computation."""
-    import odokit.core.dead_reckoning as cmd
+    import odokit.io.log_odometry as cmd  # the flow dead-reckon runs
 
     log = make_log(tmp_path / "log.csv")
     real = cmd.dead_reckon
@@ -443,7 +444,7 @@ def test_ros_odometry_topics_are_ros_names_and_differ(
     assert not out.exists()
     assert main([*base, "--odom-topic", "/tf", "--no-tf"]) == 0  # no TFMessage: no clash
     assert main([*base, "--odom-topic", "/robot_1/odom", "--force"]) == 0
-    from odokit.io.rosbag import write_odometry
+    from odokit.io.rosbag_write import write_odometry
 
     z = np.zeros((2, 3))
     with pytest.raises(OdokitInputError, match="two topics"):
@@ -569,7 +570,7 @@ def test_ros_odometry_disk_full_is_one_line_naming_the_bag(
 ) -> None:
     """sqlite3.OperationalError "database or disk is full" came out as a traceback, at
     open and mid-write."""
-    import odokit.io.rosbag as rosbag
+    import odokit.io.rosbag_write as rosbag
 
     bag = joint_bag(tmp_path / "in")
     before = snapshot(tmp_path)

@@ -16,7 +16,8 @@ pytest.importorskip("rosbags")
 from odokit.errors import OdokitInputError
 from odokit.io import ros_messages as rm
 from odokit.io.robot_file import write_robot
-from odokit.io.rosbag import read_joint_states, write_odometry
+from odokit.io.rosbag import read_joint_states
+from odokit.io.rosbag_write import write_odometry
 from ros_bags import (
     NOISE,
     NS,

@@ -15,7 +15,8 @@ pytest.importorskip("rosbags")
 
 from odokit.cli import main
 from odokit.errors import OdokitInputError
-from odokit.io.rosbag import HUMBLE_BAG_VERSION, write_odometry
+from odokit.io.rosbag import HUMBLE_BAG_VERSION
+from odokit.io.rosbag_write import write_odometry
 
 
 def _humble_reads(metadata: dict) -> None:  # type: ignore[type-arg]

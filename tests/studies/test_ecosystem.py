@@ -119,7 +119,8 @@ def test_ros_round_trip(
     tmp_path: Path, robot_file: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     pytest.importorskip("rosbags")
-    from odokit.io.rosbag import JointLog, write_joint_states
+    from odokit.io.rosbag import JointLog
+    from odokit.io.rosbag_write import write_joint_states
 
     rng = np.random.default_rng(3)
     n = 400

@@ -74,7 +74,6 @@ if TYPE_CHECKING:
     from odokit.calibration.umbmark import check_square as check_square
     from odokit.calibration.umbmark import endpoint_errors as endpoint_errors
     from odokit.calibration.umbmark import square_moves as square_moves
-    from odokit.calibration.umbmark import umbmark as umbmark
     from odokit.calibration.umbmark import umbmark_from_errors as umbmark_from_errors
     from odokit.calibration.validation import KindScore as KindScore
     from odokit.calibration.validation import RunScore as RunScore
@@ -143,7 +142,6 @@ _LAZY = {
     "check_square": "odokit.calibration.umbmark",
     "endpoint_errors": "odokit.calibration.umbmark",
     "square_moves": "odokit.calibration.umbmark",
-    "umbmark": "odokit.calibration.umbmark",
     "umbmark_from_errors": "odokit.calibration.umbmark",
     "KindScore": "odokit.calibration.validation",
     "RunScore": "odokit.calibration.validation",

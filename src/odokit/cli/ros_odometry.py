@@ -99,7 +99,8 @@ def _output(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     from odokit.io.ros_messages import check_topic
     from odokit.io.ros_odometry import joint_state_odometry
-    from odokit.io.rosbag import read_wheel_readings, write_odometry
+    from odokit.io.rosbag import read_wheel_readings
+    from odokit.io.rosbag_write import write_odometry
 
     robot, noise = robot_and_noise(args, NAME)
     inputs = (args.input, args.robot)

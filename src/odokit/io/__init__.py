@@ -108,12 +108,15 @@ if TYPE_CHECKING:
     from odokit.io.ros_odometry import joint_state_odometry as joint_state_odometry
     from odokit.io.rosbag import BAG_VERSIONS as BAG_VERSIONS
     from odokit.io.rosbag import HUMBLE_BAG_VERSION as HUMBLE_BAG_VERSION
+    from odokit.io.rosbag import STORAGES as STORAGES
     from odokit.io.rosbag import JointLog as JointLog
     from odokit.io.rosbag import WheelReadings as WheelReadings
     from odokit.io.rosbag import read_joint_states as read_joint_states
     from odokit.io.rosbag import read_wheel_readings as read_wheel_readings
-    from odokit.io.rosbag import write_joint_states as write_joint_states
-    from odokit.io.rosbag import write_odometry as write_odometry
+    from odokit.io.rosbag import require_rosbags as require_rosbags
+    from odokit.io.rosbag_write import STAMP_RANGE_NS as STAMP_RANGE_NS
+    from odokit.io.rosbag_write import write_joint_states as write_joint_states
+    from odokit.io.rosbag_write import write_odometry as write_odometry
     from odokit.io.trajectories import TrajectoryWriter as TrajectoryWriter
     from odokit.io.trajectories import format_rows as format_rows
 
@@ -217,11 +220,14 @@ _LAZY = {
     "BAG_VERSIONS": "odokit.io.rosbag",
     "HUMBLE_BAG_VERSION": "odokit.io.rosbag",
     "JointLog": "odokit.io.rosbag",
+    "STORAGES": "odokit.io.rosbag",
     "WheelReadings": "odokit.io.rosbag",
     "read_joint_states": "odokit.io.rosbag",
     "read_wheel_readings": "odokit.io.rosbag",
-    "write_joint_states": "odokit.io.rosbag",
-    "write_odometry": "odokit.io.rosbag",
+    "require_rosbags": "odokit.io.rosbag",
+    "STAMP_RANGE_NS": "odokit.io.rosbag_write",
+    "write_joint_states": "odokit.io.rosbag_write",
+    "write_odometry": "odokit.io.rosbag_write",
     "TrajectoryWriter": "odokit.io.trajectories",
     "format_rows": "odokit.io.trajectories",
 }

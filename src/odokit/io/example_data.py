@@ -76,7 +76,8 @@ def _bag(path: Path, run: OptiOdomRun, ticks_per_rev: float) -> Path | None:
         import rosbags  # noqa: F401
     except ImportError:  # pragma: no cover - depends on the installation
         return None
-    from odokit.io.rosbag import JointLog, write_joint_states
+    from odokit.io.rosbag import JointLog
+    from odokit.io.rosbag_write import write_joint_states
 
     rad = 2 * math.pi / ticks_per_rev
     left = np.concatenate(([0.0], np.cumsum(run.ticks_left))) * rad

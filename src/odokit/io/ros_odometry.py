@@ -1,6 +1,6 @@
 """JointStates to odometry, a whole recording at once: what ``odokit ros-odometry`` computes
 between reading a bag (:func:`odokit.io.rosbag.read_wheel_readings`) and writing one
-(:func:`odokit.io.rosbag.write_odometry`).
+(:func:`odokit.io.rosbag_write.write_odometry`).
 
 It is the per-message step of the live node (:class:`odokit.io.joint_odometry.
 JointStateOdometry`: each wheel's distance between two messages its joint angle's change
