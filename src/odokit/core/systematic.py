@@ -31,8 +31,8 @@ import numpy as np
 
 from odokit.core.checks import FloatArray, as_finite, finite_result, named, overflow_guard
 from odokit.core.engine import accumulate_covariance
-from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import arc_input_jacobians
+from odokit.core.trajectory import Trajectory
 from odokit.errors import OdokitInputError
 
 __all__ = ["PARAMETERS", "SystematicErrors", "pose_error", "sensitivities"]
