@@ -92,13 +92,17 @@ def robot_and_noise(
     """The robot and error model of ``--robot FILE`` (a WheelNoise, or WheelNoise +
     SlipNoise); a file without ``[noise]`` is refused (module docstring) unless
     ``--no-noise`` (then, and with it, the noise is zero). ``args.limits`` becomes the
-    file's bounds of the robot's motion (its ``[limits]``, else the defaults)."""
+    file's bounds of the robot's motion (its ``[limits]``, else the defaults), and
+    ``args.systematic`` its ``[systematic]`` table (a SystematicUncertainty, for the
+    library to add to every covariance), None without one or with ``--no-noise``."""
     from odokit.core.error_model import WheelNoise
     from odokit.io.robot_file import read_robot
 
     rf = read_robot(args.robot)
     args.limits = rf.limits
+    args.systematic = rf.systematic
     if getattr(args, "no_noise", False):
+        args.systematic = None
         return rf.robot, WheelNoise()
     if rf.noise is None:
         raise _refusal(args.robot, command, flags=False)

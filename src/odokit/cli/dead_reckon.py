@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         pose0=args.pose0,
         chunk_rows=args.chunk_rows,
         limits=args.limits,  # the robot file's (robot_and_noise)
+        systematic=args.systematic,  # its [systematic] table, or None (robot_and_noise)
     )
     writer.expect_rows(estimate_rows(args.log))  # a long log: compiled formatting
     n = 0

@@ -30,6 +30,7 @@ from odokit.core.error_model import RobotNoise
 from odokit.core.plausibility import DEFAULT_LIMITS, MotionLimits
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import GROUND_TRUTH_SIGMA, ground_truth_cov, nees
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 from odokit.io.logs import (
     DEFAULT_COLUMNS,
@@ -103,10 +104,15 @@ def dead_reckon_log(
     chunk_rows: int = 100_000,
     limits: MotionLimits | None = DEFAULT_LIMITS,
     engine: str | None = None,
+    systematic: SystematicUncertainty | None = None,
 ) -> Iterator[LogPoses]:
     """Dead-reckon a log chunk by chunk (:func:`odokit.core.dead_reckoning.dead_reckon`).
 
     ``noise``: the robot's error model (WheelNoise, plus SlipNoise when it has one).
+    ``systematic``: the uncertainty of its calibrated systematic parameters (the robot
+    file's ``[systematic]``): every covariance then includes ``S Sigma_p S^T``, each chunk
+    continuing the last one's sensitivity and random covariance (derivation 3 of
+    :mod:`odokit.core.systematic_uncertainty`), so the chunks equal one ``dead_reckon``.
     ``engine``: as ``dead_reckon``'s; None chooses it now, by the log's size
     (:func:`odokit.core.engine.choose_engine`). The other parameters are those of
     :func:`~odokit.io.logs.read_wheel_log` and ``dead_reckon``'s start.
@@ -123,7 +129,14 @@ def dead_reckon_log(
     """
     chosen = choose_engine(estimate_rows(path)) if engine is None else engine
     check_engine(chosen)
-    return _dead_reckon(path, robot, noise, columns, pose0, cov0, chunk_rows, limits, chosen)
+    if systematic is not None and not isinstance(systematic, SystematicUncertainty):
+        raise OdokitInputError(
+            "Expected `systematic` to be a SystematicUncertainty or None, got "
+            f"{type(systematic).__name__}"
+        )
+    return _dead_reckon(
+        path, robot, noise, columns, (pose0, cov0), chunk_rows, limits, chosen, systematic
+    )
 
 
 def _dead_reckon(
@@ -131,19 +144,22 @@ def _dead_reckon(
     robot: DiffDrive,
     noise: RobotNoise,
     columns: LogColumns,
-    pose0: ArrayLike,
-    cov0: ArrayLike | None,
+    start: tuple[ArrayLike, ArrayLike | None],
     chunk_rows: int,
     limits: MotionLimits | None,
     engine: str,
+    systematic: SystematicUncertainty | None,
 ) -> Iterator[LogPoses]:
-    pose, cov = as_pose(pose0), as_cov(cov0)
+    pose, cov = as_pose(start[0]), as_cov(start[1])
+    sens = None  # the sensitivity the last chunk ended with (with ``systematic``)
     for c in read_wheel_log(path, robot, columns, chunk_rows=chunk_rows, limits=limits):
         r = dead_reckon(
-            c.d_left, c.d_right, robot.wheel_base, pose0=pose, cov0=cov, noise=noise, engine=engine
-        )
+            c.d_left, c.d_right, robot.wheel_base, pose0=pose, cov0=cov, noise=noise,
+            engine=engine, systematic=systematic, sensitivity0=sens,
+        )  # fmt: skip
         yield LogPoses(c.t, r.poses[1:], r.covs[1:], c.rows)
-        pose, cov = r.pose, r.cov
+        pose, cov = r.pose, r.random_cov
+        sens = None if r.sensitivity is None else r.sensitivity[-1]
 
 
 def dead_reckon_history(
@@ -155,12 +171,14 @@ def dead_reckon_history(
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | None = None,
     limits: MotionLimits | None = DEFAULT_LIMITS,
+    systematic: SystematicUncertainty | None = None,
 ) -> LogHistory:
     """:func:`dead_reckon_log`'s chunks joined, the start first: a log held in memory
     (what ``odokit plot path`` and ``plot covariance`` draw)."""
-    parts = list(
-        dead_reckon_log(path, robot, noise, columns, pose0=pose0, cov0=cov0, limits=limits)
+    chunks = dead_reckon_log(
+        path, robot, noise, columns, pose0=pose0, cov0=cov0, limits=limits, systematic=systematic
     )
+    parts = list(chunks)
     t = np.concatenate([parts[0].t[:1], *(q.t for q in parts)])
     poses = np.concatenate([as_pose(pose0)[None], *(q.poses for q in parts)])
     covs = np.concatenate([as_cov(cov0)[None], *(q.covs for q in parts)])
