@@ -25,6 +25,16 @@ variances over the interval (``q_ss``, ``q_tt``) to the pose's input errors, and
 
 With ``quantization=True`` the pose covariance also carries the rounding of the readings
 as :class:`odokit.core.kelly.propagation.Quantization` does (not a random walk).
+
+With ``systematic`` (a :class:`~odokit.core.systematic_uncertainty.SystematicUncertainty`,
+a robot file's ``[systematic]``) it carries the sensitivity ``S = d pose / d p`` of the
+pose to the calibrated parameters (derivation 1 of
+:mod:`odokit.core.systematic_uncertainty`, one sample at a time:
+``S_k = T(p_k - p_(k-1)) S_(k-1) + W_k E_k``, ``W_k`` the arc's wheel Jacobian and ``E_k``
+the wheel-distance errors per unit parameter: ``(d_L, 0)`` for ``left_scale``, ``(0, d_R)``
+for ``right_scale``, ``(dtheta / 2, -dtheta / 2)`` for ``wheel_base``), and :attr:`cov` is
+the random part plus ``S Sigma_p S^T`` (derivation 2): equal to ``dead_reckon(...,
+systematic=)``. :attr:`random_cov` and :attr:`sensitivity` are the state to continue from.
 """
 
 from __future__ import annotations
@@ -35,10 +45,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from odokit.core._scalar import Six, arc_step_float, wheel_step
-from odokit.core.checks import FloatArray, as_cov, as_pose
+from odokit.core.checks import FloatArray, as_cov, as_finite, as_pose
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise, robot_noise
 from odokit.core.kinematics import arc_wheel_jacobians, transport
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 
 __all__ = ["OdometryEstimator", "twist"]
@@ -89,7 +100,9 @@ class OdometryEstimator:
     quantization : bool
         Include the rounding of the readings (``res^2 / 12``) in pose and twist.
     pose0, cov0
-        Start pose and covariance.
+        Start pose and covariance (with ``systematic``: its random part).
+    systematic : SystematicUncertainty, optional
+        The calibrated parameters' uncertainty, carried into :attr:`cov` (module docstring).
 
     Examples
     --------
@@ -111,7 +124,14 @@ class OdometryEstimator:
         quantization: bool = False,
         pose0: ArrayLike = (0.0, 0.0, 0.0),
         cov0: ArrayLike | None = None,
+        systematic: SystematicUncertainty | None = None,
     ) -> None:
+        if systematic is not None and not isinstance(systematic, SystematicUncertainty):
+            raise OdokitInputError(
+                "Expected `systematic` to be a SystematicUncertainty or None, got "
+                f"{type(systematic).__name__}"
+            )
+        self.systematic = systematic
         if counter_bits is not None and (
             isinstance(counter_bits, bool)
             or not isinstance(counter_bits, int)
@@ -146,11 +166,21 @@ class OdometryEstimator:
         self._counts: tuple[int, int] | None = None
 
     # ------------------------------------------------------------------ state
-    def reset(self, pose: ArrayLike = (0.0, 0.0, 0.0), cov: ArrayLike | None = None) -> None:
-        """Restart from a given pose and covariance (the counters' reference is kept)."""
+    def reset(
+        self,
+        pose: ArrayLike = (0.0, 0.0, 0.0),
+        cov: ArrayLike | None = None,
+        sensitivity: ArrayLike | None = None,
+    ) -> None:
+        """Restart from a given pose and covariance (the counters' reference is kept).
+
+        With ``systematic``: ``cov`` is the random part and ``sensitivity`` (3, n) the
+        sensitivity to continue from (zero if omitted: a start whose parameter error has
+        not acted yet)."""
         x, y, th = (float(v) for v in as_pose(pose, "pose"))
-        self._pose = (x, y, th)
         c = as_cov(cov, "cov")
+        self._s = self._check_sensitivity(sensitivity)
+        self._pose = (x, y, th)
         # propagated part, six components (odokit.core._sym), symmetrized
         self._acc = _six(c)
         self._cur = np.zeros((3, 3))  # current reading's quantization (not propagated)
@@ -162,10 +192,43 @@ class OdometryEstimator:
     def pose(self) -> FloatArray:
         return np.array(self._pose)
 
+    def _check_sensitivity(self, sensitivity: ArrayLike | None) -> FloatArray | None:
+        u = self.systematic
+        if u is None:
+            if sensitivity is not None:
+                raise OdokitInputError(
+                    "`sensitivity` needs `systematic` (the parameters it is for)"
+                )
+            return None
+        n = len(u.names)
+        if sensitivity is None:
+            return np.zeros((3, n))
+        s = as_finite(sensitivity, "sensitivity")
+        if s.shape != (3, n):
+            raise OdokitInputError(
+                f"Expected `sensitivity` to have shape (3, {n}) (pose by parameter), got {s.shape}"
+            )
+        return s.copy()
+
     @property
     def cov(self) -> FloatArray:
+        """The pose covariance: the random part plus ``S Sigma_p S^T`` with ``systematic``."""
+        out: FloatArray = self.random_cov
+        if self._s is not None and self.systematic is not None:
+            extra = self._s @ self.systematic.cov @ self._s.T
+            out = out + 0.5 * (extra + extra.T)
+        return out
+
+    @property
+    def random_cov(self) -> FloatArray:
+        """The covariance from the random errors alone (:attr:`cov` without ``systematic``)."""
         out: FloatArray = _matrix(self._acc) + self._cur
         return out
+
+    @property
+    def sensitivity(self) -> FloatArray | None:
+        """``S`` (3, n), the pose error per unit parameter error (None without systematic)."""
+        return None if self._s is None else self._s.copy()
 
     @property
     def twist(self) -> FloatArray:
@@ -291,6 +354,8 @@ class OdometryEstimator:
             var_r += 2.0 * float(self._r[1])
         self._acc = acc
         self._pose = (x1, y1, th1)
+        if self._s is not None:
+            self._s = self._sensitivity_step(self._s, th0, dl, dr, dx, dy)
         # twist() on floats: J diag(var_L, var_R) J^T / dt^2, J = [[1/2, 1/2], [-1/B, 1/B]]
         dt2 = dt * dt
         if dt2 == 0.0:  # a time step below 1e-162 s: 1 / dt^2 overflows (refused unless 0)
@@ -306,6 +371,26 @@ class OdometryEstimator:
             vv, vw, ww = self._twist_cov
             s_ss, s_tt = slip[0] * ads + slip[1] * adt, slip[2] * adt
             self._twist_cov = (vv + s_ss / dt2, vw, ww + s_tt / dt2)
+
+    def _sensitivity_step(
+        self, s: FloatArray, th0: float, dl: float, dr: float, dx: float, dy: float
+    ) -> FloatArray:
+        """Derivation 1 of :mod:`odokit.core.systematic_uncertainty`, one sample (module
+        docstring): ``T(dx, dy) S + W E``; a new array (a refused step restores the old)."""
+        assert self.systematic is not None
+        b = self.robot.wheel_base
+        dth = (dr - dl) / b
+        w = arc_wheel_jacobians(np.asarray(th0), np.asarray(0.5 * (dl + dr)), np.asarray(dth), b)
+        per = {
+            "left_scale": (dl, 0.0),
+            "right_scale": (0.0, dr),
+            "wheel_base": (0.5 * dth, -0.5 * dth),
+        }
+        e = np.array([per[n] for n in self.systematic.names]).T  # (2, n)
+        out: FloatArray = s + w @ e
+        out[0] -= dy * s[2]  # T(d) = [[1, 0, -dy], [0, 1, dx], [0, 0, 1]]
+        out[1] += dx * s[2]
+        return out
 
     def _quantize(self, acc: Six, th0: float, dl: float, dr: float, dx: float, dy: float) -> Six:
         """Add one reading's rounding to the propagated covariance; keep the current one."""
