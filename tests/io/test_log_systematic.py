@@ -97,3 +97,26 @@ def test_dead_reckon_command_uses_the_robot_files_table(tmp_path: Path) -> None:
     key = "cov" if "cov" in keys else "covs"
     np.testing.assert_allclose(out["sys"][key][-covs.shape[0] :], covs, rtol=1e-12, atol=1e-15)
     assert out["sys"][key][-1, 2, 2] > out["plain"][key][-1, 2, 2]
+
+
+def test_filter_log_runs_the_consider_filter(tmp_path: Path) -> None:
+    """filter_log passes the robot's systematic term to the consider filter: Sigma_p = 0 is
+    the plain filter exactly; the real one widens every covariance before the fix and the
+    parameter part survives it (larger than the plain filter's at the end)."""
+    from odokit.core.ekf import Fix
+    from odokit.io.log_odometry import filter_log
+
+    log = _log(tmp_path / "log.csv")
+    poses, _ = _one_shot(log)
+    fixes = [Fix(15.0, poses[149] + np.array([0.002, -0.001, 0.003]), np.eye(3) * 1e-4)]
+    zero = SystematicUncertainty(UNC.names, np.zeros((3, 3)))
+
+    def run(u: SystematicUncertainty | None) -> np.ndarray:
+        parts = filter_log(log, ROBOT, NOISE, fixes, cov0=np.zeros((3, 3)), chunk_rows=50,
+                           systematic=u)  # fmt: skip
+        return np.concatenate([p.covs for p in parts])
+
+    plain, with_zero, with_sys = run(None), run(zero), run(UNC)
+    np.testing.assert_array_equal(with_zero, plain)
+    assert np.all(with_sys[:149, 2, 2] >= plain[:149, 2, 2])
+    assert with_sys[-1, 2, 2] > plain[-1, 2, 2] and with_sys[-1, 0, 0] > plain[-1, 0, 0]

@@ -123,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         allow_fixes_outside=args.allow_fixes_outside,
         chunk_rows=args.chunk_rows,
         limits=args.limits,  # the robot file's (robot_and_noise)
+        systematic=args.systematic,  # its [systematic] table, or None (robot_and_noise)
     )
     values = []  # NEES of each chunk's predictions
     n = 0

@@ -14,6 +14,7 @@ from odokit.core._fix_update import (
     Fix,
     FixCounts,
     as_robot,
+    consider_fix,
     gate_limits,
     short_repr,
     start_cov,
@@ -34,6 +35,7 @@ from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.engine import accumulate_covariance
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 
 __all__ = ["FilterRun", "run_with_fixes"]
@@ -65,11 +67,19 @@ def _segment(
     p: FloatArray,
     noise: RobotNoise,
     constant_q: tuple[float, float] | None,
-) -> tuple[FloatArray, FloatArray]:
-    """Prediction over samples between fixes: the wheel model or a constant diagonal."""
+    systematic: tuple[SystematicUncertainty, FloatArray] | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    """Prediction over samples between fixes: the wheel model or a constant diagonal;
+    the poses, the covariances, the final random covariance and, with ``systematic``
+    (its uncertainty and the sensitivity at the start), the final sensitivity."""
     if constant_q is None:
-        r = dead_reckon(dl, dr, robot, pose0=x, cov0=p, noise=noise, engine="numpy")
-        return r.poses, r.covs
+        unc, s0 = (None, None) if systematic is None else systematic
+        r = dead_reckon(
+            dl, dr, robot, pose0=x, cov0=p, noise=noise, engine="numpy", systematic=unc,
+            sensitivity0=s0,
+        )  # fmt: skip
+        s1 = None if r.sensitivity is None else r.sensitivity[-1]
+        return r.poses, r.covs, r.random_cov, s1
     poses = integrate(dl, dr, robot.wheel_base, x)
     qp, qt = constant_q
     z = np.zeros_like(dt)
@@ -77,7 +87,7 @@ def _segment(
     with overflow_guard():
         covs = accumulate_covariance(poses, u, p)
     finite_result(covs[-1], "covariance", named("constant_q", "dt", "cov0"))
-    return poses, covs
+    return poses, covs, covs[-1], None
 
 
 def _indexed_fixes(fixes: object, n: int) -> dict[int, list[Fix]]:
@@ -113,6 +123,28 @@ def _indexed_fixes(fixes: object, n: int) -> dict[int, list[Fix]]:
     return at
 
 
+def _check_q(constant_q: ArrayLike | None, systematic: object) -> tuple[float, float] | None:
+    """``constant_q`` as two floats >= 0 (or None); ``systematic`` only without it."""
+    q: tuple[float, float] | None = None
+    if constant_q is not None:
+        qa = as_finite(constant_q, "constant_q", ndim=1)
+        if qa.shape != (2,) or not qa.min() >= 0.0:
+            raise OdokitInputError(
+                "Expected `constant_q` to be (q_position, q_heading), two numbers >= 0 (m^2/s, "
+                f"rad^2/s), got {qa.tolist()}"
+            )
+        q = (float(qa[0]), float(qa[1]))
+    if systematic is not None and (
+        constant_q is not None or not isinstance(systematic, SystematicUncertainty)
+    ):
+        raise OdokitInputError(
+            "Expected `systematic` to be a SystematicUncertainty, with `noise` (the wheel "
+            f"model), got {type(systematic).__name__}"
+            + (" with `constant_q`" if constant_q is not None else "")
+        )
+    return q
+
+
 def run_with_fixes(
     dl: ArrayLike,
     dr: ArrayLike,
@@ -125,6 +157,7 @@ def run_with_fixes(
     pose0: ArrayLike = (0.0, 0.0, 0.0),
     cov0: ArrayLike | str | None = None,
     gate: float | None = None,
+    systematic: SystematicUncertainty | None = None,
 ) -> FilterRun:
     """The EKF over a log, fixes applied after the samples given.
 
@@ -136,6 +169,7 @@ def run_with_fixes(
     durations (> 0). ``cov0``: as :class:`PoseEKF` (None: zero, unless a fix is at or
     before the end of the first sample, ``k <= 1``, which then sets the pose from the
     unknown start; :data:`UNKNOWN`: the diffuse prior). ``gate``: as :class:`PoseEKF`.
+    ``systematic``: the consider filter (:class:`PoseEKF`), with ``noise`` only.
     """
     robot = as_robot(robot)
     d_left, d_right = as_wheel_log(dl, dr)
@@ -149,15 +183,7 @@ def run_with_fixes(
         raise OdokitInputError(f"Expected every `dt` to be > 0, got {steps.min()}")
     if (noise is None) == (constant_q is None):
         raise OdokitInputError("give exactly one of `noise` and `constant_q`")
-    q: tuple[float, float] | None = None
-    if constant_q is not None:
-        qa = as_finite(constant_q, "constant_q", ndim=1)
-        if qa.shape != (2,) or not qa.min() >= 0.0:
-            raise OdokitInputError(
-                "Expected `constant_q` to be (q_position, q_heading), two numbers >= 0 (m^2/s, "
-                f"rad^2/s), got {qa.tolist()}"
-            )
-        q = (float(qa[0]), float(qa[1]))
+    q = _check_q(constant_q, systematic)
     limits = gate_limits(gate)
     at = _indexed_fixes(fixes, n)
     six, given = start_cov(cov0)
@@ -168,27 +194,25 @@ def run_with_fixes(
     covs = np.empty((n + 1, 3, 3))
     x, p = as_pose(pose0).copy(), matrix(six)
     poses[0], covs[0] = x, p
+    sens = None if systematic is None else np.zeros((3, len(systematic.names)))
     start = 0
     for stop in sorted(set(at) | {n}):
         if stop > start:
-            sp, sc = _segment(
-                d_left[start:stop],
-                d_right[start:stop],
-                steps[start:stop],
-                robot,
-                x,
-                p,
-                noise,
-                q,
-            )
+            sp, sc, p, sens = _segment(
+                d_left[start:stop], d_right[start:stop], steps[start:stop], robot, x, p,
+                noise, q, None if systematic is None or sens is None else (systematic, sens),
+            )  # fmt: skip
             poses[start + 1 : stop + 1] = sp[1:]
             covs[start + 1 : stop + 1] = sc[1:]
-            x, p = sp[-1].copy(), np.array(sc[-1])
+            x, p = sp[-1].copy(), np.array(p)
         if stop in at:
             xt: Pose = (float(x[0]), float(x[1]), float(x[2]))
             pt = six_of(p)
             for fix in at[stop]:
-                xt, pt, outcome = update_with_fix(xt, pt, fix, limits)
+                if systematic is None or sens is None:
+                    xt, pt, outcome = update_with_fix(xt, pt, fix, limits)
+                else:
+                    xt, pt, sens, outcome = consider_fix(xt, pt, sens, systematic.cov, fix, limits)
                 counts.count(outcome)
             x, p = np.array(xt), matrix(pt)
         start = stop

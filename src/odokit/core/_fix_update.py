@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from odokit.core._scalar import Pose, Six, correct_pose, matrix, six_of, valid_fix_floats
 from odokit.core.checks import FloatArray, as_cov, as_finite, overflow_guard
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 
 __all__ = [
@@ -29,9 +30,13 @@ __all__ = [
     "as_robot",
     "as_time",
     "below_rounding",
+    "check_systematic",
+    "consider_fix",
+    "full_cov",
     "gate_limits",
     "innovation_nis",
     "position_unknown",
+    "quadratic",
     "same_time",
     "short_repr",
     "start_cov",
@@ -207,6 +212,36 @@ def update_with_fix(
     return x1, p1, APPLIED
 
 
+def consider_fix(
+    x: Pose, p: Six, s: FloatArray, sigma: FloatArray, fix: Fix, limits: tuple[float, float] | None
+) -> tuple[Pose, Six, FloatArray, str]:
+    """:func:`update_with_fix` in the consider (Schmidt) form: ``p`` is the random part of
+    the covariance, ``s`` (3, n) the sensitivity to the systematic parameters of covariance
+    ``sigma`` (never updated). Derivation 4 of :mod:`odokit.core.systematic_uncertainty`
+    with ``H = I`` or ``[I 0]``: the gain, the gate and the pose from the full
+    ``P = p + s sigma s^T`` (:func:`update_with_fix` on it, so ``sigma = 0`` is the plain
+    filter exactly), ``s+ = (I - K H) s``, ``p+ = (I - K H) p (I - K H)^T + K R K^T``."""
+    m = fix.z.size
+    if p == UNKNOWN_SIX:  # the fix sets the pose: its coordinates carry no parameter error
+        x1, p1, outcome = update_with_fix(x, p, fix, limits)
+        s1 = s.copy()
+        s1[:m] = 0.0
+        return x1, p1, s1, outcome
+    extra = s @ sigma @ s.T
+    systematic = bool(np.any(extra))  # else nothing systematic yet (or sigma = 0): plain
+    full = matrix(p) + 0.5 * (extra + extra.T) if systematic else matrix(p)
+    x1, p1, outcome = update_with_fix(x, six_of(full) if systematic else p, fix, limits)
+    if outcome != APPLIED:
+        return x, p, s, outcome
+    h = np.eye(3)[:m]
+    k = np.linalg.solve(h @ full @ h.T + fix.cov, h @ full).T  # K = P H^T (H P H^T + R)^-1
+    ikh = np.eye(3) - k @ h
+    if systematic:  # the random part by Joseph (p1 above is the full posterior)
+        pr = ikh @ matrix(p) @ ikh.T + k @ fix.cov @ k.T
+        p1 = six_of(0.5 * (pr + pr.T))
+    return x1, p1, ikh @ s, APPLIED
+
+
 _EPS4 = 4.0 * 2.220446049250313e-16
 
 
@@ -274,3 +309,23 @@ def as_time(t: object, name: str) -> float:
     if not ok:
         raise OdokitInputError(f"Expected `{name}` to be a finite number, got {short_repr(t)}")
     return float(t)  # type: ignore[arg-type]
+
+
+def check_systematic(systematic: object) -> SystematicUncertainty | None:
+    if systematic is not None and not isinstance(systematic, SystematicUncertainty):
+        raise OdokitInputError(
+            "Expected `systematic` to be a SystematicUncertainty or None, got "
+            f"{type(systematic).__name__}"
+        )
+    return systematic
+
+
+def quadratic(s: FloatArray, sigma: FloatArray) -> FloatArray:
+    """``S Sigma S^T`` of sensitivities (..., 3, n), symmetrized."""
+    out: FloatArray = np.einsum("...ia,ab,...jb->...ij", s, sigma, s, optimize=True)
+    return 0.5 * (out + np.swapaxes(out, -1, -2))
+
+
+def full_cov(p: FloatArray, s: FloatArray | None, u: SystematicUncertainty | None) -> FloatArray:
+    """The covariance of a consider filter's state: ``P_random + S Sigma_p S^T``."""
+    return p if s is None or u is None else p + quadratic(s, u.cov)

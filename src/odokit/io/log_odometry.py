@@ -200,6 +200,7 @@ def filter_log(
     allow_fixes_outside: bool = False,
     chunk_rows: int = 100_000,
     limits: MotionLimits | None = DEFAULT_LIMITS,
+    systematic: SystematicUncertainty | None = None,
 ) -> Iterator[FilteredRows]:
     """The EKF over a log with absolute fixes (:class:`odokit.core.ekf.LogFilter`), chunk by
     chunk.
@@ -218,7 +219,9 @@ def filter_log(
     error, :func:`~odokit.core.stats.ground_truth_cov` of ``gt_sigma``, added to the
     filter's covariance; the rows of an unknown start before its first fix left out).
     ``allow_fixes_outside``: apply fixes outside the log's time span instead of refusing
-    them (module docstring). The rest as :func:`~odokit.io.logs.read_wheel_log`.
+    them (module docstring). ``systematic``: the robot's ``[systematic]``, for the consider
+    filter (:class:`~odokit.core.ekf.PoseEKF`; ``Sigma_p`` never updated). The rest as
+    :func:`~odokit.io.logs.read_wheel_log`.
 
     Raises
     ------
@@ -238,7 +241,10 @@ def filter_log(
         t = c.t
         if ekf is None:  # the first cycle: one cycle before the first row
             start = float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 1.0)
-            ekf = LogFilter(robot, noise, fixes, start, pose0=pose0, cov0=start_cov, gate=gate)
+            ekf = LogFilter(
+                robot, noise, fixes, start, pose0=pose0, cov0=start_cov, gate=gate,
+                systematic=systematic,
+            )  # fmt: skip
         poses, covs, p, cv = ekf.run(t, c.d_left, c.d_right)
         v = None if gt is None else _nees(gt[n : n + t.size], p, cv, s_gt, c.rows)
         yield FilteredRows(t, poses, covs, c.rows, v, ekf.counts)
