@@ -15,6 +15,7 @@ if TYPE_CHECKING:
     from odokit.calibration.between_sets import between_set_moments as between_set_moments
     from odokit.calibration.between_sets import fit_between_sets as fit_between_sets
     from odokit.calibration.between_sets import predictive_inflation as predictive_inflation
+    from odokit.calibration.between_sets import relative_cov as relative_cov
     from odokit.calibration.clock import AlignedRun as AlignedRun
     from odokit.calibration.clock import ClockFit as ClockFit
     from odokit.calibration.clock import align_run as align_run
@@ -84,6 +85,7 @@ _LAZY = {
     "between_set_moments": "odokit.calibration.between_sets",
     "fit_between_sets": "odokit.calibration.between_sets",
     "predictive_inflation": "odokit.calibration.between_sets",
+    "relative_cov": "odokit.calibration.between_sets",
     "AlignedRun": "odokit.calibration.clock",
     "ClockFit": "odokit.calibration.clock",
     "align_run": "odokit.calibration.clock",

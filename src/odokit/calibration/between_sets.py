@@ -68,6 +68,7 @@ __all__ = [
     "between_set_moments",
     "fit_between_sets",
     "predictive_inflation",
+    "relative_cov",
 ]
 
 
@@ -158,6 +159,23 @@ class BetweenSets:
 def predictive_inflation(m: int) -> float:
     """``c_m = (t_{m-1}(0.975) / z(0.975))^2``, derivation 6b (``m >= 2`` sets)."""
     return float((t.ppf(0.975, m - 1) / norm.ppf(0.975)) ** 2)
+
+
+def relative_cov(uncertainty: SystematicUncertainty, robot: DiffDrive) -> FloatArray:
+    """``Sigma_p`` in the error fit's relative parameters ``(dD_L / D_L, dD_R / D_R, dB / B)``
+    (its ``calibration_cov``), shape (3, 3); a parameter not in ``uncertainty`` has none."""
+    if not isinstance(uncertainty, SystematicUncertainty):
+        raise OdokitInputError(
+            "Expected `uncertainty` to be a SystematicUncertainty, got "
+            f"{type(uncertainty).__name__}"
+        )
+    rb = check_robot(robot)
+    scale = {"left_scale": 1.0, "right_scale": 1.0, "wheel_base": 1.0 / rb.wheel_base}
+    j = np.zeros((3, len(uncertainty.names)))
+    for a, n in enumerate(uncertainty.names):
+        j[UNCERTAIN_PARAMETERS.index(n), a] = scale[n]
+    out: FloatArray = j @ uncertainty.cov @ j.T
+    return out
 
 
 def _relative(cal: TrajectoryCalibration, robot: DiffDrive) -> tuple[FloatArray, FloatArray]:

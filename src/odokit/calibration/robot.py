@@ -8,17 +8,19 @@ decision whether the runs determine it, and its leave-one-set-out cross-validati
    the heading and distance scales, so the geometry need not be known);
 2. the geometry by trajectory calibration on every run (2 s windows,
    :func:`~odokit.calibration.trajectory.calibrate_trajectory`);
-3. the between-set uncertainty of the systematic parameters (:func:`_between_sets`: the
-   place where ``odokit.calibration.between_sets`` estimates it; until then none);
+3. the systematic parameters' uncertainty (:func:`~.between_sets.fit_between_sets`,
+   one set per recording set; none with fewer than 2 sets that determine the geometry);
 4. the error model by maximum likelihood with its forward selection and profile intervals
-   (:func:`~odokit.calibration.error_fit.fit_error_model`);
+   (:func:`~odokit.calibration.error_fit.fit_error_model`), the relative ``Sigma_p`` in its
+   likelihood (``calibration_cov``: model C, ``docs/research/between_sets/FINDINGS.md``);
 5. the identifiability decision (:mod:`odokit.calibration.error_fit.identifiability`): the kinds of
    motion, the intervals, the predicted covariance on representative motions;
 6. when determined (or ``conservative``), leave-one-set-out cross-validation: for each set,
-   steps 2-4 on the other sets, and the left-out runs' end errors scored against the
-   predicted 95 % region (:func:`~odokit.calibration.error_fit.end_prediction`: robot
-   terms, GT noise, start clock, lever arm and its uncertainty). Per kind of run: the share
-   inside and the mean NEES.
+   steps 2-4 on the other sets (the between-set term refitted on them), and the left-out
+   runs' end errors scored against the predicted 95 % region
+   (:func:`~odokit.calibration.error_fit.end_prediction`: robot terms, GT noise, start
+   clock, lever arm and its uncertainty, the fold's ``S Sigma_p S^T`` from the fit's
+   ``calibration_cov``). Per kind of run: the share inside and the mean NEES.
 
 ``conservative`` writes the upper ends of the robot terms' 95 % intervals instead of the
 estimates (and cross-validates that), a deliberately conservative model for runs that do not
@@ -33,6 +35,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from odokit.calibration.between_sets import fit_between_sets, relative_cov
 from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.error_fit import (
     ROBOT_TERMS,
@@ -49,15 +52,16 @@ from odokit.calibration.trajectory import (
     TrajectoryCalibration,
     calibrate_trajectory,
 )
-from odokit.core.checks import FloatArray
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import CHI2_3DOF_95
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 
 __all__ = ["CrossValidation", "KindCV", "RobotCalibration", "calibrate_robot"]
 
 Progress = Callable[[str], None]
+Window = int | None
 KIND_ORDER = ("square", "circular", "line", "turn", "arc", "mixed")
 
 
@@ -104,8 +108,9 @@ class RobotCalibration:
     """What :func:`calibrate_robot` found (module docstring).
 
     ``noise`` is the model to write: the fit's, or with ``conservative`` the upper ends of its
-    robot terms' intervals. ``between_sets`` is the between-set covariance of the relative
-    systematic parameters (None until ``odokit.calibration.between_sets`` provides it).
+    robot terms' intervals. ``systematic`` is the uncertainty of the systematic parameters
+    (the robot file's ``[systematic]`` table), None with fewer than 2 sets that determine
+    the geometry; ``systematic_note`` says which sets it came from or why there is none.
     """
 
     sets: tuple[str, ...]
@@ -118,7 +123,8 @@ class RobotCalibration:
     noise: WheelNoise | ErrorModel
     conservative: bool
     cross_validation: CrossValidation | None
-    between_sets: FloatArray | None = None
+    systematic: SystematicUncertainty | None = None
+    systematic_note: str = ""
 
     @property
     def robot(self) -> DiffDrive:
@@ -162,7 +168,8 @@ class RobotCalibration:
             "cross_validation": None
             if self.cross_validation is None
             else self.cross_validation.as_dict(),
-            "between_sets": None if self.between_sets is None else self.between_sets.tolist(),
+            "systematic": None if self.systematic is None else self.systematic.as_dict(),
+            "systematic_note": self.systematic_note,
             "geometry": self.geometry.as_dict(),
             "fit": self.fit.as_dict(),
         }
@@ -197,19 +204,11 @@ class RobotCalibration:
         return out
 
 
-_UNITS = {
-    "k_left": "m^1/2",
-    "k_right": "m^1/2",
-    "along": "m^1/2",
-    "turn_along": "m/rad^1/2",
-    "turn_heading": "rad^1/2",
-    "gt_pos": "m",
-    "gt_head": "rad",
-    "tau": "s",
-    "mu_tau": "s",
-    "lever_x": "m",
-    "lever_y": "m",
-}
+_UNITS = dict(
+    k_left="m^1/2", k_right="m^1/2", along="m^1/2", turn_along="m/rad^1/2",
+    turn_heading="rad^1/2", gt_pos="m", gt_head="rad", tau="s", mu_tau="s", lever_x="m",
+    lever_y="m",
+)  # fmt: skip
 
 
 def _geometry(robot: DiffDrive) -> dict[str, float]:
@@ -248,14 +247,37 @@ def _check_sets(
 
 
 def _between_sets(
-    sets: Sequence[Sequence[RunWithTruth]], geometry: TrajectoryCalibration
-) -> FloatArray | None:
-    """Step 3: the between-set covariance of the relative systematic parameters
-    ``(dD_L / D_L, dD_R / D_R, dB / B)``, to enter the error fit as its ``calibration_cov``
-    (derivation 5 of :mod:`odokit.calibration.error_fit`) and the robot file beside the
-    geometry. Here ``odokit.calibration.between_sets`` will estimate it from the spread of the
-    per-set geometries; until it does, none (the fit's calibration term is off)."""
-    return None
+    names: Sequence[str],
+    sets: Sequence[Sequence[RunWithTruth]],
+    robot: DiffDrive,
+    window: int | None,
+) -> tuple[SystematicUncertainty | None, str]:
+    """Step 3: the robot's :class:`SystematicUncertainty` on a new recording set
+    (:func:`~odokit.calibration.between_sets.fit_between_sets`, one set per recording set),
+    and a note: the sets it came from, or why there is none (fewer than 2 sets whose runs
+    determine the geometry)."""
+    if len(sets) < 2:
+        return None, "one recording set: no between-set term"
+    try:
+        bs = fit_between_sets(dict(zip(names, sets, strict=True)), robot, window=window)
+    except OdokitInputError as exc:  # the inputs are checked: fewer than 2 usable sets
+        return None, f"no between-set term: {exc}"
+    note = f"from {bs.m} sets"
+    if bs.excluded:
+        note += f" ({len(bs.excluded)} left out: their runs do not determine the geometry)"
+    return bs.uncertainty(), note
+
+
+def _fit(
+    runs: Sequence[RunWithTruth],
+    robot: DiffDrive,
+    kinds: Sequence[str] | None,
+    groups: Sequence[str],
+    systematic: SystematicUncertainty | None,
+) -> ErrorModelFit:
+    """Step 4: the error model, the systematic term in its likelihood (model C)."""
+    cal = None if systematic is None else relative_cov(systematic, robot)
+    return fit_error_model(runs, robot, kinds=kinds, groups=groups, calibration_cov=cal)
 
 
 def conservative_noise(fit: ErrorModelFit) -> WheelNoise | ErrorModel:
@@ -297,8 +319,9 @@ def _cross_validate(
         groups = [names[j] for j, s in enumerate(sets) if j != i for _ in s]
         geometry = calibrate_trajectory(train, nominal, window=window)
         robot = geometry.robot
-        cal = _between_sets([s for j, s in enumerate(sets) if j != i], geometry)
-        fit = fit_error_model(train, robot, groups=groups, calibration_cov=cal)
+        keep = [j for j in range(len(sets)) if j != i]
+        unc, _ = _between_sets([names[j] for j in keep], [sets[j] for j in keep], robot, window)
+        fit = _fit(train, robot, None, groups, unc)
         if conservative:
             fit = _conservative_fit(fit)
         folds.append((name, fit.terms))
@@ -336,23 +359,19 @@ def calibrate_robot(
     Parameters
     ----------
     runs_by_set : mapping of str to sequence of RunWithTruth
-        The runs, by recording set (the unit left out by the cross-validation).
+        The runs by recording set (the unit of the between-set term and of the CV).
     nominal : DiffDrive
         The nominal geometry (start values, ticks per revolution).
     kinds : mapping of str to sequence of str, optional
-        Each run's kind, for the cross-validation's table (e.g. ``square``, ``circular``,
-        ``line``, ``turn``); default what the run holds
-        (:attr:`~odokit.calibration.motions.MotionContent.label`).
+        Each run's kind for the CV's table (``square``, ``circular``, ...); default what
+        the run holds (:attr:`~odokit.calibration.motions.MotionContent.label`).
     days : sequence of str
         The recording days, for the provenance.
     window : int or None
         The trajectory calibration's window (samples).
-    align_clocks : bool
-        Remove each run's clock offset first (step 1).
-    conservative : bool
-        Write (and cross-validate) the upper ends of the robot terms' intervals.
-    cross_validate : bool
-        Run step 6 (when determined or conservative); False skips it.
+    align_clocks, conservative, cross_validate : bool
+        Step 1; write (and cross-validate) the upper ends of the robot terms' intervals;
+        step 6 (when determined or conservative).
     progress : callable, optional
         Called with a short description before each step.
 
@@ -374,15 +393,10 @@ def calibrate_robot(
     groups = [n for n, s in zip(names, sets, strict=True) for _ in s]
     say("trajectory calibration")
     geometry = calibrate_trajectory(runs, nominal, window=window)
-    between = _between_sets(sets, geometry)
+    say("between-set uncertainty")
+    systematic, note = _between_sets(names, sets, geometry.robot, window)
     say("error model")
-    fit = fit_error_model(
-        runs,
-        geometry.robot,
-        kinds=[k for ks in labels for k in ks],
-        groups=groups,
-        calibration_cov=between,
-    )
+    fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)
     say("identifiability")
     ident = judge(runs, geometry.robot, fit, geometry, nominal=nominal)
     noise = conservative_noise(fit) if conservative else fit.noise
@@ -400,5 +414,6 @@ def calibrate_robot(
         noise,
         conservative,
         cv,
-        between,
+        systematic,
+        note,
     )

@@ -16,6 +16,7 @@ from odokit.cli._inputs import Progress
 from odokit.cli._options import CliError, num, show_progress
 
 if TYPE_CHECKING:
+    from odokit.calibration.robot import RobotCalibration
     from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import OptiOdomRun as Run
     from odokit.io.optiodom import RunSources
@@ -191,6 +192,20 @@ def nominal_robot(args: argparse.Namespace, sources: RunSources) -> DiffDrive:
     return DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
 
 
+def _systematic_line(res: RobotCalibration) -> str:
+    """The [systematic] table in one line: each parameter's sd (total, between sets)."""
+    u = res.systematic
+    if u is None:
+        return f"systematic parameters: {res.systematic_note}"
+    between = u.between_sd
+    unit = {"left_scale": (1e6, "ppm"), "right_scale": (1e6, "ppm"), "wheel_base": (1e3, "mm")}
+    parts = [
+        f"{n} {u.sd[n] * unit[n][0]:.3g} {unit[n][1]} ({between[n] * unit[n][0]:.3g} between sets)"
+        for n in u.names
+    ]
+    return f"systematic parameters' sd ({res.systematic_note}): " + "; ".join(parts)
+
+
 def write_calibrated(args: argparse.Namespace, res: object, sources: RunSources) -> None:
     from odokit import __version__
     from odokit.calibration.robot import RobotCalibration
@@ -208,7 +223,7 @@ def write_calibrated(args: argparse.Namespace, res: object, sources: RunSources)
     inputs = (args.robot, *sources.folders, *sources.files)
     write_robot(
         args.output, res.robot, res.noise, force=args.force, comment=comment, inputs=inputs,
-        calibration=table,
+        systematic=res.systematic, calibration=table,
     )  # fmt: skip
 
 
@@ -301,6 +316,7 @@ def robot_table(res: object, path: str) -> str:
     )
     if w is not None:
         lines.append(f"widest: the {w.component} variance after {w.motion.replace('_', ' ')}")
+    lines.append(_systematic_line(res))
     cv = res.cross_validation
     if cv is not None:
         lines += [

@@ -179,6 +179,14 @@ class SystematicUncertainty:
             for n, v in zip(self.names, np.diag(self.cov), strict=True)
         }
 
+    @property
+    def between_sd(self) -> dict[str, float]:
+        """Standard deviation of each parameter's between-set part, by name."""
+        return {
+            n: math.sqrt(max(float(v), 0.0))
+            for n, v in zip(self.names, np.diag(self.between), strict=True)
+        }
+
     def as_dict(self) -> dict[str, object]:
         return {
             "names": list(self.names),
