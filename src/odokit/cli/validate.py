@@ -138,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
             fix_every=args.fix_every,
             start_clock_sd=args.start_clock_sd,
             fix_sigma=args.fix_sigma or FIX_SIGMA,
+            systematic=args.systematic,  # the robot file's [systematic] (robot_and_noise)
         )
         bar.update(1)
     if args.output:
