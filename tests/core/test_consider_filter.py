@@ -184,3 +184,22 @@ def test_bad_systematic_names_the_argument() -> None:
     for make in (PoseEKF, lambda r, n, systematic: LogFilter(r, n, [], 0.0, systematic=systematic)):
         with pytest.raises(OdokitInputError, match="`systematic`"):
             make(ROBOT, NOISE, systematic="sigma")  # type: ignore[operator]
+
+
+def test_a_first_fix_after_an_unknown_start_sets_the_pose_with_systematic() -> None:
+    """A fix in the first row finds the start unknown (the start rule): after it the
+    covariance is the fix's own (the diffuse prior's 1e30 leaves no rounding behind) and the
+    systematic part starts from there."""
+    u = SystematicUncertainty(NAMES, SIGMA)
+    dl, dr = _path()
+    z = np.array([0.004, 0.001, 0.002])
+    lf = LogFilter(ROBOT, NOISE, [Fix(0.025, z, R_POSE)], 0.0, systematic=u)
+    poses, covs, _, _ = lf.run(DT * np.arange(1, 301), dl[:300], dr[:300])
+    plain = LogFilter(ROBOT, NOISE, [Fix(0.025, z, R_POSE)], 0.0)
+    p_poses, p_covs, _, _ = plain.run(DT * np.arange(1, 301), dl[:300], dr[:300])
+    assert lf.applied == 1
+    np.testing.assert_allclose(poses, p_poses, rtol=0.0, atol=1e-9)
+    # half a row after the fix: the fix's R, propagated, nearly all of it
+    np.testing.assert_allclose(covs[0], p_covs[0], rtol=1e-3, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(covs) > 0)
+    assert covs[-1, 2, 2] > p_covs[-1, 2, 2]

@@ -234,8 +234,11 @@ def consider_fix(
     if outcome != APPLIED:
         return x, p, s, outcome
     h = np.eye(3)[:m]
-    k = np.linalg.solve(h @ full @ h.T + fix.cov, h @ full).T  # K = P H^T (H P H^T + R)^-1
-    ikh = np.eye(3) - k @ h
+    inn = h @ full @ h.T + fix.cov
+    k = np.linalg.solve(inn, h @ full).T  # K = P H^T (H P H^T + R)^-1
+    ikh = np.eye(3)  # I - K H, its measured block as R S^-1 (not 1 - K: a diffuse prior)
+    ikh[:m, :m] = np.linalg.solve(inn, fix.cov).T
+    ikh[m:, :m] = -k[m:]
     if systematic:  # the random part by Joseph (p1 above is the full posterior)
         pr = ikh @ matrix(p) @ ikh.T + k @ fix.cov @ k.T
         p1 = six_of(0.5 * (pr + pr.T))
