@@ -120,3 +120,24 @@ def test_filter_log_runs_the_consider_filter(tmp_path: Path) -> None:
     np.testing.assert_array_equal(with_zero, plain)
     assert np.all(with_sys[:149, 2, 2] >= plain[:149, 2, 2])
     assert with_sys[-1, 2, 2] > plain[-1, 2, 2] and with_sys[-1, 0, 0] > plain[-1, 0, 0]
+
+
+def test_plot_covariance_draws_the_systematic_term(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``plot covariance`` draws the covariances dead_reckon_history gives with the robot
+    file's [systematic] (and without it under --no-noise)."""
+    pytest.importorskip("matplotlib")
+    from odokit import plot as P
+    from odokit.cli import main
+
+    drawn: list[np.ndarray] = []
+    monkeypatch.setattr(P, "plot_covariance_elements", lambda ax, t, covs: drawn.append(covs))
+    log = _log(tmp_path / "log.csv")
+    robot = write_robot(tmp_path / "r.toml", ROBOT, NOISE, systematic=UNC)
+    argv = ["plot", "covariance", str(log), "--robot", str(robot)]
+    assert main([*argv, "-o", str(tmp_path / "a.png")]) == 0
+    assert main([*argv, "--no-noise", "-o", str(tmp_path / "b.png")]) == 0
+    _, covs = _one_shot(log)
+    np.testing.assert_allclose(drawn[0][1:], covs, rtol=0.0, atol=1e-15)
+    assert not np.any(drawn[1])

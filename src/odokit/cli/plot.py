@@ -111,10 +111,13 @@ def _plot_log(ax: Any, args: argparse.Namespace) -> None:
     if args.log is None or args.robot is None:
         raise CliError(f"plot {args.kind} needs a LOG and --robot FILE")
     rf = read_robot(args.robot)
-    # the wheel noise of the flags (the file's beside them) and the file's SlipNoise
+    # the wheel noise of the flags (the file's beside them), the file's SlipNoise and its
+    # [systematic] (none with --no-noise)
+    systematic = None if getattr(args, "no_noise", False) else rf.systematic
     r = dead_reckon_history(
-        args.log, rf.robot, flag_noise(args), log_columns(args), limits=rf.limits
-    )
+        args.log, rf.robot, flag_noise(args), log_columns(args), limits=rf.limits,
+        systematic=systematic,
+    )  # fmt: skip
     if args.kind == "path":
         P.plot_path_ellipses(ax, r.poses, r.covs, every=max(1, (r.t.size - 1) // 12))
     else:
