@@ -178,6 +178,7 @@ def _ekf_score(
     fix_every: float,
     fix_sigma: np.ndarray,
     rng: np.random.Generator,
+    systematic: SystematicUncertainty | None = None,
 ) -> np.ndarray:
     dt = np.diff(run.t)
     every = max(1, round(fix_every / float(np.median(dt))))
@@ -188,7 +189,9 @@ def _ekf_score(
     if not fixes:
         return np.zeros(0)
     dl, dr = wheel_distances(run, robot)
-    out = run_with_fixes(dl, dr, dt, robot, fixes, noise=noise, cov0=np.diag(fix_sigma**2))
+    out = run_with_fixes(  # the consider filter when the robot carries [systematic]
+        dl, dr, dt, robot, fixes, noise=noise, cov0=np.diag(fix_sigma**2), systematic=systematic
+    )
     first = fixes[0][0]
     e = run.gt[first:] - out.poses[first:]
     e[:, 2] = wrap_angle(e[:, 2])
@@ -290,8 +293,8 @@ def validate(
         Seed of the fixes' noise.
     systematic : SystematicUncertainty, optional
         The calibrated parameters' own uncertainty, added to every end covariance
-        (``S Sigma_p S^T``, :mod:`odokit.core.systematic_uncertainty`); the EKF scores do
-        not carry it yet.
+        (``S Sigma_p S^T``, :mod:`odokit.core.systematic_uncertainty`) and, through the
+        consider filter (Sigma_p never updated by a fix), to every EKF covariance.
     """
     _check(runs, kinds, groups)
     if clocks is not None and len(clocks) != len(runs):
@@ -329,7 +332,9 @@ def validate(
         covs = [c + x @ lever_cov @ x.T for c, x in zip(covs, cols, strict=True)]
     rng = np.random.default_rng(seed)
     ekf = [
-        _ekf_score(a, robot, noise, sg, fix_every, fs, rng) if fix_every else np.zeros(0)
+        _ekf_score(a, robot, noise, sg, fix_every, fs, rng, systematic)
+        if fix_every
+        else np.zeros(0)
         for a in aligned
     ]
     scores = [

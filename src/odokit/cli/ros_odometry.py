@@ -120,7 +120,13 @@ def run(args: argparse.Namespace) -> int:
         # the step `odokit node` runs per message (odokit.io.joint_odometry), so that the
         # node publishes what this command writes
         odo = joint_state_odometry(
-            log, robot, noise, args.left_joint, args.right_joint, source=str(args.input)
+            log,
+            robot,
+            noise,
+            args.left_joint,
+            args.right_joint,
+            source=str(args.input),
+            systematic=getattr(args, "systematic", None),  # the robot file's [systematic]
         )
         bar.update(1, f"writing {out}")
         write_odometry(

@@ -41,6 +41,7 @@ from odokit.core.checks import FloatArray
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 from odokit.io.ros_messages import (
     NS,
@@ -104,6 +105,7 @@ class JointStateOdometry:
         frame_id: str = "odom",
         child_frame_id: str = "base_link",
         unobserved_variance: float = 1e6,
+        systematic: SystematicUncertainty | None = None,
     ) -> None:
         uv = unobserved_variance
         if (
@@ -112,7 +114,9 @@ class JointStateOdometry:
             or not (math.isfinite(uv) and uv > 0)
         ):
             raise OdokitInputError(f"Expected `unobserved_variance` > 0, got {uv!r}")
-        self.estimator = OdometryEstimator(robot, noise)
+        # the robot file's [systematic]: the calibrated parameters' own uncertainty in every
+        # pose covariance (the estimator carries its sensitivity)
+        self.estimator = OdometryEstimator(robot, noise, systematic=systematic)
         self.joints = (left_joint, right_joint)
         self.radii = (0.5 * robot.left_diameter, 0.5 * robot.right_diameter)
         self.frame_id, self.child_frame_id = frame_id, child_frame_id

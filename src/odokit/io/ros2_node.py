@@ -111,6 +111,7 @@ class OdokitNode:
             frame_id=p["frame_id"],
             child_frame_id=p["child_frame_id"],
             unobserved_variance=float(p["unobserved_variance"]),
+            systematic=rf.systematic,
         )
         self.types = message_classes()
         self.received = self.published = self.resets = 0

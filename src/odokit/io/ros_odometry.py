@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from odokit.core.checks import FloatArray
 from odokit.core.error_model import RobotNoise
 from odokit.core.robot import DiffDrive
+from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import DataFormatError
 from odokit.io.joint_odometry import JointStateOdometry
 from odokit.io.rosbag import WheelReadings
@@ -48,10 +49,12 @@ def joint_state_odometry(
     left_joint: str,
     right_joint: str,
     source: str = "the bag",
+    systematic: SystematicUncertainty | None = None,
 ) -> JointOdometry:
     """The odometry of a recording's wheel readings (module docstring); ``noise`` the
     robot's error model (WheelNoise, plus SlipNoise when it has one); ``source`` names the
-    bag in messages.
+    bag in messages; ``systematic`` the robot file's ``[systematic]`` (the calibrated
+    parameters' own uncertainty, in every pose covariance).
 
     Raises :class:`~odokit.errors.DataFormatError` when fewer than two messages hold the
     wheel joints, or a message shares neither positions nor velocities of the wheel joints
@@ -60,7 +63,7 @@ def joint_state_odometry(
         raise DataFormatError(
             f"{source}: fewer than 2 JointState messages with the wheel joints on {log.topic}"
         )
-    stream = JointStateOdometry(robot, noise, left_joint, right_joint)
+    stream = JointStateOdometry(robot, noise, left_joint, right_joint, systematic=systematic)
     steps = [s for s in map(stream.update_reading, log.readings) if s is not None]
     if stream.counts.rejected:  # positions in one message, only velocities in the next
         raise DataFormatError(
