@@ -381,7 +381,10 @@ def test_no_false_alarm_on_the_example_data(tmp_path: Path) -> None:
     assert rows > 1000
 
 
-def test_no_false_alarm_on_the_tests_synthetic_runs() -> None:
+def test_no_false_alarm_on_the_tests_synthetic_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the synthetic runs of the calibration layer's test modules (their folder on the path:
+    # this test runs alone too, before pytest has imported them)
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "calibration"))
     import test_calibration
     import test_clock
     import test_error_fit
