@@ -82,9 +82,9 @@ def test_counter_bits_on_the_command_line(
     ("counts", "bits", "match"),
     [
         ([0, 32768], 16, r"row 3: `ticks_left` jumped by half the 16-bit range"),
-        ([0, 70000], 16, r"row 3: `ticks_left` = 70000.0 is not a whole number in a 16-bit"),
+        ([0, 70000], 16, r"row 3: `ticks_left` = 70000 is not a whole number in a 16-bit"),
         ([0, 1.5], 16, r"row 3: `ticks_left` = 1.5 is not a whole number"),
-        ([0, -40000], 16, r"row 3: `ticks_left` = -40000.0 is not a whole number"),
+        ([0, -40000], 16, r"row 3: `ticks_left` = -40000 is not a whole number"),
     ],
 )
 def test_counter_readings_that_cannot_be(

@@ -15,6 +15,8 @@ looks like; :func:`first_suspect_jump` finds it.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -76,32 +78,26 @@ def counter_increments(
     Element ``i`` is the increment from reading ``i - 1`` to ``i`` (:func:`wrap_increment`
     applied along the array); element 0 is from ``previous``, or 0 when ``previous`` is
     None. Readings must be whole numbers in the counter's range; a reading that is not,
-    or an ambiguous jump, raises :class:`CounterError` with its index.
+    or an ambiguous jump, raises :class:`CounterError` with its index. Integer readings
+    (an int64 array, or Python ints up to ``2**64``) are differenced exactly; float
+    readings beyond ``2**53`` are refused (float64 loses ticks there).
 
     >>> counter_increments([65530, 4, 2], 16).tolist()
     [0, 10, -2]
     """
     bits = check_counter_bits(bits)
-    c = np.asarray(counts, dtype=np.float64).reshape(-1)
-    lo, hi = -(2.0 ** (bits - 1)), 2.0**bits
-    bad = np.flatnonzero(~((c >= lo) & (c < hi) & (c == np.round(c)) & (np.abs(c) <= 2.0**53)))
-    if bad.size:
-        i = int(bad[0])
-        what = (
-            "beyond 2**53, where float64 readings lose ticks"
-            if abs(c[i]) > 2.0**53 and np.isfinite(c[i])
-            else f"not a whole number in a {bits}-bit counter's range [{int(lo)}, {int(hi)})"
-        )
-        raise CounterError(f"`{name}` = {float(c[i])!r} is {what}", i)
-    ints = c.astype(np.int64)
-    first = ints[:1] if previous is None else np.array([previous], dtype=np.int64)
-    diff = np.diff(ints, prepend=first)  # |diff| < 2**54: exact in int64
-    half = np.int64(2 ** min(bits - 1, 62))
-    if bits <= 62:
-        inc = (diff + half) % np.int64(2**bits) - half  # into [-m/2, m/2)
+    c = _exact_counts(counts, bits, name)
+    m = 2**bits
+    first = c[:1] if previous is None else np.array([int(previous)], dtype=c.dtype)
+    big = c.dtype == object
+    if not big and first.size and abs(int(first[0])) >= 2**62:
+        c, first, big = c.astype(object), first.astype(object), True
+    diff = np.diff(c, prepend=first)  # int64 readings within 2**62: exact
+    if big or bits <= 62:
+        inc = (diff + m // 2) % m - m // 2  # into [-m/2, m/2)
     else:
-        inc = diff  # readings within 2**53 never differ by half the range (>= 2**62)
-    amb = np.flatnonzero(inc == -half)
+        inc = diff  # readings within 2**62 never differ by half the range (>= 2**62)
+    amb = np.flatnonzero(inc == -(m // 2))
     if amb.size:
         i = int(amb[0])
         raise CounterError(
@@ -111,6 +107,43 @@ def counter_increments(
         )
     out: IntArray = inc.astype(np.int64)
     return out
+
+
+def _exact_counts(counts: ArrayLike, bits: int, name: str) -> NDArray[Any]:
+    """``counts`` as int64 (object ints beyond ``2**62``), each checked a whole number in
+    the ``bits``-bit counter's range; float readings beyond ``2**53`` refused."""
+    seq = isinstance(counts, list | tuple) and all(map(_is_int, counts))
+    a = (np.array(counts, dtype=object) if seq else np.asarray(counts)).reshape(-1)
+    lo, hi = -(2 ** (bits - 1)), 2**bits
+    if a.dtype.kind in "iu" or (a.dtype == object and all(_is_int(v) for v in a)):
+        ints = a.astype(object) if a.dtype.kind == "u" else a
+        bad = [i for i, v in enumerate(ints) if not lo <= int(v) < hi]
+        if bad:
+            i = bad[0]
+            raise CounterError(
+                f"`{name}` = {int(ints[i])} is not a whole number in a {bits}-bit counter's "
+                f"range [{lo}, {hi})",
+                i,
+            )
+        if ints.size and max(abs(int(ints.min())), abs(int(ints.max()))) < 2**62:
+            return ints.astype(np.int64)
+        return np.array([int(v) for v in ints], dtype=object)
+    c = np.asarray(a, dtype=np.float64)
+    ok = (c >= lo) & (c < hi) & (c == np.round(c)) & (np.abs(c) < 2.0**53)
+    bad_f = np.flatnonzero(~ok)
+    if bad_f.size:
+        i = int(bad_f[0])
+        what = (
+            "beyond 2**53, where float64 readings lose ticks (give the counts as integers)"
+            if abs(c[i]) >= 2.0**53 and np.isfinite(c[i])
+            else f"not a whole number in a {bits}-bit counter's range [{lo}, {hi})"
+        )
+        raise CounterError(f"`{name}` = {float(c[i])!r} is {what}", i)
+    return c.astype(np.int64)
+
+
+def _is_int(v: object) -> bool:
+    return isinstance(v, int | np.integer) and not isinstance(v, bool)
 
 
 def first_suspect_jump(increments: ArrayLike) -> int | None:

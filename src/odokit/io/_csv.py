@@ -15,6 +15,7 @@ from __future__ import annotations
 import gzip
 import io
 import os
+import re
 import stat
 import sys
 import zlib
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
+from numpy.typing import NDArray
 
 from odokit.core.checks import FloatArray
 from odokit.errors import DataFormatError
@@ -32,6 +34,8 @@ __all__ = ["Chunk", "CsvFile", "decode", "open_regular"]
 
 GZIP_MAGIC = b"\x1f\x8b"
 BOM = "\ufeff"
+# a cell that is a plain integer (cumulative counts are read exactly from such cells)
+_INTEGER = re.compile(r"[+-]?[0-9]{1,40}")
 # what a damaged gzip stream raises while it is read
 GZIP_ERRORS = (EOFError, zlib.error, gzip.BadGzipFile)
 
@@ -239,6 +243,28 @@ class CsvFile:
                 "(expected a finite number)"
             )
         return data
+
+    def integers(self, chunk: Chunk, columns: Sequence[str]) -> NDArray[Any] | None:
+        """The columns ``columns`` of a chunk as exact integers, shape (rows, columns):
+        int64, or Python ints beyond it; None if a cell is not a plain integer
+        (``[+-]digits``, at most 40 digits), the caller reading floats then."""
+        idx = self.column_index(columns)
+        try:
+            out: NDArray[Any] = np.loadtxt(
+                io.StringIO(chunk.text),
+                delimiter=",",
+                usecols=idx,
+                ndmin=2,
+                comments=None,
+                dtype=np.int64,
+            )
+            return out
+        except ValueError:
+            pass
+        cells = [[ln.split(",")[k].strip() for k in idx] for ln in chunk.lines]
+        if not all(_INTEGER.fullmatch(c) for row in cells for c in row):
+            return None
+        return np.array([[int(c) for c in row] for row in cells], dtype=object)
 
     def _numbers_slowly(self, chunk: Chunk, idx: list[int]) -> FloatArray:
         out = np.empty((len(chunk.lines), len(idx)))

@@ -33,9 +33,10 @@ import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from odokit.core.checks import FloatArray
 from odokit.core.counters import (
@@ -125,7 +126,7 @@ class _State:
 
     t: float | None = None
     row: int = 1
-    counts: tuple[float, float] | None = None
+    counts: tuple[float | int, float | int] | None = None
 
 
 def iter_log_chunks(
@@ -206,7 +207,9 @@ def _read(
             t, left, right = data[:, 0], data[:, 1], data[:, 2]
             _check_time(f.path, chunk, t, state)
             if columns.cumulative:
-                left, right = _increments(f.path, chunk, columns, data[:, 1:], state)
+                exact = None if columns.distances else f.integers(chunk, want[1:])
+                counts = data[:, 1:] if exact is None else exact
+                left, right = _increments(f.path, chunk, columns, counts, state)
             state.t, state.row = float(t[-1]), chunk.rows[-1]
             yield t, left, right, data, chunk
         if state.t is None:
@@ -329,11 +332,12 @@ def _check_time(path: Path, chunk: Chunk, t: FloatArray, state: _State) -> None:
 
 
 def _increments(
-    path: Path, chunk: Chunk, columns: LogColumns, counts: FloatArray, state: _State
+    path: Path, chunk: Chunk, columns: LogColumns, counts: NDArray[Any], state: _State
 ) -> tuple[FloatArray, FloatArray]:
-    """The increments of cumulative counts (n, 2), checked (module docstring)."""
+    """The increments of cumulative counts (n, 2), checked (module docstring): integer
+    counts (int64 or Python ints) differenced exactly, float ones refused beyond 2**53."""
     prev = state.counts
-    state.counts = (float(counts[-1, 0]), float(counts[-1, 1]))
+    state.counts = (_scalar(counts[-1, 0]), _scalar(counts[-1, 1]))
     out = []
     for j, name in enumerate((columns.left, columns.right)):
         c = counts[:, j]
@@ -344,7 +348,8 @@ def _increments(
             except CounterError as exc:
                 raise DataFormatError(f"{path}: row {chunk.rows[exc.index]}: {exc}") from None
         else:
-            inc = np.diff(c, prepend=c[:1] if prev is None else prev[j])
+            p_j = None if prev is None else prev[j]
+            inc = _plain_increments(path, chunk, name, c, p_j, not columns.distances)
             k = None if columns.distances else first_suspect_jump(inc)
             if k is not None:
                 raise DataFormatError(
@@ -355,3 +360,31 @@ def _increments(
                 )
         out.append(inc)
     return out[0], out[1]
+
+
+def _plain_increments(
+    path: Path, chunk: Chunk, name: str, c: NDArray[Any], prev: float | int | None, ticks: bool
+) -> FloatArray:
+    """The differences of counts ``c`` after ``prev`` (of the chunk before), exact for
+    integers; float counts (not all plain integers) refused beyond 2**53 (ticks lost)."""
+    if c.dtype.kind == "f":
+        big = np.flatnonzero(np.abs(c) >= 2.0**53)
+        if ticks and big.size:
+            raise DataFormatError(
+                f"{path}: row {chunk.rows[int(big[0])]}: column {name} is beyond 2**53, "
+                "where float64 counts lose ticks; write the counts as plain integers"
+            )
+        out: FloatArray = np.diff(c, prepend=c[:1] if prev is None else prev)
+        return out
+    first = c[:1] if prev is None else [prev]
+    if c.dtype == object or abs(int(first[0])) >= 2**62:
+        c = np.array([int(v) for v in c], dtype=object)
+        first = np.array([int(first[0])], dtype=object)
+    inc: FloatArray = np.diff(c, prepend=first).astype(np.float64)
+    return inc
+
+
+def _scalar(v: Any) -> float | int:
+    """A NumPy scalar (or a Python int of an object array) as a Python number."""
+    out: float | int = v.item() if isinstance(v, np.generic) else v
+    return out

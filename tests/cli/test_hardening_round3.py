@@ -1,0 +1,106 @@
+"""Issue 21, the remaining items: a regression test per cause (items 5, 14, 19, 20, 22
+and what an adversarial pass over the float options found)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from input_helpers import NOISE, ROBOT, cli, read_all, refused
+from odokit.core.counters import counter_increments
+from odokit.errors import CounterError
+from odokit.io.logs import LogColumns
+from odokit.io.robot_file import write_robot
+
+
+def _cumulative_log(path: Path, base: int, n: int = 60, mod: int | None = None) -> Path:
+    rows = []
+    for i in range(n):
+        left, right = base + 7 * i, base + 9 * i
+        if mod is not None:
+            left, right = left % mod, right % mod
+        rows.append(f"{0.01 * i:.2f},{left},{right}")
+    path.write_text("t,ticks_left,ticks_right\n" + "\n".join(rows) + "\n")
+    return path
+
+
+# ------------------------------------------------ item 5: counts above 2**53, exactly
+@pytest.mark.parametrize("base", [2**53 + 1, 2**62 + 3, -(2**63) + 5, 2**63 + 11])
+@pytest.mark.parametrize("chunk_rows", [1, 7, 100_000])
+def test_cumulative_integer_counts_are_differenced_exactly(
+    tmp_path: Path, base: int, chunk_rows: int
+) -> None:
+    """Integer cells of cumulative tick columns are read as integers: the increments of
+    counts beyond 2**53 (and beyond int64) are the increments from zero."""
+    log = _cumulative_log(tmp_path / "big.csv", base)
+    for bits in (None, 64):
+        if bits is None and base >= 2**63:
+            continue  # an unsigned 64-bit reading needs its counter's width
+        got = read_all(log, LogColumns(cumulative=True, counter_bits=bits), chunk_rows)
+        assert got[1:, 1].tolist() == [7.0] * 59 and got[1:, 2].tolist() == [9.0] * 59
+        assert got[0, 1] == 0.0
+
+
+def test_unsigned_64_bit_counts_wrap_exactly(tmp_path: Path) -> None:
+    log = _cumulative_log(tmp_path / "u64.csv", 2**64 - 200, mod=2**64)
+    got = read_all(log, LogColumns(cumulative=True, counter_bits=64), 5)
+    assert got[1:, 1].tolist() == [7.0] * 59 and got[1:, 2].tolist() == [9.0] * 59
+
+
+def test_dead_reckon_and_filter_of_big_counts_match_counts_from_zero(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    robot = write_robot(tmp_path / "r.toml", ROBOT, NOISE)
+    for base, name in ((0, "zero"), (2**53 + 1, "big")):
+        log = _cumulative_log(tmp_path / f"{name}.csv", base)
+        for bits in ([], ["--counter-bits", "64"]):
+            out = tmp_path / f"{name}{len(bits)}.csv"
+            code, _, err = cli(
+                capsys,
+                "dead-reckon",
+                str(log),
+                "--robot",
+                str(robot),
+                "-o",
+                str(out),
+                "--cumulative",
+                *bits,
+            )
+            assert code == 0, err
+    ref = np.loadtxt(tmp_path / "zero0.csv", delimiter=",", skiprows=1)
+    for name in ("zero2", "big0", "big2"):
+        got = np.loadtxt(tmp_path / f"{name}.csv", delimiter=",", skiprows=1)
+        np.testing.assert_array_equal(got, ref)
+    # theta of 59 x (7, 9) ticks: (531 pi 0.102 - 413 pi 0.1) / 1000 / 0.3
+    assert ref[-1, 3] == pytest.approx((531 * 0.102 - 413 * 0.1) * np.pi / 1000 / 0.3)
+
+
+def test_float_counts_beyond_2_53_are_refused_not_rounded(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A count written as a float (not a plain integer) beyond 2**53 cannot be exact."""
+    log = tmp_path / "f.csv"
+    log.write_text("t,ticks_left,ticks_right\n0,9007199254740993.0,1\n0.1,9007199254741000.0,2\n")
+    robot = write_robot(tmp_path / "r.toml", ROBOT, NOISE)
+    line = refused(
+        capsys,
+        "dead-reckon",
+        str(log),
+        "--robot",
+        str(robot),
+        "-o",
+        str(tmp_path / "o.csv"),
+        "--cumulative",
+    )
+    assert "row 2: column ticks_left is beyond 2**53" in line
+    with pytest.raises(CounterError, match="beyond 2"):
+        counter_increments(np.array([0.0, 2.0**60]), 64)
+
+
+def test_counter_increments_of_python_ints_beyond_int64() -> None:
+    inc = counter_increments([2**64 - 3, 2**64 - 1, 1, 2**63], 64)
+    assert inc.tolist() == [0, 2, 2, 2**63 - 1]
+    with pytest.raises(CounterError, match="range"):
+        counter_increments([0, 2**64], 64)
