@@ -3,6 +3,7 @@ and what an adversarial pass over the float options found)."""
 
 from __future__ import annotations
 
+import gzip
 from pathlib import Path
 
 import numpy as np
@@ -104,3 +105,116 @@ def test_counter_increments_of_python_ints_beyond_int64() -> None:
     assert inc.tolist() == [0, 2, 2, 2**63 - 1]
     with pytest.raises(CounterError, match="range"):
         counter_increments([0, 2**64], 64)
+
+
+# --------------------------------- item 14: line lengths capped, bad input quoted short
+def _robot(tmp_path: Path) -> Path:
+    path = tmp_path / "r.toml"
+    return path if path.exists() else write_robot(path, ROBOT, NOISE)
+
+
+def _dead_reckon(tmp_path: Path, capsys: pytest.CaptureFixture[str], log: Path) -> str:
+    robot = _robot(tmp_path)
+    return refused(
+        capsys, "dead-reckon", str(log), "--robot", str(robot), "-o", str(tmp_path / "o.csv")
+    )
+
+
+def test_a_gzip_log_with_an_endless_header_is_refused_at_1_mib(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """50 MB of header (a few kB of gzip) is refused after reading 1 MiB, in a line."""
+    log = tmp_path / "bomb.csv.gz"
+    with gzip.open(log, "wb") as fh:
+        for _ in range(50):
+            fh.write(b"t" * 1_000_000)
+        fh.write(b"\n0,1,1\n")
+    line = _dead_reckon(tmp_path, capsys, log)
+    assert line.endswith(
+        "bomb.csv.gz: row 1 is longer than 1048576 bytes (1 MiB), no line of a CSV log; "
+        "is this the right file?"
+    )
+    assert len(line) < 300
+
+
+@pytest.mark.parametrize("where", ["middle", "last"])
+def test_a_data_row_longer_than_1_mib_is_refused_naming_its_row(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], where: str
+) -> None:
+    long = "1," * 600_000 + "1"
+    rows = ["0,1,1", "0.1,1,1", long] + (["0.3,1,1"] if where == "middle" else [])
+    log = tmp_path / "long.csv"
+    log.write_text("t,ticks_left,ticks_right\n" + "\n".join(rows) + "\n")
+    line = _dead_reckon(tmp_path, capsys, log)
+    assert "long.csv: row 4 is longer than 1048576 bytes" in line and len(line) < 300
+
+
+def test_messages_quote_a_few_dozen_characters_of_a_wide_header(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    names = ",".join(f"column_{i}" for i in range(20_000))
+    for header, rows in ((names, "1" + ",1" * 19_999), (f"t,{names},t", "0")):
+        log = tmp_path / "wide.csv"
+        log.write_text(f"{header}\n{rows}\n")
+        line = _dead_reckon(tmp_path, capsys, log)
+        assert len(line) < 400, line[:500]
+    log.write_text(f"t,ticks_left,ticks_right,{names}\n0,1,1\n")
+    line = _dead_reckon(tmp_path, capsys, log)
+    assert "row 2 has 3 fields, fewer than the header's 20003" in line and len(line) < 400
+
+
+# -------------------------- item 22: CR-only line ends, no header, overlong numbers
+def test_cr_only_line_endings_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "mac.csv"
+    log.write_bytes(b"t,ticks_left,ticks_right\r0,1,1\r0.1,1,1\r")
+    line = _dead_reckon(tmp_path, capsys, log)
+    assert line.endswith(
+        "mac.csv: lines end in a carriage return (CR) alone, an old Mac's line ending; save "
+        "the file with LF (or CRLF) line endings"
+    )
+    log.write_bytes(b"t,ticks_left,ticks_right\r\n0,1,1\r\n0.1,1,1\r\n")  # CRLF is read
+    robot = _robot(tmp_path)
+    code, _, err = cli(
+        capsys, "dead-reckon", str(log), "--robot", str(robot), "-o", str(tmp_path / "o.csv")
+    )
+    assert code == 0, err
+
+
+def test_a_log_without_header_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "bare.csv"
+    log.write_text("0,1,1\n0.1,1,1\n")
+    line = _dead_reckon(tmp_path, capsys, log)
+    assert line.endswith(
+        "bare.csv: no header line: row 1 holds numbers only (0,1,1); the first line must "
+        "name the columns (say t,ticks_left,ticks_right)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("cell", "what"),
+    [
+        (
+            "1" * 1_000_000,
+            "is a number of 1000000 characters ('11111111111111111111...); at most 100 are read",
+        ),
+        (
+            "0." + "0" * 200 + "1",
+            "is a number of 203 characters ('0.000000000000000000...); at most 100 are read",
+        ),
+        ("1e999", "is '1e999', beyond float64's range (|x| < 1.8e308) (expected a finite number)"),
+        ("-1.5e400", "is '-1.5e400', beyond float64's range"),
+    ],
+)
+def test_overlong_and_overflowing_numbers_are_named(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], cell: str, what: str
+) -> None:
+    log = tmp_path / "n.csv"
+    log.write_text(f"t,ticks_left,ticks_right,note\n0,1,1,x\n0.1,{cell},1,x\n")
+    line = _dead_reckon(tmp_path, capsys, log)
+    assert f"n.csv: row 3, column ticks_left {what}" in line and len(line) < 300
+    log.write_text(f"t,ticks_left,ticks_right,note\n0,1,1,{cell}\n0.1,1,1,x\n")
+    robot = _robot(tmp_path)  # a long cell in a column not read is no matter
+    code, _, err = cli(
+        capsys, "dead-reckon", str(log), "--robot", str(robot), "-o", str(tmp_path / "o.csv")
+    )
+    assert code == 0, err

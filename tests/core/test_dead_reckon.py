@@ -227,7 +227,7 @@ def test_compiled_parsing_is_loadtxts() -> None:
 
     import numba  # noqa: F401  (the compiled parsing runs once numba is loaded)
 
-    from odokit.io import _csv
+    from odokit.io import _csv, _csv_compiled
 
     rng = np.random.default_rng(5)
     x = rng.normal(size=(60_000, 3)) * 10.0 ** rng.integers(-3, 7, size=(60_000, 3))
@@ -241,11 +241,11 @@ def test_compiled_parsing_is_loadtxts() -> None:
     cells[2] = ["5.", "1e22", "-3e-22"]
     text = "\n".join(",".join(r) for r in cells)
     chunk = _csv.Chunk(text, range(2, 2 + len(cells)))
-    got = _csv._parse_compiled(chunk, 3, [0, 1, 2])
+    got = _csv_compiled.parse_compiled(chunk.text, len(chunk.rows), 3, [0, 1, 2])
     ref = np.loadtxt(io.StringIO(text), delimiter=",", ndmin=2, comments=None)
     assert got is not None
     assert np.array_equal(got, ref) and np.array_equal(np.signbit(got), np.signbit(ref))
-    some = _csv._parse_compiled(chunk, 3, [2, 0])
+    some = _csv_compiled.parse_compiled(chunk.text, len(chunk.rows), 3, [2, 0])
     assert some is not None and np.array_equal(some, ref[:, [2, 0]])
     for bad in (
         "x",
@@ -265,7 +265,7 @@ def test_compiled_parsing_is_loadtxts() -> None:
     ):
         lines = [*text.split("\n")[:20000], f"1,{bad},3"]
         c = _csv.Chunk("\n".join(lines), range(2, 2 + len(lines)))
-        assert _csv._parse_compiled(c, 3, [0, 1, 2]) is None, bad
+        assert _csv_compiled.parse_compiled(c.text, len(c.rows), 3, [0, 1, 2]) is None, bad
 
 
 @pytest.mark.parametrize("gz", [False, True])

@@ -17,9 +17,8 @@ import io
 import os
 import re
 import stat
-import sys
 import zlib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -27,12 +26,17 @@ from typing import Any, BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
-from odokit.core.checks import FloatArray
+from odokit.core.checks import FloatArray, quoted
 from odokit.errors import DataFormatError
+from odokit.io._csv_compiled import parse_compiled
 
 __all__ = ["Chunk", "CsvFile", "decode", "open_regular"]
 
 GZIP_MAGIC = b"\x1f\x8b"
+# the longest line read (bytes): longer is no CSV log's line (a 600 MB header, say)
+MAX_LINE = 1 << 20
+# the longest number read (characters): 17 significant digits and an exponent need 25
+MAX_NUMBER = 100
 BOM = "\ufeff"
 # a cell that is a plain integer (cumulative counts are read exactly from such cells)
 _INTEGER = re.compile(r"[+-]?[0-9]{1,40}")
@@ -108,6 +112,8 @@ class Chunk:
 
     text: str
     rows: Sequence[int]
+    # the longest field of each column, in bytes (empty: not measured)
+    widest: Sequence[int] = ()
 
     @property
     def lines(self) -> list[str]:
@@ -128,14 +134,26 @@ class CsvFile:
         self._row = 2  # the next row's number
 
     def _read_header(self) -> list[str]:
-        first = self._readlines(None, 1)
-        text = decode(self.path, first[0] if first else b"").lstrip(BOM).strip()
+        raw = self._readline(1)
+        if b"\r" in raw.rstrip(b"\r\n"):
+            raise DataFormatError(
+                f"{self.path}: lines end in a carriage return (CR) alone, an old Mac's line "
+                "ending; save the file with LF (or CRLF) line endings"
+            )
+        text = decode(self.path, raw).lstrip(BOM).strip()
         if not text:
             raise DataFormatError(f"{self.path}: empty file (expected a header line)")
         header = [h.strip() for h in text.split(",")]
+        if all(_is_number(h) for h in header):
+            raise DataFormatError(
+                f"{self.path}: no header line: row 1 holds numbers only ({short(text)}); "
+                "the first line must name the columns (say t,ticks_left,ticks_right)"
+            )
         dup = sorted({h for h in header if h and header.count(h) > 1})
         if dup:
-            raise DataFormatError(f"{self.path}: header names column(s) {', '.join(dup)} twice")
+            raise DataFormatError(
+                f"{self.path}: header names column(s) {short(', '.join(dup))} twice"
+            )
         return header
 
     def __enter__(self) -> CsvFile:
@@ -144,21 +162,27 @@ class CsvFile:
     def __exit__(self, *exc: object) -> None:
         self._fh.close()
 
-    def _readlines(self, hint: int | None, row: int) -> list[bytes]:
+    def _readline(self, row: int) -> bytes:
+        """Line ``row`` (the next), at most :data:`MAX_LINE` bytes (else refused)."""
         try:
-            return [self._fh.readline()] if hint is None else self._fh.readlines(hint)
+            line = self._fh.readline(MAX_LINE + 1)
         except GZIP_ERRORS as exc:
             raise DataFormatError(
                 f"{self.path}: corrupt or truncated gzip data after row {row - 1} ({exc})"
             ) from None
+        if len(line) > MAX_LINE:
+            if b"\r" in line.rstrip(b"\r\n"):  # lines ended by CR alone
+                return line
+            raise _too_long(self.path, row)
+        return line
 
     def column_index(self, names: Sequence[str], what: str = "") -> list[int]:
         """The positions of the columns ``names``; an error naming the missing ones."""
         missing = [c for c in names if c not in self.header]
         if missing:
             raise DataFormatError(
-                f"{self.path}: header lacks column(s) {', '.join(missing)} "
-                f"({what + ', ' if what else ''}has {','.join(self.header) or 'nothing'})"
+                f"{self.path}: header lacks column(s) {short(', '.join(missing))} "
+                f"({what + ', ' if what else ''}has {short(','.join(self.header)) or 'nothing'})"
             )
         return [self.header.index(c) for c in names]
 
@@ -182,6 +206,8 @@ class CsvFile:
                 more = self._read(size_hint, self._row)
                 if more:
                     buf += more
+                    if len(buf) - buf.rfind(b"\n") - 1 > MAX_LINE:  # an endless last line
+                        raise _too_long(self.path, self._row + buf.count(b"\n"))
                     continue
                 if not buf:
                     return
@@ -200,13 +226,16 @@ class CsvFile:
             ends = np.append(ends, buf.size)
         commas = np.flatnonzero(buf == ord(","))
         first, n = self._row, len(self.header) - 1
+        long = np.flatnonzero(np.diff(ends, prepend=-1) > MAX_LINE + 1)
+        if long.size:
+            raise _too_long(self.path, first + int(long[0]))
         self._row += ends.size
         # n commas per row: row i's are commas[n i : n i + n], after row i - 1's newline
         # and before row i's
         if commas.size == n * ends.size and (
             n == 0 or (np.all(commas[n - 1 :: n] < ends) and np.all(commas[n::n] > ends[:-1]))
         ):
-            return Chunk(text, range(first, first + ends.size))
+            return Chunk(text, range(first, first + ends.size), _widest(ends, commas, n))
         lines = text.split("\n")
         keep = [i for i, ln in enumerate(lines) if ln.strip()]
         for i in keep:
@@ -215,14 +244,18 @@ class CsvFile:
                 more = "more" if got > n + 1 else "fewer"
                 raise DataFormatError(
                     f"{self.path}: row {first + i} has {got} fields, {more} than the header's "
-                    f"{n + 1} ({','.join(self.header)})"
+                    f"{n + 1} ({short(','.join(self.header))})"
                 )
-        return Chunk("\n".join(lines[i] for i in keep), [first + i for i in keep])
+        cells = [lines[i].split(",") for i in keep]
+        widest = [max((len(c[k]) for c in cells), default=0) for k in range(n + 1)]
+        return Chunk("\n".join(lines[i] for i in keep), [first + i for i in keep], widest)
 
     def numbers(self, chunk: Chunk, columns: Sequence[str]) -> FloatArray:
         """The columns ``columns`` of a chunk as finite floats, shape (rows, columns)."""
         idx = self.column_index(columns)
-        data = _parse_compiled(chunk, len(self.header), idx)
+        if chunk.widest and max(chunk.widest[k] for k in idx) > MAX_NUMBER:
+            self._refuse_long(chunk, idx)
+        data = parse_compiled(chunk.text, len(chunk.rows), len(self.header), idx)
         try:
             if data is None:
                 data = np.loadtxt(
@@ -238,11 +271,29 @@ class CsvFile:
         bad = np.argwhere(~np.isfinite(data))
         if bad.size:
             i, j = bad[0]
+            cell = chunk.lines[i].split(",")[idx[j]].strip()
+            what = (
+                f"{data[i, j]}"
+                if cell.lower().lstrip("+-") in ("inf", "infinity", "nan")
+                else f"{quoted(cell, 24)}, beyond float64's range (|x| < 1.8e308)"
+            )
             raise DataFormatError(
-                f"{self.path}: row {chunk.rows[i]}, column {columns[j]} is {data[i, j]} "
+                f"{self.path}: row {chunk.rows[i]}, column {columns[j]} is {what} "
                 "(expected a finite number)"
             )
         return data
+
+    def _refuse_long(self, chunk: Chunk, idx: list[int]) -> None:
+        """Refuse the first cell of the columns ``idx`` longer than :data:`MAX_NUMBER`."""
+        for i, ln in enumerate(chunk.lines):
+            cells = ln.split(",")
+            for k in idx:
+                if len(cells[k].strip()) > MAX_NUMBER:
+                    raise DataFormatError(
+                        f"{self.path}: row {chunk.rows[i]}, column {self.header[k]} is a "
+                        f"number of {len(cells[k].strip())} characters "
+                        f"({quoted(cells[k].strip(), 24)}); at most {MAX_NUMBER} are read"
+                    )
 
     def integers(self, chunk: Chunk, columns: Sequence[str]) -> NDArray[Any] | None:
         """The columns ``columns`` of a chunk as exact integers, shape (rows, columns):
@@ -275,99 +326,43 @@ class CsvFile:
         return out
 
 
+def short(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters (a message quotes a few dozen characters of a
+    file, never a whole line)."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _widest(ends: NDArray[np.intp], commas: NDArray[np.intp], n: int) -> list[int]:
+    """The longest field of each of the ``n + 1`` columns of rows ending at ``ends`` with
+    ``n`` commas each (``commas``), in bytes."""
+    starts = np.concatenate(([-1], ends[:-1]))
+    bounds = np.column_stack([starts, commas.reshape(-1, n), ends]) if n else None
+    if bounds is None:
+        bounds = np.column_stack([starts, ends])
+    widths = np.diff(bounds, axis=1) - 1
+    return [int(w) for w in widths.max(axis=0)] if widths.size else [0] * (n + 1)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _too_long(path: Path, row: int) -> DataFormatError:
+    return DataFormatError(
+        f"{path}: row {row} is longer than {MAX_LINE} bytes (1 MiB), no line of a CSV "
+        "log; is this the right file?"
+    )
+
+
 def number(path: Path, row: int, column: str, text: str) -> float:
     """The cell ``text`` as a float; an error naming the file, row and column."""
     s = text.strip()
     try:
         return float(s)
     except ValueError:
-        what = "empty" if not s else f"not a number: {s[:40]!r}"
+        what = "empty" if not s else f"not a number: {quoted(s)}"
         raise DataFormatError(f"{path}: row {row}, column {column} is {what}") from None
-
-
-# ------------------------------------------------------- compiled (numba) number parsing
-# With numba loaded already (``odokit[fast]``, e.g. by ``odokit dead-reckon`` on a long
-# log), the cells of a chunk in the plainest form, ``[+-]digits[.digits][e[+-]digits]``
-# with at most 2**53 as the digits' integer and a power of ten within 1e-22..1e22, are
-# parsed by one compiled pass: that integer times or divided by the power of ten, both
-# exact, is one correctly rounded operation (Clinger 1990), the very double ``float`` and
-# ``np.loadtxt`` give. A chunk with any other cell is parsed by ``np.loadtxt`` as before.
-_COMPILED: list[Callable[..., Any]] = []
-_POW10 = np.array([10.0**i for i in range(23)])
-
-
-def _parse_compiled(chunk: Chunk, fields: int, idx: list[int]) -> FloatArray | None:
-    """The columns ``idx`` of a chunk of rows of ``fields`` fields, or None when numba is
-    not loaded or a cell is not in the plain form (the caller parses it then)."""
-    if not _COMPILED:
-        if "numba" not in sys.modules or len(chunk.text) < 1 << 17:  # numba loaded, long
-            return None
-        from numba import njit
-
-        _COMPILED.append(njit(cache=True)(_nb_parse))
-    where = np.full(fields, -1, dtype=np.int64)
-    where[idx] = np.arange(len(idx))
-    out = np.empty((len(chunk.rows), len(idx)))
-    buf = np.frombuffer(chunk.text.encode("utf-8"), dtype=np.uint8)
-    ok: bool = _COMPILED[0](buf, where, _POW10, out)
-    return out if ok else None
-
-
-def _nb_parse(buf, where, pow10, out):  # type: ignore[no-untyped-def]
-    """Parse ``buf`` (rows joined by newlines, fields by commas) into ``out``: field ``f``
-    into column ``where[f]`` (skipped if negative); False at a cell outside the plain form."""
-    row, col, pos, n = 0, 0, 0, buf.size
-    while pos <= n:
-        if row >= out.shape[0] or col >= where.size:
-            return False
-        j = where[col]
-        if j < 0:
-            while pos < n and buf[pos] != 44 and buf[pos] != 10:
-                pos += 1
-        else:
-            neg = pos < n and buf[pos] == 45
-            if pos < n and (buf[pos] == 45 or buf[pos] == 43):
-                pos += 1
-            m, e, digits = 0, 0, 0
-            dot = False
-            while pos < n:
-                c = buf[pos]
-                if 48 <= c <= 57:
-                    m = m * 10 + (c - 48)
-                    digits += 1
-                    e -= 1 if dot else 0
-                    if m > 9007199254740992:  # 2**53
-                        return False
-                elif c == 46 and not dot:
-                    dot = True
-                else:
-                    break
-                pos += 1
-            if digits == 0:
-                return False
-            if pos < n and (buf[pos] == 101 or buf[pos] == 69):  # e, E
-                pos += 1
-                sign = -1 if pos < n and buf[pos] == 45 else 1
-                if pos < n and (buf[pos] == 45 or buf[pos] == 43):
-                    pos += 1
-                x, xd = 0, 0
-                while pos < n and 48 <= buf[pos] <= 57 and xd < 6:
-                    x, xd = x * 10 + (buf[pos] - 48), xd + 1
-                    pos += 1
-                if xd == 0:
-                    return False
-                e += sign * x
-            if m != 0 and (e > 22 or e < -22):
-                return False
-            v = 0.0 if m == 0 else float(m) * pow10[e] if e >= 0 else float(m) / pow10[-e]
-            out[row, j] = -v if neg else v
-        if pos < n and buf[pos] == 44:
-            col += 1
-        elif pos >= n or buf[pos] == 10:
-            if col != where.size - 1:
-                return False
-            row, col = row + 1, 0
-        else:
-            return False
-        pos += 1
-    return row == out.shape[0]
