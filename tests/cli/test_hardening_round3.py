@@ -4,6 +4,7 @@ and what an adversarial pass over the float options found)."""
 from __future__ import annotations
 
 import gzip
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 
 from input_helpers import NOISE, ROBOT, cli, read_all, refused
 from odokit.core.counters import counter_increments
-from odokit.errors import CounterError
+from odokit.errors import CounterError, OdokitInputError
 from odokit.io.logs import LogColumns
 from odokit.io.robot_file import write_robot
 
@@ -218,3 +219,58 @@ def test_overlong_and_overflowing_numbers_are_named(
         capsys, "dead-reckon", str(log), "--robot", str(robot), "-o", str(tmp_path / "o.csv")
     )
     assert code == 0, err
+
+
+# --------------------------------- item 20: paths that are not UTF-8, --chunk-rows bounds
+def test_a_path_that_is_not_utf8_is_printed_escaped(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """stdout (strict UTF-8 under pytest, as under PYTHONIOENCODING=utf-8) prints a
+    surrogate escape as a backslash escape, as stderr does."""
+    robot = write_robot(tmp_path / os.fsdecode(b"rob\xff.toml"), ROBOT, NOISE)
+    log = _cumulative_log(tmp_path / "log.csv", 0)
+    out = tmp_path / os.fsdecode(b"o\xff.csv")
+    code, stdout, err = cli(
+        capsys, "dead-reckon", str(log), "--robot", str(robot), "-o", str(out), "--cumulative"
+    )
+    assert code == 0, err
+    assert stdout.strip().endswith("o\\udcff.csv") and out.exists()
+    line = refused(capsys, "dead-reckon", str(log), "--robot", str(robot) + "x", "-o", "o.csv")
+    assert "rob\\udcff.tomlx: cannot read" in line
+
+
+@pytest.mark.parametrize(
+    "rows", ["0", "10000001", "100000000000", "999999999999999999999", "9" * 5000]
+)
+def test_chunk_rows_beyond_10_7_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], rows: str
+) -> None:
+    log = _cumulative_log(tmp_path / "log.csv", 0)
+    robot = _robot(tmp_path)
+    for command in ("dead-reckon", "filter"):
+        line = refused(
+            capsys,
+            command,
+            str(log),
+            "--robot",
+            str(robot),
+            "-o",
+            str(tmp_path / "o.csv"),
+            "--chunk-rows",
+            rows,
+        )
+        assert "argument --chunk-rows: expected" in line and len(line) < 200
+
+
+def test_the_library_bounds_chunk_rows_as_the_cli_does(tmp_path: Path) -> None:
+    from odokit.cli._options import MAX_CHUNK_ROWS as CLI_MAX
+    from odokit.io.logs import MAX_CHUNK_ROWS, iter_log_chunks, read_wheel_log
+
+    assert CLI_MAX == MAX_CHUNK_ROWS == 10**7
+    log = _cumulative_log(tmp_path / "log.csv", 0)
+    for bad in (0, 10**7 + 1, 10**21, 2.5, True, "5"):
+        with pytest.raises(OdokitInputError, match=r"`chunk_rows` to be a whole number in 1\.\."):
+            next(iter_log_chunks(log, chunk_rows=bad))  # type: ignore[arg-type]
+        with pytest.raises(OdokitInputError, match="`chunk_rows`"):
+            next(read_wheel_log(log, ROBOT, chunk_rows=bad))  # type: ignore[arg-type]
+    assert len(read_all(log, chunk_rows=10**7)) == 60

@@ -132,14 +132,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     stderr); 1 when a simulation or the system fails (one line); 130 on Ctrl-C and 143 on
     SIGTERM (one line), after the outputs in progress are removed."""
     restore = install_signal_handlers()
+    errors = [(stream, _tolerant(stream)) for stream in (sys.stdout, sys.stderr)]
     try:
         return _main(argv)
     finally:
         restore()
+        for stream, previous in errors:
+            if previous is not None:
+                stream.reconfigure(errors=previous)  # type: ignore[union-attr]
+
+
+def _tolerant(stream: object) -> str | None:
+    """Let ``stream`` print what it cannot encode as backslash escapes, as Python's stderr
+    does (a path that is not UTF-8, ``rob\\xff.toml``, holds a surrogate escape): the
+    previous error handler, or None if it was not strict or cannot be reconfigured."""
+    reconfigure = getattr(stream, "reconfigure", None)
+    errors = getattr(stream, "errors", None)
+    if reconfigure is None or errors != "strict":
+        return None
+    try:
+        reconfigure(errors="backslashreplace")
+    except (ValueError, OSError):  # pragma: no cover - a stream that refuses
+        return None
+    return "strict"
 
 
 def _error(msg: object) -> None:
     print(f"odokit: error: {' '.join(str(msg).split())}", file=sys.stderr)
+
+
+def quoted_text(obj: object) -> str:
+    """``repr(obj)``, at most 40 characters."""
+    r = repr(obj)
+    return r if len(r) <= 40 else r[:37] + "..."
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -164,6 +189,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except KeyboardInterrupt:
         print("odokit: interrupted", file=sys.stderr)
         return 130
+    except (UnicodeEncodeError, UnicodeDecodeError) as exc:  # a name not text (a file's)
+        _error(f"cannot encode or decode {quoted_text(exc.object)}: {exc.reason}")
+        return 2
     except BrokenPipeError:  # pragma: no cover - e.g. `odokit demo | head`
         return 0
     except OSError as exc:  # the system failed (disk full, ...): one line, no traceback

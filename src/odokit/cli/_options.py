@@ -24,6 +24,13 @@ if TYPE_CHECKING:  # json, pathlib, dataclasses: kept off --help's path
 
 Subparsers: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
+# odokit.io.logs.MAX_CHUNK_ROWS (not imported: it needs numpy); the tests hold them equal
+MAX_CHUNK_ROWS = 10**7
+
+
+def _q(text: str) -> str:  # odokit.core.checks.quoted, without numpy
+    return repr(text) if len(repr(text)) <= 40 else repr(text)[:37] + "..."
+
 
 # ----------------------------------------------------------------- argument types
 def _floats(text: str, n: int | None, what: str) -> list[float]:
@@ -32,12 +39,12 @@ def _floats(text: str, n: int | None, what: str) -> list[float]:
         vals = [float(p) for p in parts]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected {what}, comma-separated numbers, got {text!r}"
+            f"expected {what}, comma-separated numbers, got {_q(text)}"
         ) from None
     if n is not None and len(vals) != n:
-        raise argparse.ArgumentTypeError(f"expected {what} ({n} numbers), got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {what} ({n} numbers), got {_q(text)}")
     if not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"expected finite numbers for {what}, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected finite numbers for {what}, got {_q(text)}")
     return vals
 
 
@@ -67,7 +74,7 @@ def sigmas(text: str) -> tuple[float, float, float]:
         vals = []
     if len(vals) != 3 or min(vals) <= 0:
         raise argparse.ArgumentTypeError(
-            f"expected three standard deviations SX,SY,STHETA, finite and > 0, got {text!r}"
+            f"expected three standard deviations SX,SY,STHETA, finite and > 0, got {_q(text)}"
         )
     return vals[0], vals[1], vals[2]
 
@@ -91,9 +98,16 @@ def count(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {_q(text)}") from None
     if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {_q(text)}")
+    return v
+
+
+def chunk_rows(text: str) -> int:
+    """Rows read at a time: a whole number in 1..MAX_CHUNK_ROWS (10**7, about 320 MB)."""
+    if (v := count(text)) > MAX_CHUNK_ROWS:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_CHUNK_ROWS}, got {_q(text)}")
     return v
 
 
@@ -102,7 +116,7 @@ def runs(text: str) -> int:
     v = count(text)
     if v < 2:
         raise argparse.ArgumentTypeError(
-            f"expected at least 2 runs (a covariance needs two), got {text!r}"
+            f"expected at least 2 runs (a covariance needs two), got {_q(text)}"
         )
     return v
 
@@ -112,9 +126,9 @@ def seed(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {_q(text)}") from None
     if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {_q(text)}")
     return v
 
 
@@ -249,10 +263,10 @@ def log_options() -> argparse.ArgumentParser:
     add_counter_bits(g)
     g.add_argument(
         "--chunk-rows",
-        type=count,
+        type=chunk_rows,
         default=100_000,
         metavar="N",
-        help="rows read at a time (default 100000)",
+        help=f"rows read at a time, 1..{MAX_CHUNK_ROWS} (default 100000)",
     )
     return p
 

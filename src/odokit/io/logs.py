@@ -38,7 +38,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from odokit.core.checks import FloatArray
+from odokit.core.checks import FloatArray, quoted
 from odokit.core.counters import (
     WRAP_SUSPECT_TICKS,
     check_counter_bits,
@@ -48,13 +48,15 @@ from odokit.core.counters import (
 from odokit.core.plausibility import DEFAULT_LIMITS, MotionLimits, MotionState, check_motion
 from odokit.core.robot import DiffDrive
 from odokit.errors import CounterError, DataFormatError, ImplausibleInputError, OdokitInputError
-from odokit.io._csv import GZIP_ERRORS, Chunk, CsvFile, open_binary
+from odokit.io._csv import GZIP_ERRORS, MAX_LINE, Chunk, CsvFile, open_binary
 
 __all__ = [
     "DEFAULT_COLUMNS",
+    "MAX_CHUNK_ROWS",
     "TIME_UNITS",
     "LogColumns",
     "WheelChunk",
+    "check_chunk_rows",
     "count_rows",
     "estimate_rows",
     "iter_log_chunks",
@@ -65,6 +67,8 @@ __all__ = [
 
 # the units a log's time column may be in, and their length in seconds
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+# the most rows read at a time: about 320 MB of text (32 bytes a row) and its numbers
+MAX_CHUNK_ROWS = 10**7
 
 
 @dataclass(frozen=True)
@@ -167,7 +171,7 @@ def read_wheel_log(
         The columns and how they count (names, ticks or distances, increments or
         cumulative, counter width, time unit).
     chunk_rows : int
-        About this many rows a chunk.
+        About this many rows a chunk, 1..:data:`MAX_CHUNK_ROWS`.
     limits : MotionLimits or None
         The bounds of :func:`odokit.core.plausibility.check_motion` (a robot file's
         ``limits``); None checks nothing.
@@ -198,6 +202,7 @@ def _read(
 ) -> Iterator[tuple[FloatArray, FloatArray, FloatArray, FloatArray, Chunk]]:
     """``(t, left, right, data, chunk)``: :func:`iter_log_chunks`'s chunks, the columns as
     read and the rows they come from."""
+    check_chunk_rows(chunk_rows)
     want = [columns.t, columns.left, columns.right]
     with CsvFile(path) as f:
         f.column_index(want, what=f"expected {','.join(want)}")
@@ -214,6 +219,21 @@ def _read(
             yield t, left, right, data, chunk
         if state.t is None:
             raise DataFormatError(f"{f.path}: no data rows")
+
+
+def check_chunk_rows(chunk_rows: object) -> int:
+    """``chunk_rows`` if it is a whole number in 1..:data:`MAX_CHUNK_ROWS`, else
+    :class:`~odokit.errors.OdokitInputError`."""
+    if (
+        isinstance(chunk_rows, bool)
+        or not isinstance(chunk_rows, int | np.integer)
+        or not 1 <= chunk_rows <= MAX_CHUNK_ROWS
+    ):
+        raise OdokitInputError(
+            f"Expected `chunk_rows` to be a whole number in 1..{MAX_CHUNK_ROWS}, got "
+            f"{quoted(chunk_rows)}"
+        )
+    return int(chunk_rows)
 
 
 def _mistake(
@@ -288,13 +308,20 @@ def estimate_rows(path: str | Path) -> int:
 def count_rows(path: str | Path) -> int | None:
     """The data rows of a log as :func:`iter_log_chunks` yields them (the lines after the
     header that are not blank; a gzip log decompressed): a progress bar's total; None
-    when the file cannot be read (the reading reports why)."""
+    when the file cannot be read or has a line longer than :data:`MAX_LINE` (the reading
+    reports why). Read in blocks of 1 MiB: no line is held whole."""
     try:
         with open_binary(Path(path)) as fh:
-            fh.readline()  # the header
-            n = 0
-            while lines := fh.readlines(1 << 20):
-                n += len(lines) - sum(map(bytes.isspace, lines))
+            if len(fh.readline(MAX_LINE + 1)) > MAX_LINE:  # the header
+                return None
+            n, tail = 0, b""
+            while block := fh.read(1 << 20):
+                lines = (tail + block).split(b"\n")
+                tail = lines.pop()
+                if len(tail) > MAX_LINE:
+                    return None
+                n += len(lines) - sum(not ln.strip() for ln in lines)
+            n += 1 if tail.strip() else 0
     except (OSError, DataFormatError, *GZIP_ERRORS):
         return None
     return n
