@@ -4,7 +4,9 @@ and what an adversarial pass over the float options found)."""
 from __future__ import annotations
 
 import gzip
+import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -274,3 +276,91 @@ def test_the_library_bounds_chunk_rows_as_the_cli_does(tmp_path: Path) -> None:
         with pytest.raises(OdokitInputError, match="`chunk_rows`"):
             next(read_wheel_log(log, ROBOT, chunk_rows=bad))  # type: ignore[arg-type]
     assert len(read_all(log, chunk_rows=10**7)) == 60
+
+
+# ------------- item 19 and the fixes (item 22): physical ranges of the noise settings
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--start-clock-sd", "1e160"],
+        ["--start-clock-sd", "60.5"],
+        ["--gt-sigma", "1e200,1e200,1e200"],
+        ["--gt-sigma", "1e-300,1e-300,1e-300", "--no-noise"],
+        ["--gt-sigma", "5e-324,1e-3,1e-3"],
+        ["--fix-every", "10", "--fix-sigma", "1e-200,1e-200,1e-200"],
+        ["--gt-sigma", "1e-7,1e-3,1e-3"],
+        ["--fix-every", "10", "--fix-sigma", "1e-3,1e-3,1001"],
+    ],
+)
+def test_validate_refuses_noise_settings_outside_their_physical_range(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str]
+) -> None:
+    robot = _robot(tmp_path)
+    line = refused(capsys, "validate", "--bundled", "square", "--robot", str(robot), *args)
+    assert "in 1e-06..1000" in line or "must be in 0..60 s" in line, line
+
+
+def test_validate_scores_at_the_ends_of_the_ranges(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli(capsys, "example-data", str(tmp_path / "ex"))[0] == 0
+    robot = tmp_path / "ex" / "robot.toml"  # the bundled runs' robot: their clocks align
+    for args in (
+        ["--gt-sigma", "1e-6,1e-6,1e-6", "--no-noise"],
+        ["--gt-sigma", "1e3,1e3,1e3", "--start-clock-sd", "60"],
+        ["--fix-every", "10", "--fix-sigma", "1e-6,1e-6,1e-6"],
+    ):
+        code, out, err = cli(
+            capsys, "validate", "--bundled", "square", "--robot", str(robot), "--json", *args
+        )
+        assert code == 0, err
+        scores = json.loads(out)
+        assert scores["settings"]["gt_sigma"][0] in (1e-6, 1e3, 1e-3)
+        flat = json.dumps(scores)
+        assert "NaN" not in flat and "Infinity" not in flat
+
+
+def test_the_library_holds_the_same_ranges() -> None:
+    from odokit.calibration.runs import SIGMA_RANGE, as_gt_sigma
+    from odokit.cli._options import SIGMA_RANGE as CLI_RANGE
+    from odokit.core.stats import nees
+
+    assert SIGMA_RANGE == CLI_RANGE == (1e-6, 1e3)
+    assert as_gt_sigma((0, 1e-6, 1e3)).tolist() == [0, 1e-6, 1e3]
+    for bad in ((1e-7, 1, 1), (1, 1, 1001), (1e200,) * 3):
+        with pytest.raises(OdokitInputError, match=r"each 0 or in 1e-06\.\.1000"):
+            as_gt_sigma(bad)
+    with pytest.raises(OdokitInputError, match=r"`fix_sigma` .* each in 1e-06"):
+        as_gt_sigma((0, 1, 1), "fix_sigma", positive=True)
+    with pytest.raises(OdokitInputError, match="singular one"):
+        nees([0.1, 0.0, 0.0], np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize(
+    ("fix", "what"),
+    [
+        ("1e300,1e-300,1e-4", "variances must be in 1e-12..1e+06"),
+        ("5e-324,1e-4,1e-4", "variances must be in 1e-12..1e+06"),
+        ("0,1e-4,1e-4", "variances must be in 1e-12..1e+06"),
+        ("1e-4,1e-4,1e-4", None),
+    ],
+)
+def test_fix_variances_outside_a_nanometre_to_a_kilometre_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], fix: str, what: str | None
+) -> None:
+    from odokit.io.fixes import read_fixes
+
+    fixes = tmp_path / "fx.csv"
+    fixes.write_text(f"t,x,y,theta,var_x,var_y,var_theta\n5,0.5,0,0,{fix}\n")
+    if what is None:
+        (f,) = read_fixes(fixes)
+        assert np.diag(f.cov).tolist() == [1e-4] * 3
+        return
+    with pytest.raises(OdokitInputError, match=r"fx.csv: row 2: " + re.escape(what)):
+        read_fixes(fixes)
+    fixes.write_text("t,x,y,theta,var_x,var_y,var_theta\n5,1e9,0,0,1e-4,1e-4,1e-4\n")
+    with pytest.raises(OdokitInputError, match=r"row 2: a fix beyond 1e\+08 m"):
+        read_fixes(fixes)
+    fixes.write_text(f"t,x,y,theta,var_x,var_y,var_theta\n5,{'1' * 400},0,0,1e-4,1e-4,1e-4\n")
+    with pytest.raises(OdokitInputError, match=r"row 2, column x is a number of 400 characters"):
+        read_fixes(fixes)

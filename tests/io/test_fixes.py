@@ -48,8 +48,8 @@ def test_header_only_is_no_fixes(tmp_path: Path) -> None:
         ("t,x,y,var_x,var_y\n0,1,2,1,1\n1,a,2,1,1\n", "row 3, column x is not a number: 'a'"),
         ("t,x,y,var_x,var_y\n0,1,,1,1\n", "row 2, column y is empty"),
         ("t,x,y,var_x,var_y\n0,1,2,1\n", "row 2 has 4 fields, fewer than the header's 5"),
-        ("t,x,y,var_x,var_y\n0,1,2,0,1\n", "row 2: variances must be > 0"),
-        ("t,x,y,var_x,var_y\n0,1,2,nan,1\n", "row 2: variances must be > 0"),
+        ("t,x,y,var_x,var_y\n0,1,2,0,1\n", "row 2: variances must be in 1e-12..1e+06"),
+        ("t,x,y,var_x,var_y\n0,1,2,nan,1\n", "row 2: variances must be in 1e-12..1e+06"),
         ("t,x,y,var_x,var_y\n0,inf,2,1,1\n", "row 2, column x is inf (not finite)"),
     ],
 )

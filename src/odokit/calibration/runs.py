@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from odokit.core.checks import FloatArray, as_finite
+from odokit.core.checks import FloatArray, as_finite, quoted
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import GROUND_TRUTH_SIGMA
 from odokit.errors import OdokitInputError
@@ -157,11 +157,25 @@ def check_robot(robot: object, name: str = "robot") -> DiffDrive:
     return robot
 
 
-def as_gt_sigma(value: object, name: str = "gt_sigma") -> FloatArray:
-    """Ground-truth standard deviations ``(sx, sy, stheta)``: three finite numbers >= 0."""
+# the standard deviations of a pose's error that are read (x, y in m, theta in rad): a
+# micrometre to a kilometre. No ground truth or fix is better than a micrometre, and
+# below it a variance (1e-12) is lost beside the others of a covariance (a clock's 1e-4
+# m^2, say: the covariance scored turns singular); above a kilometre, covariances
+# overflow when multiplied. docs/errors.md
+SIGMA_RANGE = (1e-6, 1e3)
+
+
+def as_gt_sigma(value: object, name: str = "gt_sigma", positive: bool = False) -> FloatArray:
+    """Pose standard deviations ``(sx, sy, stheta)`` (m, m, rad): three finite numbers, each
+    0 (an exact ground truth; not with ``positive``) or in :data:`SIGMA_RANGE`."""
     arr = as_finite(value, name)  # type: ignore[arg-type]
-    if arr.shape != (3,) or np.any(arr < 0):
+    lo, hi = SIGMA_RANGE
+    inside = (arr >= lo) & (arr <= hi)
+    ok = arr.shape == (3,) and bool(np.all(inside | ((arr == 0) & (not positive))))
+    if not ok:
+        zero = "" if positive else "0 or "
         raise OdokitInputError(
-            f"Expected `{name}` to be three standard deviations (x, y, theta) >= 0, got {value!r}"
+            f"Expected `{name}` to be three standard deviations (x, y in m, theta in rad), "
+            f"each {zero}in {lo:g}..{hi:g}, got {quoted(value)}"
         )
     return arr

@@ -24,12 +24,12 @@ if TYPE_CHECKING:  # json, pathlib, dataclasses: kept off --help's path
 
 Subparsers: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
-# odokit.io.logs.MAX_CHUNK_ROWS (not imported: it needs numpy); the tests hold them equal
-MAX_CHUNK_ROWS = 10**7
+# as odokit.io.logs and odokit.calibration.runs (they need numpy); the tests hold them equal
+MAX_CHUNK_ROWS, SIGMA_RANGE = 10**7, (1e-6, 1e3)  # SIGMA_RANGE: a micrometre to a km
 
 
 def _q(text: str) -> str:  # odokit.core.checks.quoted, without numpy
-    return repr(text) if len(repr(text)) <= 40 else repr(text)[:37] + "..."
+    return r if len(r := repr(text)) <= 40 else r[:37] + "..."
 
 
 # ----------------------------------------------------------------- argument types
@@ -67,14 +67,15 @@ def _cov9(text: str) -> list[float]:
 
 
 def sigmas(text: str) -> tuple[float, float, float]:
-    """``SX,SY,STHETA``: three standard deviations (m, m, rad), finite and > 0."""
+    """``SX,SY,STHETA``: three standard deviations (m, m, rad), each in SIGMA_RANGE."""
     try:
         vals = _floats(text, 3, "three standard deviations SX,SY,STHETA")
     except argparse.ArgumentTypeError:
         vals = []
-    if len(vals) != 3 or min(vals) <= 0:
+    if len(vals) != 3 or not all(SIGMA_RANGE[0] <= v <= SIGMA_RANGE[1] for v in vals):
         raise argparse.ArgumentTypeError(
-            f"expected three standard deviations SX,SY,STHETA, finite and > 0, got {_q(text)}"
+            "expected three standard deviations SX,SY,STHETA (m, m, rad), each in "
+            f"{SIGMA_RANGE[0]:g}..{SIGMA_RANGE[1]:g}, got {_q(text)}"
         )
     return vals[0], vals[1], vals[2]
 
@@ -87,8 +88,8 @@ def add_gt_sigma(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="SX,SY,STHETA",
         help="standard deviations of the ground truth's own error, x, y in m and theta in "
-        "rad, each > 0, added to the predicted covariance where the ground truth scores it "
-        "(default the motion-capture values of odokit.core.stats.GROUND_TRUTH_SIGMA, "
+        "rad, each in 1e-6..1e3, added to the predicted covariance where the ground truth "
+        "scores it (default the motion capture's of odokit.core.stats.GROUND_TRUTH_SIGMA, "
         "1e-3,1e-3,2e-3)",
     )
 
@@ -97,8 +98,8 @@ def count(text: str) -> int:
     """A whole number >= 1."""
     try:
         v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {_q(text)}") from None
+    except ValueError:  # not a whole number, or too many digits for int()
+        v = 0
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {_q(text)}")
     return v
@@ -125,8 +126,8 @@ def seed(text: str) -> int:
     """An integer seed >= 0."""
     try:
         v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {_q(text)}") from None
+    except ValueError:  # not a whole number, or too many digits for int()
+        v = -1
     if v < 0:
         raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {_q(text)}")
     return v

@@ -73,15 +73,15 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
         type=sigmas,
         default=None,
         metavar="SX,SY,STHETA",
-        help="the fixes' noise, standard deviations of x, y in m and theta in rad, each > 0 "
-        "(default 0.01,0.01,0.02)",
+        help="the fixes' noise, standard deviations of x, y in m and theta in rad, each in "
+        "1e-6..1e3 (default 0.01,0.01,0.02)",
     )
     p.add_argument(
         "--start-clock-sd",
         type=finite,
         default=None,
         metavar="S",
-        help="the start clock's uncertainty after alignment, s (default each run's own "
+        help="the start clock's uncertainty after alignment, 0..60 s (default each run's own "
         "alignment standard error; `calibrate noise` reports the fitted residual, tau)",
     )
     add_gt_sigma(p)
@@ -107,8 +107,9 @@ def _load(sources: RunSources, bar: Progress) -> tuple[list[OptiOdomRun], list[s
 def _check(args: argparse.Namespace) -> None:
     if args.fix_every is not None and args.fix_every <= 0:
         raise CliError(f"--fix-every must be > 0 s, got {args.fix_every:g}")
-    if args.start_clock_sd is not None and args.start_clock_sd < 0:
-        raise CliError(f"--start-clock-sd must be >= 0 s, got {args.start_clock_sd:g}")
+    if args.start_clock_sd is not None and not 0 <= args.start_clock_sd <= 60:
+        # odokit.studies.validation.MAX_CLOCK_SD: a minute is no alignment at all
+        raise CliError(f"--start-clock-sd must be in 0..60 s, got {args.start_clock_sd:g}")
 
 
 def run(args: argparse.Namespace) -> int:

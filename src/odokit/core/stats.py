@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 from scipy.special import gammaincinv
 
 from odokit.core.checks import FloatArray
+from odokit.errors import OdokitInputError
 
 __all__ = [
     "CHI2_1DOF_95",
@@ -126,7 +127,14 @@ def nees(errors: ArrayLike, covs: ArrayLike) -> FloatArray:
     e = np.array(errors, dtype=float)
     e[..., 2] = wrap_angle(e[..., 2])
     p = np.asarray(covs, dtype=float)
-    out: FloatArray = np.einsum("...i,...i->...", e, np.linalg.solve(p, e[..., None])[..., 0])
+    try:
+        x = np.linalg.solve(p, e[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        raise OdokitInputError(
+            "Expected the covariances scored to be invertible, got a singular one (no noise "
+            "and an exact ground truth? give gt_sigma > 0)"
+        ) from None
+    out: FloatArray = np.einsum("...i,...i->...", e, x)
     return out
 
 

@@ -361,6 +361,11 @@ def _too_long(path: Path, row: int) -> DataFormatError:
 def number(path: Path, row: int, column: str, text: str) -> float:
     """The cell ``text`` as a float; an error naming the file, row and column."""
     s = text.strip()
+    if len(s) > MAX_NUMBER:
+        raise DataFormatError(
+            f"{path}: row {row}, column {column} is a number of {len(s)} characters "
+            f"({quoted(s, 24)}); at most {MAX_NUMBER} are read"
+        )
     try:
         return float(s)
     except ValueError:

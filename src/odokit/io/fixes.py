@@ -21,12 +21,16 @@ import numpy as np
 
 from odokit.core.ekf import Fix
 from odokit.errors import DataFormatError, FixesFormatError, OdokitInputError
-from odokit.io._csv import CsvFile, number
+from odokit.io._csv import CsvFile, number, short
 
 __all__ = ["FIX_COLUMNS", "read_fixes"]
 
 FIX_COLUMNS = ("t", "x", "y", "theta", "var_x", "var_y", "var_theta")
 _REQUIRED = ("t", "x", "y", "var_x", "var_y")
+# the variances read (m^2, rad^2): the squares of odokit.calibration.runs.SIGMA_RANGE
+VAR_RANGE = (1e-12, 1e6)
+# the largest coordinate read (m; rad for a heading), as a run's ground truth's
+MAX_COORDINATE = 1e8
 
 
 def read_fixes(path: str | Path) -> list[Fix]:
@@ -35,8 +39,9 @@ def read_fixes(path: str | Path) -> list[Fix]:
     Raises :class:`FixesFormatError` (an :class:`~odokit.errors.OdokitInputError`) naming
     the file and row for an unreadable file (missing, not UTF-8, corrupt gzip), a header
     lacking a column, a row with more or fewer fields than the header, a value that is
-    not a finite number, a heading without its variance (or the reverse), or variances
-    that are not positive. The file is read as :mod:`odokit.io.logs` reads logs (a
+    not a finite number, a heading without its variance (or the reverse), variances
+    outside :data:`VAR_RANGE` or a coordinate beyond :data:`MAX_COORDINATE`. The file is
+    read as :mod:`odokit.io.logs` reads logs (a
     byte-order mark ignored, gzip read as it is).
     """
     try:
@@ -71,8 +76,17 @@ def _fix(path: Path, row: int, r: dict[str, str]) -> Fix:
     t = value("t")  # the errors of number(): DataFormatError, made FixesFormatError above
     z = [value(c) for c in cols]
     var = [number(path, row, f"var_{c}", r.get(f"var_{c}", "")) for c in cols]
-    if not all(v > 0 for v in var):
-        raise FixesFormatError(f"{path}: row {row}: variances must be > 0, got {var}")
+    lo, hi = VAR_RANGE
+    if not all(lo <= v <= hi for v in var):
+        raise FixesFormatError(
+            f"{path}: row {row}: variances must be in {lo:g}..{hi:g} (m^2, rad^2: standard "
+            f"deviations of a micrometre to a kilometre), got {short(str(var))}"
+        )
+    if max(abs(v) for v in z) > MAX_COORDINATE:
+        raise FixesFormatError(
+            f"{path}: row {row}: a fix beyond {MAX_COORDINATE:g} m (or rad) from the origin, "
+            f"got {short(str(z))}"
+        )
     try:
         return Fix(t, np.array(z), np.diag(var))
     except OdokitInputError as exc:

@@ -64,6 +64,9 @@ __all__ = [
 ]
 
 FIX_SIGMA = (0.01, 0.01, 0.02)  # m, m, rad: the fixes' noise of issue 12
+# the largest start-clock uncertainty read, s: a minute is no alignment at all (beyond,
+# its square times the start velocity overflows)
+MAX_CLOCK_SD = 60.0
 
 
 @dataclass(frozen=True)
@@ -299,11 +302,13 @@ def validate(
             f"Expected `clocks` to have one entry per run ({len(runs)}), got {len(clocks)}"
         )
     sg = as_gt_sigma(GROUND_TRUTH_SIGMA if gt_sigma is None else gt_sigma)
-    if start_clock_sd is not None and not (math.isfinite(start_clock_sd) and start_clock_sd >= 0.0):
+    if start_clock_sd is not None and not (
+        math.isfinite(start_clock_sd) and 0.0 <= start_clock_sd <= MAX_CLOCK_SD
+    ):
         raise OdokitInputError(
-            f"Expected `start_clock_sd` to be a finite number >= 0 s, got {start_clock_sd!r}"
+            f"Expected `start_clock_sd` in 0..{MAX_CLOCK_SD:g} s, got {start_clock_sd!r}"
         )
-    fs = np.asarray(fix_sigma, dtype=float)
+    fs = as_gt_sigma(fix_sigma, "fix_sigma", positive=True)
     if clocks is None:
         clocks = [estimate_clock(run, robot) for run in runs]
     fallback = _undetermined_se(clocks)
