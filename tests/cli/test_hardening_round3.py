@@ -364,3 +364,103 @@ def test_fix_variances_outside_a_nanometre_to_a_kilometre_are_refused(
     fixes.write_text(f"t,x,y,theta,var_x,var_y,var_theta\n5,{'1' * 400},0,0,1e-4,1e-4,1e-4\n")
     with pytest.raises(OdokitInputError, match=r"row 2, column x is a number of 400 characters"):
         read_fixes(fixes)
+
+
+# --------------- item 6: extreme magnitudes for every float option of the fast commands
+EXTREMES = ["1e300", "-1e300", "1e-300", "5e-324", "nan", "inf", "1e400", "9" * 23, "0", "-1"]
+_P = ["--wheel-base", "0.3", "--k-left", "0.002", "--k-right", "0.003", "--move", "1,1"]
+_FLOAT_OPTIONS = {
+    ("predict", *_P, "--json"): ["--wheel-base", "--k-left", "--k-right", "--move", "--pose0"],
+    (
+        "predict",
+        *_P,
+        "--json",
+        "--heading",
+        "direct",
+        "--gyro-density",
+        "1e-4",
+        "--speed",
+        "0.5",
+        "--compass-density",
+        "1e-3",
+        "--encoder-alpha",
+        "0.1",
+    ): ["--gyro-density", "--compass-density", "--speed", "--encoder-alpha", "--cov0-diag"],
+    ("simulate", *_P, "--json", "--runs", "20", "--partitions", "5", "--seed", "1"): [
+        "--k-left",
+        "--move",
+        "--cov0-diag",
+    ],
+    (
+        "requirement",
+        *_P,
+        "--max-ellipse-95",
+        "0.005",
+        "--json",
+        "--speed",
+        "0.5",
+        "--encoder-alpha",
+        "0.1",
+        "--gyro-density",
+        "1e-4",
+    ): ["--max-ellipse-95", "--speed", "--encoder-alpha", "--gyro-density", "--k-left"],
+}
+
+
+def _with(argv: tuple[str, ...], option: str, value: str) -> list[str]:
+    out = list(argv)
+    if option in ("--move", "--pose0", "--cov0-diag"):
+        rest = {"--move": ",1", "--pose0": ",0,0", "--cov0-diag": ",1e-4,1e-4"}[option]
+        value += rest
+    if option in out:
+        out[out.index(option) + 1] = value
+    else:
+        out += [option, value]
+    return out
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"), [(a, o) for a, opts in _FLOAT_OPTIONS.items() for o in opts]
+)
+def test_extreme_magnitudes_of_every_float_option(
+    capsys: pytest.CaptureFixture[str], argv: tuple[str, ...], option: str
+) -> None:
+    """Each value runs (a finite JSON result) or is refused in one line, exit status 2."""
+    for value in EXTREMES:
+        code, out, err = cli(capsys, *_with(argv, option, value))
+        assert code in (0, 2), (option, value, err)
+        if code == 0:
+            assert "NaN" not in out and "Infinity" not in out, (option, value, out[:300])
+            json.loads(out)
+        else:
+            assert out == "" and len(err.splitlines()) == 1, (option, value, err)
+
+
+def test_start_variances_are_bounded(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A heading variance beyond (2 pi)^2 made a fix's innovation covariance singular."""
+    assert cli(capsys, "example-data", str(tmp_path / "ex"))[0] == 0
+    ex = tmp_path / "ex"
+    base = ["filter", str(ex / "log.csv"), "--robot", str(ex / "robot.toml"), "--fixes"]
+    base += [str(ex / "fixes.csv"), "-o", str(tmp_path / "f.csv"), "--force", "--json"]
+    for cov in ("1e-4,1e-4,1e300", "1e-4,1e-4,40", "1e31,1e-4,1e-4"):
+        line = refused(capsys, *base, "--cov0-diag", cov)
+        assert "--cov0-diag: the variance of" in line and "is at most" in line
+    code, out, err = cli(capsys, *base, "--cov0-diag", "1e30,1e30,39.4")
+    assert code == 0 and json.loads(out)["fixes_applied"] == 13, err
+    line = refused(capsys, "predict", *_P, "--cov0", "1,0,0,0,1,0,0,0,1e300")
+    assert "--cov0: the variance of theta is at most 39.48 (rad^2)" in line
+
+
+def test_umbmark_side_and_a_vanishing_distance_per_tick(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from odokit import DiffDrive
+
+    base = ["calibrate", "umbmark", "--bundled", "square", "--json"]
+    for args in (["--side", "5e-324"], ["--wheel-base", "1e300"], ["--side", "1e5"]):
+        line = refused(capsys, *base, *args)
+        assert "Expected `side` in" in line, line
+    line = refused(capsys, *base, "--ticks-per-rev", "5e-324")
+    assert "left wheel's distance per tick" in line
+    with pytest.raises(OdokitInputError, match="distance per tick"):
+        DiffDrive(0.3, 1e300, 0.1, 1e-300)

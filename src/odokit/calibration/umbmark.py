@@ -45,6 +45,10 @@ from odokit.core.robot import DiffDrive
 from odokit.core.systematic import sensitivities
 from odokit.errors import OdokitInputError
 
+# the largest UMBmark square read, m (Borenstein's is 4 m; beyond, the end errors' sums
+# of squares overflow long before)
+MAX_SIDE = 1e4
+
 __all__ = [
     "UMBmarkResult",
     "check_square",
@@ -175,6 +179,11 @@ def umbmark_from_errors(
             f"{ecw.shape[0]} clockwise and {eccw.shape[0]} counter-clockwise"
         )
     side = as_positive_scalar(side, "side")
+    if not robot.wheel_base <= side <= MAX_SIDE:
+        raise OdokitInputError(
+            f"Expected `side` in {robot.wheel_base:g}..{MAX_SIDE:g} m (from the wheel base: a "
+            f"smaller square is no square to drive; a larger one no test floor), got {side:g}"
+        )
     cg_cw = ecw[:, :2].mean(axis=0)  # eqs. 5-6
     cg_ccw = eccw[:, :2].mean(axis=0)
     a = _coefficients(side, robot.wheel_base)

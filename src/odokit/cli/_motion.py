@@ -25,11 +25,27 @@ def cov0_matrix(args: argparse.Namespace) -> list[list[float]] | None:
     """The initial covariance of ``--cov0-diag`` or ``--cov0`` (rows), else None."""
     if args.cov0_diag is not None:
         d = args.cov0_diag
-        return [[d[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
+        return _bounded([[d[i] if i == j else 0.0 for j in range(3)] for i in range(3)], "diag")
     if args.cov0 is not None:
         c = args.cov0
-        return [c[0:3], c[3:6], c[6:9]]
+        return _bounded([c[0:3], c[3:6], c[6:9]], "")
     return None
+
+
+# the largest start variances read: x, y 1e30 m^2 (the unknown start's own), heading
+# (2 pi)^2 rad^2 (a wider heading is no less known than a uniform one; beyond, a fix's
+# innovation covariance is lost to rounding): docs/errors.md
+MAX_COV0 = (1e30, 1e30, 4 * math.pi**2)
+
+
+def _bounded(c: list[list[float]], kind: str) -> list[list[float]]:
+    for i, (name, hi) in enumerate(zip(("x", "y", "theta"), MAX_COV0, strict=True)):
+        if c[i][i] > hi:
+            raise CliError(
+                f"--cov0{'-' + kind if kind else ''}: the variance of {name} is at most "
+                f"{hi:.4g} ({'rad^2' if i == 2 else 'm^2'}), got {c[i][i]:g}"
+            )
+    return c
 
 
 def summary(pose: FloatArray, cov: FloatArray, model: str) -> str:

@@ -67,6 +67,15 @@ class DiffDrive:
                 "ticks_per_rev_right",
                 as_positive_scalar(self.ticks_per_rev_right, "ticks_per_rev_right"),
             )
+        for side, step in (
+            ("left", self.left_distance_per_tick),
+            ("right", self.right_distance_per_tick),
+        ):
+            if not (math.isfinite(step) and step > 0.0):  # pi d / ticks over- or underflows
+                raise OdokitInputError(
+                    f"Expected the {side} wheel's distance per tick (pi {side}_diameter / "
+                    f"ticks_per_rev) to be a finite number > 0, got {step!r}"
+                )
 
     @property
     def left_distance_per_tick(self) -> float:
