@@ -464,3 +464,21 @@ def test_umbmark_side_and_a_vanishing_distance_per_tick(
     assert "left wheel's distance per tick" in line
     with pytest.raises(OdokitInputError, match="distance per tick"):
         DiffDrive(0.3, 1e300, 0.1, 1e-300)
+
+
+# ------------------------- item 19: a ground truth far beyond any floor, in every command
+@pytest.mark.parametrize(
+    "command", [["validate"], ["calibrate", "noise"], ["calibrate", "trajectory"]]
+)
+def test_a_ground_truth_near_1e160_is_refused_before_the_clock_fit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str]
+) -> None:
+    """The clock's alignment ran before the runs' check ("Residuals are not finite")."""
+    rows = [
+        f"{0.05 * i:.2f},{0.0095 * i if i < 100 else 1e160},0,{0.001 * i},{30 + i % 3},{31 + i % 2}"
+        for i in range(200)
+    ]
+    run = tmp_path / "run.csv"
+    run.write_text("t,x,y,theta,ticks_left,ticks_right\n" + "\n".join(rows) + "\n")
+    line = refused(capsys, *command, "--csv", str(run), "--robot", str(_robot(tmp_path)))
+    assert "positions within 1e+08 m of the origin, got 1e+160 m at row 100" in line

@@ -25,6 +25,7 @@ __all__ = [
     "START_VELOCITY_SAMPLES",
     "RunWithTruth",
     "as_gt_sigma",
+    "check_gt_position",
     "check_robot",
     "check_runs",
     "run_kind",
@@ -130,7 +131,8 @@ def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:
     return list(runs)
 
 
-def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
+def check_gt_position(gt: FloatArray, where: str) -> None:
+    """Refuse a ground truth (N + 1, 3) with a position beyond :data:`MAX_GT_POSITION`."""
     far = np.flatnonzero(np.any(np.abs(gt[:, :2]) > MAX_GT_POSITION, axis=1))
     if far.size:
         raise OdokitInputError(
@@ -138,6 +140,10 @@ def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
             f"got {np.abs(gt[far[0], :2]).max():.3g} m at row {int(far[0])}: not a pose in "
             "metres (check the units)"
         )
+
+
+def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
+    check_gt_position(gt, where)
     moved = max(
         float(np.max(np.hypot(*(gt[:, :2] - gt[0, :2]).T))),
         float(np.max(np.abs(gt[:, 2] - gt[0, 2]))),

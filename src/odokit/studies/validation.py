@@ -44,7 +44,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from odokit.calibration.clock import ClockFit, align_run, estimate_clock
-from odokit.calibration.runs import RunWithTruth, as_gt_sigma, start_velocity, wheel_distances
+from odokit.calibration.runs import (
+    RunWithTruth,
+    as_gt_sigma,
+    check_runs,
+    start_velocity,
+    wheel_distances,
+)
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.ekf import Fix, run_with_fixes
 from odokit.core.error_model import ErrorModel, WheelNoise
@@ -234,6 +240,7 @@ def _pool(kind: str, scores: Sequence[RunScore], ekf: Sequence[np.ndarray]) -> K
 def _check(runs: Sequence[RunWithTruth], kinds: Sequence[str], groups: Sequence[str]) -> None:
     if len(runs) == 0:
         raise OdokitInputError("Expected at least one run in `runs`, got none")
+    check_runs(runs)  # before the clocks' fits: a ground truth far beyond a floor, say
     for name, v in (("kinds", kinds), ("groups", groups)):
         if len(v) != len(runs):
             raise OdokitInputError(

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from odokit.calibration.clock._fit import Channels, fit_channels, grid_offset, sandwich_se
-from odokit.calibration.runs import RunWithTruth, check_robot
+from odokit.calibration.runs import RunWithTruth, check_gt_position, check_robot
 from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.core.relative import relative_pose
 from odokit.errors import OdokitInputError
@@ -116,6 +116,7 @@ def _check_run(run: object, name: str = "run") -> tuple[FloatArray, ...]:
         raise OdokitInputError(
             f"Expected `{name}.gt` to have shape (N + 1, 3) with N >= 1, got {gt.shape}"
         )
+    check_gt_position(gt, name)  # beyond 1e8 m the clock's fit overflows
     n = gt.shape[0] - 1
     out = [gt]
     for attr, shape in (("t", (n + 1,)), ("ticks_left", (n,)), ("ticks_right", (n,))):

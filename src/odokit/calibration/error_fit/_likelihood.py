@@ -135,10 +135,11 @@ def inverse_blocks(data: Data, var: dict[str, float]) -> tuple[list[FloatArray],
         d = np.tensordot(v, u, axes=1) + _JITTER * np.eye(u.shape[2])
         try:
             c = np.linalg.cholesky(d)
+            inv = np.linalg.inv(d)  # may fail where a factor's rounding let cholesky pass
         except np.linalg.LinAlgError:
             return None
         logdet += 2.0 * float(np.log(np.diagonal(c, axis1=1, axis2=2)).sum())
-        dinv.append(np.asarray(np.linalg.inv(d), dtype=np.float64))
+        dinv.append(np.asarray(inv, dtype=np.float64))
     return dinv, logdet
 
 
