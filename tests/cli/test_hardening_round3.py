@@ -482,3 +482,37 @@ def test_a_ground_truth_near_1e160_is_refused_before_the_clock_fit(
     run.write_text("t,x,y,theta,ticks_left,ticks_right\n" + "\n".join(rows) + "\n")
     line = refused(capsys, *command, "--csv", str(run), "--robot", str(_robot(tmp_path)))
     assert "positions within 1e+08 m of the origin, got 1e+160 m at row 100" in line
+
+
+def _set_copy(tmp_path: Path) -> Path:
+    import shutil
+
+    from odokit.io.optiodom import bundled_set_dirs
+
+    src = bundled_set_dirs("square")[0]
+    d = Path(shutil.copytree(src, tmp_path / src.name))
+    for gz in d.glob("*.csv.gz"):  # plain CSV, to edit
+        gz.with_suffix("").write_bytes(gzip.decompress(gz.read_bytes()))
+        gz.unlink()
+    return d
+
+
+def test_optiodom_files_are_capped_and_quoted_short(tmp_path: Path) -> None:
+    from odokit.io.optiodom import read_set
+
+    d = _set_copy(tmp_path)
+    meta = d / f"{d.name}_metadata.csv"
+    text = meta.read_text()
+    meta.write_text(text + "L," + "x" * 5000 + "\n")
+    with pytest.raises(OdokitInputError, match=r"metadata L is not a number: 'xxx") as exc:
+        read_set(d)
+    assert len(str(exc.value)) < 300
+    meta.write_text(text + "note," + "y" * (1 << 21) + "\n")
+    with pytest.raises(OdokitInputError, match=r"row \d+ is longer than 1048576 bytes"):
+        read_set(d)
+    meta.write_text(text)
+    run = sorted(d.glob("*_run-*.csv"))[0]
+    run.write_text(run.read_text() + ",".join(["z" * 3000] * 6) + "\n")
+    with pytest.raises(OdokitInputError, match="is not numeric") as exc:
+        read_set(d)
+    assert len(str(exc.value)) < 300

@@ -57,13 +57,21 @@ def decode(path: Path, raw: bytes, first_row: int = 1) -> str:
         ) from None
 
 
-def read_bytes(path: Path) -> bytes:
-    """The whole content of ``path``, decompressed if it is gzip."""
+def read_bytes(path: Path, limit: int = 1 << 28) -> bytes:
+    """The whole content of ``path``, decompressed if it is gzip: at most ``limit`` bytes
+    (256 MiB), each line at most :data:`MAX_LINE` (else refused)."""
     with open_binary(path) as fh:
         try:
-            return fh.read()
+            raw = fh.read(limit + 1)
         except GZIP_ERRORS as exc:
             raise DataFormatError(f"{path}: corrupt or truncated gzip data ({exc})") from None
+    if len(raw) > limit:
+        raise DataFormatError(f"{path}: larger than {limit >> 20} MiB: is this the right file?")
+    ends = np.flatnonzero(np.frombuffer(raw, dtype=np.uint8) == ord("\n"))
+    long = np.flatnonzero(np.diff(ends, prepend=-1, append=len(raw)) > MAX_LINE + 1)
+    if long.size:
+        raise _too_long(path, int(long[0]) + 1)
+    return raw
 
 
 def open_regular(path: Path, what: str = "file") -> BinaryIO:

@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from odokit.core.checks import FloatArray
+from odokit.core.checks import FloatArray, quoted
 from odokit.core.robot import DiffDrive
 from odokit.errors import DataFormatError, OdokitInputError
 from odokit.io._csv import BOM, CsvFile, decode, read_bytes
@@ -130,7 +130,9 @@ def _number(meta: dict[str, list[str]], key: str, path: Path, index: int = 0) ->
     try:
         v = float(vals[index])
     except ValueError:
-        raise DataFormatError(f"{path}: metadata {key} is not a number: {vals[index]!r}") from None
+        raise DataFormatError(
+            f"{path}: metadata {key} is not a number: {quoted(vals[index])}"
+        ) from None
     if not (math.isfinite(v) and v > 0):
         raise DataFormatError(f"{path}: metadata {key} must be a positive number, got {v}")
     return v
@@ -157,7 +159,7 @@ def _table(path: Path, ncol: int) -> tuple[FloatArray, list[int]]:
         try:
             out[n] = [float(c) for c in cells]
         except ValueError:
-            raise DataFormatError(f"{path}: row {i + 1} is not numeric: {r!r}") from None
+            raise DataFormatError(f"{path}: row {i + 1} is not numeric: {quoted(r)}") from None
     bad = np.argwhere(~np.isfinite(out))
     if bad.size:
         n, j = bad[0]
@@ -193,12 +195,12 @@ def read_set(directory: str | Path) -> OptiOdomSet:
     meta = _metadata(meta_path)
     kind = (meta.get("type") or [""])[0]
     if kind != "diff":
-        raise DataFormatError(f"{meta_path}: type is {kind!r}; only 'diff' is supported")
+        raise DataFormatError(f"{meta_path}: type is {quoted(kind)}; only 'diff' is supported")
     ticks = _number(meta, "ngear", meta_path) * _number(meta, "encRes", meta_path)
     base = _number(meta, "Li", meta_path)
     d_right = _number(meta, "Di", meta_path, 0)
     d_left = _number(meta, "Di", meta_path, 1)
-    side = float(meta["L"][0]) if meta.get("L") else None
+    side = _number(meta, "L", meta_path) if meta.get("L") else None
     files = sorted(
         p for p in d.iterdir() if re.fullmatch(rf"{re.escape(set_id)}_run-\d+\.csv(\.gz)?", p.name)
     )
