@@ -44,7 +44,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from odokit.calibration.clock import ClockFit, align_run, estimate_clock
-from odokit.calibration.runs import RunWithTruth, as_gt_sigma, start_velocity, wheel_distances
+from odokit.calibration.runs import (
+    RunWithTruth,
+    as_gt_sigma,
+    check_runs,
+    start_velocity,
+    wheel_distances,
+)
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.ekf import Fix, run_with_fixes
 from odokit.core.error_model import ErrorModel, WheelNoise
@@ -64,6 +70,9 @@ __all__ = [
 ]
 
 FIX_SIGMA = (0.01, 0.01, 0.02)  # m, m, rad: the fixes' noise of issue 12
+# the largest start-clock uncertainty read, s: a minute is no alignment at all (beyond,
+# its square times the start velocity overflows)
+MAX_CLOCK_SD = 60.0
 
 
 @dataclass(frozen=True)
@@ -234,6 +243,7 @@ def _pool(kind: str, scores: Sequence[RunScore], ekf: Sequence[np.ndarray]) -> K
 def _check(runs: Sequence[RunWithTruth], kinds: Sequence[str], groups: Sequence[str]) -> None:
     if len(runs) == 0:
         raise OdokitInputError("Expected at least one run in `runs`, got none")
+    check_runs(runs)  # before the clocks' fits: a ground truth far beyond a floor, say
     for name, v in (("kinds", kinds), ("groups", groups)):
         if len(v) != len(runs):
             raise OdokitInputError(
@@ -302,11 +312,13 @@ def validate(
             f"Expected `clocks` to have one entry per run ({len(runs)}), got {len(clocks)}"
         )
     sg = as_gt_sigma(GROUND_TRUTH_SIGMA if gt_sigma is None else gt_sigma)
-    if start_clock_sd is not None and not (math.isfinite(start_clock_sd) and start_clock_sd >= 0.0):
+    if start_clock_sd is not None and not (
+        math.isfinite(start_clock_sd) and 0.0 <= start_clock_sd <= MAX_CLOCK_SD
+    ):
         raise OdokitInputError(
-            f"Expected `start_clock_sd` to be a finite number >= 0 s, got {start_clock_sd!r}"
+            f"Expected `start_clock_sd` in 0..{MAX_CLOCK_SD:g} s, got {start_clock_sd!r}"
         )
-    fs = np.asarray(fix_sigma, dtype=float)
+    fs = as_gt_sigma(fix_sigma, "fix_sigma", positive=True)
     if clocks is None:
         clocks = [estimate_clock(run, robot) for run in runs]
     fallback = _undetermined_se(clocks)

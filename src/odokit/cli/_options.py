@@ -24,6 +24,13 @@ if TYPE_CHECKING:  # json, pathlib, dataclasses: kept off --help's path
 
 Subparsers: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
+# as odokit.io.logs and odokit.calibration.runs (they need numpy); the tests hold them equal
+MAX_CHUNK_ROWS, SIGMA_RANGE = 10**7, (1e-6, 1e3)  # SIGMA_RANGE: a micrometre to a km
+
+
+def _q(text: str) -> str:  # odokit.core.checks.quoted, without numpy
+    return r if len(r := repr(text)) <= 40 else r[:37] + "..."
+
 
 # ----------------------------------------------------------------- argument types
 def _floats(text: str, n: int | None, what: str) -> list[float]:
@@ -32,12 +39,12 @@ def _floats(text: str, n: int | None, what: str) -> list[float]:
         vals = [float(p) for p in parts]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected {what}, comma-separated numbers, got {text!r}"
+            f"expected {what}, comma-separated numbers, got {_q(text)}"
         ) from None
     if n is not None and len(vals) != n:
-        raise argparse.ArgumentTypeError(f"expected {what} ({n} numbers), got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {what} ({n} numbers), got {_q(text)}")
     if not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"expected finite numbers for {what}, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected finite numbers for {what}, got {_q(text)}")
     return vals
 
 
@@ -60,14 +67,15 @@ def _cov9(text: str) -> list[float]:
 
 
 def sigmas(text: str) -> tuple[float, float, float]:
-    """``SX,SY,STHETA``: three standard deviations (m, m, rad), finite and > 0."""
+    """``SX,SY,STHETA``: three standard deviations (m, m, rad), each in SIGMA_RANGE."""
     try:
         vals = _floats(text, 3, "three standard deviations SX,SY,STHETA")
     except argparse.ArgumentTypeError:
         vals = []
-    if len(vals) != 3 or min(vals) <= 0:
+    if len(vals) != 3 or not all(SIGMA_RANGE[0] <= v <= SIGMA_RANGE[1] for v in vals):
         raise argparse.ArgumentTypeError(
-            f"expected three standard deviations SX,SY,STHETA, finite and > 0, got {text!r}"
+            "expected three standard deviations SX,SY,STHETA (m, m, rad), each in "
+            f"{SIGMA_RANGE[0]:g}..{SIGMA_RANGE[1]:g}, got {_q(text)}"
         )
     return vals[0], vals[1], vals[2]
 
@@ -80,8 +88,8 @@ def add_gt_sigma(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="SX,SY,STHETA",
         help="standard deviations of the ground truth's own error, x, y in m and theta in "
-        "rad, each > 0, added to the predicted covariance where the ground truth scores it "
-        "(default the motion-capture values of odokit.core.stats.GROUND_TRUTH_SIGMA, "
+        "rad, each in 1e-6..1e3, added to the predicted covariance where the ground truth "
+        "scores it (default the motion capture's of odokit.core.stats.GROUND_TRUTH_SIGMA, "
         "1e-3,1e-3,2e-3)",
     )
 
@@ -90,10 +98,17 @@ def count(text: str) -> int:
     """A whole number >= 1."""
     try:
         v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    except ValueError:  # not a whole number, or too many digits for int()
+        v = 0
     if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {_q(text)}")
+    return v
+
+
+def chunk_rows(text: str) -> int:
+    """Rows read at a time: a whole number in 1..MAX_CHUNK_ROWS (10**7, about 320 MB)."""
+    if (v := count(text)) > MAX_CHUNK_ROWS:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_CHUNK_ROWS}, got {_q(text)}")
     return v
 
 
@@ -102,7 +117,7 @@ def runs(text: str) -> int:
     v = count(text)
     if v < 2:
         raise argparse.ArgumentTypeError(
-            f"expected at least 2 runs (a covariance needs two), got {text!r}"
+            f"expected at least 2 runs (a covariance needs two), got {_q(text)}"
         )
     return v
 
@@ -111,10 +126,10 @@ def seed(text: str) -> int:
     """An integer seed >= 0."""
     try:
         v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}") from None
+    except ValueError:  # not a whole number, or too many digits for int()
+        v = -1
     if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {_q(text)}")
     return v
 
 
@@ -249,10 +264,10 @@ def log_options() -> argparse.ArgumentParser:
     add_counter_bits(g)
     g.add_argument(
         "--chunk-rows",
-        type=count,
+        type=chunk_rows,
         default=100_000,
         metavar="N",
-        help="rows read at a time (default 100000)",
+        help=f"rows read at a time, 1..{MAX_CHUNK_ROWS} (default 100000)",
     )
     return p
 

@@ -33,11 +33,12 @@ import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
-from odokit.core.checks import FloatArray
+from odokit.core.checks import FloatArray, quoted
 from odokit.core.counters import (
     WRAP_SUSPECT_TICKS,
     check_counter_bits,
@@ -47,13 +48,15 @@ from odokit.core.counters import (
 from odokit.core.plausibility import DEFAULT_LIMITS, MotionLimits, MotionState, check_motion
 from odokit.core.robot import DiffDrive
 from odokit.errors import CounterError, DataFormatError, ImplausibleInputError, OdokitInputError
-from odokit.io._csv import GZIP_ERRORS, Chunk, CsvFile, open_binary
+from odokit.io._csv import GZIP_ERRORS, MAX_LINE, Chunk, CsvFile, open_binary
 
 __all__ = [
     "DEFAULT_COLUMNS",
+    "MAX_CHUNK_ROWS",
     "TIME_UNITS",
     "LogColumns",
     "WheelChunk",
+    "check_chunk_rows",
     "count_rows",
     "estimate_rows",
     "iter_log_chunks",
@@ -64,6 +67,8 @@ __all__ = [
 
 # the units a log's time column may be in, and their length in seconds
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+# the most rows read at a time: about 320 MB of text (32 bytes a row) and its numbers
+MAX_CHUNK_ROWS = 10**7
 
 
 @dataclass(frozen=True)
@@ -125,7 +130,7 @@ class _State:
 
     t: float | None = None
     row: int = 1
-    counts: tuple[float, float] | None = None
+    counts: tuple[float | int, float | int] | None = None
 
 
 def iter_log_chunks(
@@ -166,7 +171,7 @@ def read_wheel_log(
         The columns and how they count (names, ticks or distances, increments or
         cumulative, counter width, time unit).
     chunk_rows : int
-        About this many rows a chunk.
+        About this many rows a chunk, 1..:data:`MAX_CHUNK_ROWS`.
     limits : MotionLimits or None
         The bounds of :func:`odokit.core.plausibility.check_motion` (a robot file's
         ``limits``); None checks nothing.
@@ -197,6 +202,7 @@ def _read(
 ) -> Iterator[tuple[FloatArray, FloatArray, FloatArray, FloatArray, Chunk]]:
     """``(t, left, right, data, chunk)``: :func:`iter_log_chunks`'s chunks, the columns as
     read and the rows they come from."""
+    check_chunk_rows(chunk_rows)
     want = [columns.t, columns.left, columns.right]
     with CsvFile(path) as f:
         f.column_index(want, what=f"expected {','.join(want)}")
@@ -206,11 +212,28 @@ def _read(
             t, left, right = data[:, 0], data[:, 1], data[:, 2]
             _check_time(f.path, chunk, t, state)
             if columns.cumulative:
-                left, right = _increments(f.path, chunk, columns, data[:, 1:], state)
+                exact = None if columns.distances else f.integers(chunk, want[1:])
+                counts = data[:, 1:] if exact is None else exact
+                left, right = _increments(f.path, chunk, columns, counts, state)
             state.t, state.row = float(t[-1]), chunk.rows[-1]
             yield t, left, right, data, chunk
         if state.t is None:
             raise DataFormatError(f"{f.path}: no data rows")
+
+
+def check_chunk_rows(chunk_rows: object) -> int:
+    """``chunk_rows`` if it is a whole number in 1..:data:`MAX_CHUNK_ROWS`, else
+    :class:`~odokit.errors.OdokitInputError`."""
+    if (
+        isinstance(chunk_rows, bool)
+        or not isinstance(chunk_rows, int | np.integer)
+        or not 1 <= chunk_rows <= MAX_CHUNK_ROWS
+    ):
+        raise OdokitInputError(
+            f"Expected `chunk_rows` to be a whole number in 1..{MAX_CHUNK_ROWS}, got "
+            f"{quoted(chunk_rows)}"
+        )
+    return int(chunk_rows)
 
 
 def _mistake(
@@ -285,13 +308,20 @@ def estimate_rows(path: str | Path) -> int:
 def count_rows(path: str | Path) -> int | None:
     """The data rows of a log as :func:`iter_log_chunks` yields them (the lines after the
     header that are not blank; a gzip log decompressed): a progress bar's total; None
-    when the file cannot be read (the reading reports why)."""
+    when the file cannot be read or has a line longer than :data:`MAX_LINE` (the reading
+    reports why). Read in blocks of 1 MiB: no line is held whole."""
     try:
         with open_binary(Path(path)) as fh:
-            fh.readline()  # the header
-            n = 0
-            while lines := fh.readlines(1 << 20):
-                n += len(lines) - sum(map(bytes.isspace, lines))
+            if len(fh.readline(MAX_LINE + 1)) > MAX_LINE:  # the header
+                return None
+            n, tail = 0, b""
+            while block := fh.read(1 << 20):
+                lines = (tail + block).split(b"\n")
+                tail = lines.pop()
+                if len(tail) > MAX_LINE:
+                    return None
+                n += len(lines) - sum(not ln.strip() for ln in lines)
+            n += 1 if tail.strip() else 0
     except (OSError, DataFormatError, *GZIP_ERRORS):
         return None
     return n
@@ -329,11 +359,12 @@ def _check_time(path: Path, chunk: Chunk, t: FloatArray, state: _State) -> None:
 
 
 def _increments(
-    path: Path, chunk: Chunk, columns: LogColumns, counts: FloatArray, state: _State
+    path: Path, chunk: Chunk, columns: LogColumns, counts: NDArray[Any], state: _State
 ) -> tuple[FloatArray, FloatArray]:
-    """The increments of cumulative counts (n, 2), checked (module docstring)."""
+    """The increments of cumulative counts (n, 2), checked (module docstring): integer
+    counts (int64 or Python ints) differenced exactly, float ones refused beyond 2**53."""
     prev = state.counts
-    state.counts = (float(counts[-1, 0]), float(counts[-1, 1]))
+    state.counts = (_scalar(counts[-1, 0]), _scalar(counts[-1, 1]))
     out = []
     for j, name in enumerate((columns.left, columns.right)):
         c = counts[:, j]
@@ -344,7 +375,8 @@ def _increments(
             except CounterError as exc:
                 raise DataFormatError(f"{path}: row {chunk.rows[exc.index]}: {exc}") from None
         else:
-            inc = np.diff(c, prepend=c[:1] if prev is None else prev[j])
+            p_j = None if prev is None else prev[j]
+            inc = _plain_increments(path, chunk, name, c, p_j, not columns.distances)
             k = None if columns.distances else first_suspect_jump(inc)
             if k is not None:
                 raise DataFormatError(
@@ -355,3 +387,31 @@ def _increments(
                 )
         out.append(inc)
     return out[0], out[1]
+
+
+def _plain_increments(
+    path: Path, chunk: Chunk, name: str, c: NDArray[Any], prev: float | int | None, ticks: bool
+) -> FloatArray:
+    """The differences of counts ``c`` after ``prev`` (of the chunk before), exact for
+    integers; float counts (not all plain integers) refused beyond 2**53 (ticks lost)."""
+    if c.dtype.kind == "f":
+        big = np.flatnonzero(np.abs(c) >= 2.0**53)
+        if ticks and big.size:
+            raise DataFormatError(
+                f"{path}: row {chunk.rows[int(big[0])]}: column {name} is beyond 2**53, "
+                "where float64 counts lose ticks; write the counts as plain integers"
+            )
+        out: FloatArray = np.diff(c, prepend=c[:1] if prev is None else prev)
+        return out
+    first = c[:1] if prev is None else [prev]
+    if c.dtype == object or abs(int(first[0])) >= 2**62:
+        c = np.array([int(v) for v in c], dtype=object)
+        first = np.array([int(first[0])], dtype=object)
+    inc: FloatArray = np.diff(c, prepend=first).astype(np.float64)
+    return inc
+
+
+def _scalar(v: Any) -> float | int:
+    """A NumPy scalar (or a Python int of an object array) as a Python number."""
+    out: float | int = v.item() if isinstance(v, np.generic) else v
+    return out
