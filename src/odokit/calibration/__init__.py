@@ -62,6 +62,7 @@ if TYPE_CHECKING:
     from odokit.calibration.runs import START_VELOCITY_SAMPLES as START_VELOCITY_SAMPLES
     from odokit.calibration.runs import RunWithTruth as RunWithTruth
     from odokit.calibration.runs import as_gt_sigma as as_gt_sigma
+    from odokit.calibration.runs import check_gt_position as check_gt_position
     from odokit.calibration.runs import check_robot as check_robot
     from odokit.calibration.runs import check_runs as check_runs
     from odokit.calibration.runs import run_kind as run_kind
@@ -131,6 +132,7 @@ _LAZY = {
     "RunWithTruth": "odokit.calibration.runs",
     "START_VELOCITY_SAMPLES": "odokit.calibration.runs",
     "as_gt_sigma": "odokit.calibration.runs",
+    "check_gt_position": "odokit.calibration.runs",
     "check_robot": "odokit.calibration.runs",
     "check_runs": "odokit.calibration.runs",
     "run_kind": "odokit.calibration.runs",

@@ -27,9 +27,11 @@ if TYPE_CHECKING:
     from odokit.io.log_odometry import dead_reckon_log as dead_reckon_log
     from odokit.io.log_odometry import filter_log as filter_log
     from odokit.io.logs import DEFAULT_COLUMNS as DEFAULT_COLUMNS
+    from odokit.io.logs import MAX_CHUNK_ROWS as MAX_CHUNK_ROWS
     from odokit.io.logs import TIME_UNITS as TIME_UNITS
     from odokit.io.logs import LogColumns as LogColumns
     from odokit.io.logs import WheelChunk as WheelChunk
+    from odokit.io.logs import check_chunk_rows as check_chunk_rows
     from odokit.io.logs import count_rows as count_rows
     from odokit.io.logs import estimate_rows as estimate_rows
     from odokit.io.logs import iter_log_chunks as iter_log_chunks
@@ -139,8 +141,10 @@ _LAZY = {
     "filter_log": "odokit.io.log_odometry",
     "DEFAULT_COLUMNS": "odokit.io.logs",
     "LogColumns": "odokit.io.logs",
+    "MAX_CHUNK_ROWS": "odokit.io.logs",
     "TIME_UNITS": "odokit.io.logs",
     "WheelChunk": "odokit.io.logs",
+    "check_chunk_rows": "odokit.io.logs",
     "count_rows": "odokit.io.logs",
     "estimate_rows": "odokit.io.logs",
     "iter_log_chunks": "odokit.io.logs",
