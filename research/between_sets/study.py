@@ -27,14 +27,10 @@ from scipy.optimize import minimize
 from odokit.calibration.between_sets import BetweenSets, fit_between_sets
 from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.error_fit import ErrorModelFit, fit_error_model
+from odokit.calibration.lever_arm import lever_arm_gls, lever_columns
 from odokit.calibration.runs import RunWithTruth, wheel_distances
 from odokit.calibration.trajectory import calibrate_trajectory
-from odokit.calibration.validation import (
-    FIX_SIGMA,
-    lever_arm_gls,
-    lever_columns,
-    validate,
-)
+from odokit.calibration.validation import FIX_SIGMA, validate
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.kelly import transition_matrix
 from odokit.core.kinematics import integrate

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import math
 import os
 import re
 from pathlib import Path
@@ -516,3 +517,30 @@ def test_optiodom_files_are_capped_and_quoted_short(tmp_path: Path) -> None:
     with pytest.raises(OdokitInputError, match="is not numeric") as exc:
         read_set(d)
     assert len(str(exc.value)) < 300
+
+
+def test_filter_library_refuses_a_start_variance_no_start_has() -> None:
+    """Issue 21 (left by the CLI bound): the library's filters refuse a cov0 whose heading
+    variance exceeds (2 pi)^2 (or x, y beyond the unknown start's 1e30) instead of a
+    LinAlgError, and name cov0='unknown' for a start nothing is known of."""
+    from odokit import DiffDrive, WheelNoise
+    from odokit.core.ekf import Fix, run_with_fixes
+
+    robot = DiffDrive(0.3, 0.1, 0.1, 1000.0)
+    d = np.full(5, 0.01)
+    fixes = [(2, Fix(0.2, [0.0, 0.0, 0.0], np.eye(3) * 1e-4))]
+    for cov0 in (np.diag([1e-4, 1e-4, 1e300]), np.diag([1e31, 1e-4, 1e-4])):
+        with pytest.raises(OdokitInputError, match=r"`cov0`'s variances at most .*cov0='unknown'"):
+            noise = WheelNoise(1e-3, 1e-3)
+            run_with_fixes(d, d, np.full(5, 0.1), robot, fixes, noise=noise, cov0=cov0)
+
+
+def test_validate_results_are_valid_json_whatever_the_clocks() -> None:
+    """validate --json printed ``"clock_offset_se": Infinity`` for a run whose clock no data
+    determined: every non-finite float of the result is null now (and the command prints
+    with allow_nan=False, so a non-finite number that slipped through is an error)."""
+    from odokit.calibration.validation import _finite_or_none
+
+    out = _finite_or_none({"x": math.inf, "y": [1.0, math.nan], "z": (2.0, -math.inf)})
+    assert out == {"x": None, "y": [1.0, None], "z": [2.0, None]}
+    assert json.loads(json.dumps(out, allow_nan=False)) == out

@@ -41,6 +41,8 @@ if TYPE_CHECKING:
     from odokit.calibration.error_fit.identifiability import (
         representative_motions as representative_motions,
     )
+    from odokit.calibration.lever_arm import lever_arm_gls as lever_arm_gls
+    from odokit.calibration.lever_arm import lever_columns as lever_columns
     from odokit.calibration.motions import MIN_AMOUNT as MIN_AMOUNT
     from odokit.calibration.motions import MIN_RUNS as MIN_RUNS
     from odokit.calibration.motions import MOTIONS as MOTIONS
@@ -80,8 +82,6 @@ if TYPE_CHECKING:
     from odokit.calibration.validation import KindScore as KindScore
     from odokit.calibration.validation import RunScore as RunScore
     from odokit.calibration.validation import Validation as Validation
-    from odokit.calibration.validation import lever_arm_gls as lever_arm_gls
-    from odokit.calibration.validation import lever_columns as lever_columns
     from odokit.calibration.validation import validate as validate
 
 # public name -> the module that defines it (imported on first access)
@@ -111,6 +111,8 @@ _LAZY = {
     "judge": "odokit.calibration.error_fit.identifiability",
     "prediction_widths": "odokit.calibration.error_fit.identifiability",
     "representative_motions": "odokit.calibration.error_fit.identifiability",
+    "lever_arm_gls": "odokit.calibration.lever_arm",
+    "lever_columns": "odokit.calibration.lever_arm",
     "Coverage": "odokit.calibration.motions",
     "MIN_AMOUNT": "odokit.calibration.motions",
     "MIN_RUNS": "odokit.calibration.motions",
@@ -150,8 +152,6 @@ _LAZY = {
     "KindScore": "odokit.calibration.validation",
     "RunScore": "odokit.calibration.validation",
     "Validation": "odokit.calibration.validation",
-    "lever_arm_gls": "odokit.calibration.validation",
-    "lever_columns": "odokit.calibration.validation",
     "validate": "odokit.calibration.validation",
 }
 

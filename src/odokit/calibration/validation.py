@@ -40,10 +40,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
 from odokit.calibration.clock import ClockFit, align_run, estimate_clock
+from odokit.calibration.lever_arm import lever_arm_gls, lever_columns
 from odokit.calibration.runs import (
     RunWithTruth,
     as_gt_sigma,
@@ -64,8 +66,6 @@ __all__ = [
     "KindScore",
     "RunScore",
     "Validation",
-    "lever_arm_gls",
-    "lever_columns",
     "validate",
 ]
 
@@ -126,12 +126,26 @@ class Validation:
     settings: dict[str, object]
 
     def as_dict(self) -> dict[str, object]:
-        return {
-            "settings": self.settings,
-            "kinds": [asdict(k) for k in self.kinds],
-            "pooled": asdict(self.pooled),
-            "runs": [asdict(r) for r in self.runs],
-        }
+        """Plain values, a non-finite number (a clock offset no run determined: infinite
+        standard error) as None, so that the dictionary is valid JSON."""
+        out: dict[str, object] = _finite_or_none(
+            {
+                "settings": self.settings,
+                "kinds": [asdict(k) for k in self.kinds],
+                "pooled": asdict(self.pooled),
+                "runs": [asdict(r) for r in self.runs],
+            }
+        )
+        return out
+
+
+def _finite_or_none(v: Any) -> Any:
+    """``v`` with every non-finite float None (JSON has no inf or nan)."""
+    if isinstance(v, dict):
+        return {k: _finite_or_none(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_finite_or_none(x) for x in v]
+    return None if isinstance(v, float) and not math.isfinite(v) else v
 
 
 def _end_score(
@@ -151,32 +165,6 @@ def _end_score(
     g = phi @ start_velocity(run)
     c = r.covs[-1] + ground_truth_cov(gt_sigma, poses[-1], poses[0]) + offset_se**2 * np.outer(g, g)
     return e, c
-
-
-def lever_columns(heading: float) -> np.ndarray:
-    """``d e / d l`` (3, 2): a marker at ``l`` (robot frame, m) from the axle centre adds
-    ``(R(theta) - I) l`` to the position error of a pose at ``theta`` relative to the start."""
-    c, s = math.cos(heading), math.sin(heading)
-    return np.array([[c - 1.0, -s], [s, c - 1.0], [0.0, 0.0]])
-
-
-def lever_arm_gls(
-    errors: Sequence[np.ndarray], covs: Sequence[np.ndarray], columns: Sequence[np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
-    """GLS estimate of one marker lever arm from end errors, and its covariance (2, 2).
-
-    Runs that end facing their start heading carry no information on it (their columns
-    vanish); with none that turned, the estimate is 0 with zero covariance.
-    """
-    a, b = np.zeros((2, 2)), np.zeros(2)
-    for e, c, x in zip(errors, covs, columns, strict=True):
-        w = np.linalg.solve(c, x)
-        a += x.T @ w
-        b += w.T @ e
-    if np.linalg.cond(a) > 1e12:
-        return np.zeros(2), np.zeros((2, 2))
-    cov = np.linalg.inv(a)
-    return cov @ b, cov
 
 
 def _ekf_score(

@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
     if args.output:
         _write_csv(args.output, res, args.force)
-    print(json.dumps(res.as_dict()) if args.json else table(res))
+    print(json.dumps(res.as_dict(), allow_nan=False) if args.json else table(res))
     return 0
 
 

@@ -151,7 +151,14 @@ def start_cov(cov0: object) -> tuple[Six, bool]:
         raise OdokitInputError(
             f"Expected `cov0` to be a 3 x 3 covariance, None or {UNKNOWN!r}, got {cov0!r}"
         )
-    return six_of(as_cov(cov0)), True  # type: ignore[arg-type]
+    six = six_of(as_cov(cov0, "cov0"))  # type: ignore[arg-type]
+    if max(six[0], six[3]) > UNKNOWN_POSITION_VARIANCE or six[5] > (2 * math.pi) ** 2:
+        raise OdokitInputError(
+            f"Expected `cov0`'s variances at most {UNKNOWN_POSITION_VARIANCE:g} m^2 (x, y) and "
+            f"(2 pi)^2 rad^2 (heading), got {six[0]:.3g}, {six[3]:.3g}, {six[5]:.3g}: for a start "
+            f"nothing is known of, give cov0={UNKNOWN!r}"
+        )
+    return six, True
 
 
 def gate_limits(gate: object) -> tuple[float, float] | None:

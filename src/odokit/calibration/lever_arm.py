@@ -1,0 +1,40 @@
+"""The marker's lever arm: a motion-capture marker away from the axle centre moves the
+ground truth's position by ``(R(theta) - I) l`` relative to the start, which only runs that
+end turned from their start heading reveal; its generalised least-squares estimate from
+end errors (what :func:`odokit.calibration.validation.validate` removes and adds the
+uncertainty of)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["lever_arm_gls", "lever_columns"]
+
+
+def lever_columns(heading: float) -> np.ndarray:
+    """``d e / d l`` (3, 2): a marker at ``l`` (robot frame, m) from the axle centre adds
+    ``(R(theta) - I) l`` to the position error of a pose at ``theta`` relative to the start."""
+    c, s = math.cos(heading), math.sin(heading)
+    return np.array([[c - 1.0, -s], [s, c - 1.0], [0.0, 0.0]])
+
+
+def lever_arm_gls(
+    errors: Sequence[np.ndarray], covs: Sequence[np.ndarray], columns: Sequence[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """GLS estimate of one marker lever arm from end errors, and its covariance (2, 2).
+
+    Runs that end facing their start heading carry no information on it (their columns
+    vanish); with none that turned, the estimate is 0 with zero covariance.
+    """
+    a, b = np.zeros((2, 2)), np.zeros(2)
+    for e, c, x in zip(errors, covs, columns, strict=True):
+        w = np.linalg.solve(c, x)
+        a += x.T @ w
+        b += w.T @ e
+    if np.linalg.cond(a) > 1e12:
+        return np.zeros(2), np.zeros((2, 2))
+    cov = np.linalg.inv(a)
+    return cov @ b, cov
