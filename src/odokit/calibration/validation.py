@@ -177,13 +177,15 @@ def _ekf_score(
     rng: np.random.Generator,
     systematic: SystematicUncertainty | None = None,
 ) -> np.ndarray:
+    if not fix_every:  # no EKF asked for
+        return np.zeros(0)
     dt = np.diff(run.t)
     every = max(1, round(fix_every / float(np.median(dt))))
     fixes = []
     for k in range(every, run.t.shape[0], every):
         z = run.gt[k] + rng.normal(0.0, fix_sigma)
         fixes.append((k, Fix(float(run.t[k]), z, np.diag(fix_sigma**2))))
-    if not fixes:
+    if not fixes:  # the run ends before its first fix
         return np.zeros(0)
     dl, dr = wheel_distances(run, robot)
     out = run_with_fixes(  # the consider filter when the robot carries [systematic]
@@ -331,12 +333,7 @@ def validate(
         errors = [e - x @ lever for e, x in zip(errors, cols, strict=True)]
         covs = [c + x @ lever_cov @ x.T for c, x in zip(covs, cols, strict=True)]
     rng = np.random.default_rng(seed)
-    ekf = [
-        _ekf_score(a, robot, noise, sg, fix_every, fs, rng, systematic)
-        if fix_every
-        else np.zeros(0)
-        for a in aligned
-    ]
+    ekf = [_ekf_score(a, robot, noise, sg, fix_every, fs, rng, systematic) for a in aligned]
     scores = [
         _run_score(r, k, g, clock, e, c, ev)
         for r, k, g, clock, e, c, ev in zip(
