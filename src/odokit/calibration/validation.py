@@ -172,7 +172,7 @@ def _ekf_score(
     robot: DiffDrive,
     noise: WheelNoise | ErrorModel,
     gt_sigma: np.ndarray,
-    fix_every: float,
+    fix_every: float | None,
     fix_sigma: np.ndarray,
     rng: np.random.Generator,
     systematic: SystematicUncertainty | None = None,
