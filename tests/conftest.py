@@ -108,6 +108,21 @@ EARLY: dict[str, tuple[str | tuple[str, ...], Callable[[Path], object]]] = {
 }
 
 
+def _early_tests() -> set[str]:
+    return {t for ts, _ in EARLY.values() for t in ((ts,) if isinstance(ts, str) else ts)}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests that wait on a background job (:data:`EARLY`) run last, in their order:
+    the rest of the suite runs while the background process computes (with tests grouped
+    by layer, ``calibration/`` comes first, and its wait blocked the suite for two minutes
+    at the start)."""
+    waiting = _early_tests()
+    last = [i for i in items if i.nodeid.removeprefix("tests/") in waiting]
+    if last:
+        items[:] = [i for i in items if i not in last] + last
+
+
 @pytest.fixture(scope="session", autouse=True)
 def early(
     request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
