@@ -136,9 +136,11 @@ def early(
     if not names:
         yield {}
         return
-    modules = {t.split("::")[0] for name in names for t in tests[name]}
-    alone = all(i.split("::")[0] in modules for i in ids)  # no other module to run beside
-    workers = 2 if alone else 1
+    # two background processes, whether or not other tests run beside them: the jobs take
+    # longer than the rest of the suite (the critical path), and three processes on two
+    # cores finish sooner than one process waiting on a queue of jobs (make check: 6 min 44 s
+    # with one, the rest of the suite done after about 4)
+    workers = min(2, len(names))
     ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads
     pool = ProcessPoolExecutor(workers, mp_context=ctx)
     try:
