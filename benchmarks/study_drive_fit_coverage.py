@@ -7,8 +7,7 @@ on the drive's example path (:func:`odokit.calibration.drive_fit.coverage_study`
 per parameter and noise field, the truth, the estimates' mean and sd, and the share of
 data sets whose interval covers the truth (binomial se ``sqrt(.95 * .05 / n)``).
 
-A kind the generic fit cannot calibrate (the tests' ``LIMITED``: the compass) is left out
-of the default list; named with ``--kind`` it prints why the fit refuses it.
+A kind whose windows the fit refuses is reported with why, and the study goes on.
 
     python benchmarks/study_drive_fit_coverage.py [--sets 200] [--seed 1000] [--kind KIND]
         [--samples 1000]
@@ -39,7 +38,7 @@ def main() -> None:
     from odokit.calibration.drive_fit import coverage_study
 
     se = math.sqrt(0.95 * 0.05 / args.sets)
-    for kind in args.kind or [k for k in tests.EXAMPLES if k not in tests.LIMITED]:
+    for kind in args.kind or list(tests.EXAMPLES):
         drive, noise, fields = tests.EXAMPLES[kind]
         t0 = time.process_time()
         print(f"\n{kind}: {drive}\nnoise {noise}; fitted {fields or 'none (noise known)'}")

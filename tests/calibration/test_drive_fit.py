@@ -28,7 +28,12 @@ from odokit.calibration.drive_fit import (
     fit_drive_systematic,
     simulate_runs,
 )
-from odokit.calibration.drive_fit._windows import relative_motion
+from odokit.calibration.drive_fit._windows import (
+    block_diagonal,
+    relative_motion,
+    unit_window_covs,
+    with_neighbours,
+)
 from odokit.core.drives import (
     Drive,
     DriveNoise,
@@ -37,9 +42,10 @@ from odokit.core.drives import (
     noise_types,
     simulate_drive,
 )
-from odokit.core.error_model import SlipNoise, WheelNoise
+from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.relative import relative_pose
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import wrap_angle
 from odokit.errors import OdokitInputError, UndeterminedError
 
 ROBOT = DiffDrive(0.2, 0.084, 0.085, 2000)
@@ -140,7 +146,9 @@ def _model(kind: str, fields: tuple[str, ...]) -> tuple[Drive, DriveNoise, tuple
 # mecanum's wheel noise move the windows by a fraction of the ground truth's noise (the
 # fit refuses most data sets that try them); the gyro's white rate and bias random walk
 # are 1e3 and 1e4 times below it in heading variance, and its wheel noise too weak as
-# well: the gyro's entry fits the systematic parameters alone, noise known (``()``).
+# well: the gyro's entry fits the systematic parameters alone, noise known (``()``). The
+# compass's own error (0.03 rad a reading) is 15 times the ground truth's heading noise:
+# it is fitted; its wheel noise, like the gyro's, is too weak and held.
 EXAMPLES: dict[str, tuple[Drive, DriveNoise, tuple[str, ...]]] = {
     "differential": (ROBOT, NOISE, ("k_left", "k_right", "turn_heading")),
     "test-slide": (SlideDrive(0.042, 0.2, 0.05), SlideNoise(0.004, 0.01), ("k", "lateral")),
@@ -149,20 +157,11 @@ EXAMPLES: dict[str, tuple[Drive, DriveNoise, tuple[str, ...]]] = {
     "tricycle": _model("tricycle", ("steering", "lateral")),
     "mecanum": _model("mecanum", ("lateral", "turn_heading")),
     "wheels-gyro": _model("wheels-gyro", ()),
-    "wheels-compass": _model("wheels-compass", ()),
+    "wheels-compass": _model("wheels-compass", ("compass_sd",)),
 }
 # samples per run of the fast test (2 runs at 20 Hz): 500 keeps each new drive's 52 sets
 # to a few seconds of CPU; the differential and test-only drives keep their 1000
 FAST_SAMPLES = {"differential": 1000, "test-slide": 1000}
-# a known limitation, not a tolerance: the generic fit takes windows as sharing no reading
-# error (derivation 1), which a compass's white level error breaks (neighbouring windows
-# share the compass reading at their common boundary, and a window's heading error is the
-# difference of two readings, 2 compass_sd**2, where the window covariance of derivation 3
-# gives 0): the windows' covariance is singular and the fit refuses (docs/drives.md)
-LIMITED = {
-    "wheels-compass": "the generic fit cannot weight a compass's level errors (correlated "
-    "between neighbouring windows): docs/drives.md, Calibrating any drive"
-}
 
 
 def _with_example_path() -> list[str]:
@@ -171,14 +170,7 @@ def _with_example_path() -> list[str]:
     ]
 
 
-COVERED = [
-    pytest.param(
-        k, marks=pytest.mark.xfail(reason=LIMITED[k], strict=True, raises=OdokitInputError)
-    )
-    if k in LIMITED
-    else k
-    for k in [*_with_example_path(), "test-slide"]
-]
+COVERED = [*_with_example_path(), "test-slide"]
 
 
 def _example(kind: str) -> tuple[Drive, DriveNoise, tuple[str, ...]]:
@@ -216,6 +208,37 @@ def test_window_sensitivities_match_central_differences(drive: Drive) -> None:
         np.testing.assert_allclose(
             jac[:, :, j], (ends[0] - ends[1]) / (2 * h), rtol=1e-7, atol=1e-9
         )
+
+
+def test_a_compass_s_windows_covariance_with_its_neighbours_matches_a_monte_carlo() -> None:
+    # eq. 3b: three windows of 20 samples; a compass reading's error (0.03 rad) enters the
+    # window it ends and the next, so the windows' joint covariance is not block diagonal
+    drive, noise = drive_types()["wheels-compass"].example(), noise_types()["wheels-compass"]
+    noise = noise.example()
+    r, dt = drive.example_readings(4, 60, 20.0)
+    bounds = np.array([0, 20, 40, 60])
+    own, cross = unit_window_covs(drive, r, dt, bounds, [noise])
+    assert cross is not None
+    model = with_neighbours(block_diagonal(own), cross)[0]
+    summed = unit_window_covs(drive, r, dt, bounds, [ErrorModel((noise,))])  # a sum of one
+    np.testing.assert_array_equal(summed[0], own)
+    np.testing.assert_array_equal(summed[1], cross)  # type: ignore[arg-type]
+    var = noise.compass_sd**2  # heading: e_b - e_a (e_0 = 0), neighbours share e_b
+    np.testing.assert_allclose(np.diag(model)[2::3], [var, 2 * var, 2 * var], rtol=1e-12)
+    np.testing.assert_allclose([model[2, 5], model[5, 8], model[2, 8]], [-var, -var, 0], atol=1e-15)
+    n = 4000
+    poses = simulate_drive(drive, r, noise, dt, runs=n, seed=4, at=bounds).poses
+    rel = relative_pose(poses[:, :-1], poses[:, 1:])
+    d = rel - rel.mean(axis=0)
+    d[..., 2] = wrap_angle(d[..., 2])
+    d = d.reshape(n, -1)
+    sample = d.T @ d / (n - 1)
+    # se of a sample covariance of n normal draws: sqrt((C_ii C_jj + C_ij^2) / (n - 1))
+    se = np.sqrt((np.outer(np.diag(model), np.diag(model)) + model**2) / (n - 1))
+    assert np.all(np.abs(sample - model) <= 3 * se), np.abs(sample - model).max()
+    # a block-diagonal covariance (eq. 3 alone) misses the neighbours' shared reading by
+    # more than 20 se: the check can fail
+    assert var > 20 * max(se[2, 5], se[5, 8])
 
 
 def _noise_free_run(drive: Drive, seed: int, samples: int = 600) -> object:

@@ -311,6 +311,27 @@ class ErrorModel(DriveNoise):
         ]
         return sum(parts[1:], parts[0]) if parts else None
 
+    def correlated_window_cov(
+        self,
+        drive: Drive,
+        readings: FloatArray,
+        dt: FloatArray | None,
+        poses: FloatArray,
+        bounds: np.ndarray,
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The sources' correlated-error window covariances, summed; None if none has any."""
+        parts = [
+            w
+            for s in self._drive_sources()
+            if (w := s.correlated_window_cov(drive, readings, dt, poses, bounds)) is not None
+        ]
+        if not parts:
+            return None
+        own, cross = parts[0]
+        for o, x in parts[1:]:
+            own, cross = own + o, cross + x
+        return own, cross
+
 
 def as_error_model(model: ErrorSource | ErrorModel) -> ErrorModel:
     """``model`` as an :class:`ErrorModel` (a single source becomes a model of one)."""

@@ -21,7 +21,8 @@ theta_b - theta_a)``; ``A_a = diag(R(theta_a)^T, 1)``; ``T(d) = [[1, 0, -d_y], [
    ``e = rel(g_a, g_b) - rel(o_a, o_b)``, heading wrapped to (-pi, pi]. The odometry's
    relative pose over a window is a function of the window's readings only (B1 is a group
    action), so its errors are exactly those of the readings inside: windows share no
-   reading error, whatever the pose they start from.
+   reading error, whatever the pose they start from, unless the readings' errors are
+   correlated between samples (3b).
 2. Sensitivity. With ``S_k = d o_k / d p`` (eq. P3, :func:`~odokit.core.drives
    .parameter_sensitivity`), ``d rel(o_a, o_b) / d p = A_a (S_b - T(o_b - o_a) S_a)``
    (the rotation's derivative moves ``t_b - t_a`` by ``(dy, -dx) d theta_a``, which is
@@ -29,6 +30,19 @@ theta_b - theta_a)``; ``A_a = diag(R(theta_a)^T, 1)``; ``T(d) = [[1, 0, -d_y], [
 3. Window covariance under the noise. From Kelly's discrete eq. P2 started at zero,
    ``P_b = T(o_b - o_a) P_a T^T + W_ab`` with ``W_ab`` the window's own errors, so
    ``Cov rel(o_a, o_b) = A_a (P_b - T P_a T^T) A_a^T`` to first order.
+   3b. Reading errors correlated between samples break that: a compass's white level
+   error ``e_k`` makes the increments' errors ``e_k - e_{k-1}``, so a window's heading
+   error is ``e_b - e_a`` (variance ``2 sigma^2`` where eq. 3 gives 0) and neighbouring
+   windows share the reading at their boundary. A noise whose errors correlate
+   neighbouring windows only gives their covariance over the windows, and with the next
+   window, through :meth:`~odokit.core.drives.base.DriveNoise.correlated_window_cov`
+   (eqs. C8-C9 of :mod:`odokit.core.drives.correlated`); ``P`` of eq. 3 is then taken
+   without them (:meth:`~odokit.core.drives.base.DriveNoise.correlated_cov` subtracted),
+   and a chunk's covariance gets the neighbours' off-diagonal blocks. Chunks, one window
+   apart, stay independent. Other correlated errors (a gyro's bias random walk, which
+   correlates every window) stay in eq. 3: their share of a window is ``P``'s difference,
+   their correlation between windows neglected. Drives without correlated errors take
+   eq. 3 alone, unchanged.
 4. Ground truth. ``rel(g_a, g_b)`` moves by ``J_a n_a + J_b n_b``, ``J_b = A_a``,
    ``J_a = -A_a`` with ``(r_y, -r_x)`` in its third column (``r`` the relative pose): a
    boundary's noise enters the window it ends and the one it starts. The windows are cut

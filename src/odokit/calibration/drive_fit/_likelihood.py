@@ -34,7 +34,8 @@ _NULL = 1e-10  # eigenvalue of the diagonally scaled information below which: no
 class Block:
     """Chunks of windows of equal size ``m``, stacked (G of them): residuals ``e``
     (G, m), the unit covariances ``units`` (J, G, m, m) (block diagonal: windows share no
-    reading) and ``fixed`` (G, m, m), the ground truth's (eq. 4). Chunks are independent."""
+    reading, but for a compass's, eq. 3b) and ``fixed`` (G, m, m), the ground truth's
+    (eq. 4). Chunks are independent."""
 
     e: FloatArray
     units: FloatArray
@@ -232,7 +233,7 @@ def _end(root: Callable[[float], float], v0: float, side: int, scale: float, xto
     for _ in range(60):
         if abs(b - a) <= xtol:
             break
-        c = b - fb * (b - a) / (fb - fa)
+        c = b - fb * (b - a) / (fb - fa) if math.isfinite(fb) else 0.5 * (a + b)
         fc = root(c)
         if fc > 0:
             b, fb = c, fc

@@ -29,6 +29,7 @@ __all__ = [
     "unit_window_covs",
     "window_bounds",
     "window_chunks",
+    "with_neighbours",
 ]
 
 
@@ -72,13 +73,31 @@ def block_diagonal(units: FloatArray) -> FloatArray:
     return out.reshape(j, 3 * w, 3 * w)
 
 
+def with_neighbours(dense: FloatArray, cross: FloatArray) -> FloatArray:
+    """``dense`` (J, 3W, 3W) with the covariances of each window with the next, ``cross``
+    (J, W - 1, 3, 3), in its off-diagonal blocks (eq. 3b)."""
+    out = dense.copy()
+    for k in range(cross.shape[1]):
+        out[:, 3 * k : 3 * k + 3, 3 * k + 3 : 3 * k + 6] = cross[:, k]
+        out[:, 3 * k + 3 : 3 * k + 6, 3 * k : 3 * k + 3] = np.swapaxes(cross[:, k], 1, 2)
+    return out
+
+
 def chunk_parts(
-    run: DriveRun, idx: np.ndarray, units: FloatArray, chunk: int
+    run: DriveRun,
+    idx: np.ndarray,
+    units: FloatArray,
+    chunk: int,
+    cross: FloatArray | None = None,
 ) -> list[tuple[int, int, FloatArray, FloatArray]]:
-    """``(a, b, units (J, m, m), truth (m, m))`` of each chunk of the run's windows."""
+    """``(a, b, units (J, m, m), truth (m, m))`` of each chunk of the run's windows;
+    ``cross`` (J, W - 1, 3, 3) the windows' covariances with the next (eq. 3b), if any."""
     out = []
     for a, b in window_chunks(idx.size - 1, chunk):
-        out.append((a, b, block_diagonal(units[:, a:b]), truth_window_cov(run, idx[a : b + 1])))
+        dense = block_diagonal(units[:, a:b])
+        if cross is not None:
+            dense = with_neighbours(dense, cross[:, a : b - 1])
+        out.append((a, b, dense, truth_window_cov(run, idx[a : b + 1])))
     return out
 
 
@@ -119,46 +138,63 @@ def unit_window_covs(
     dt: FloatArray | None,
     bounds: np.ndarray,
     units: Sequence[DriveNoise],
-) -> FloatArray:
+) -> tuple[FloatArray, FloatArray | None]:
     """Covariance of each window's relative pose under each unit noise term,
-    ``A_a (P_b - T P_a T^T) A_a^T`` (eq. 3), shape (J, W, 3, 3)."""
+    ``A_a (P_b - T P_a T^T) A_a^T`` (eq. 3), shape (J, W, 3, 3); with a noise whose reading
+    errors correlate neighbouring windows, ``P`` without them and their windows' own
+    covariances added, and their covariances with the next window, (J, W - 1, 3, 3)
+    (eq. 3b; None when no term has any)."""
     a, b = bounds[:-1], bounds[1:]
     out = np.empty((len(units), a.size, 3, 3))
+    cross = None
     for j, unit in enumerate(units):
         res = propagate(drive, readings, unit, dt)
+        covs = res.covs
+        win = unit.correlated_window_cov(drive, readings, dt, res.poses, bounds)
+        if win is not None:  # eq. 3b: the correlated part over the windows, not P's
+            corr = unit.correlated_cov(drive, readings, dt, res.poses)
+            covs = covs if corr is None else covs - corr
         t = _transition(res.poses[a], res.poses[b])
         frame = _start_frame(res.poses[a, 2])
-        inside = res.covs[b] - t @ res.covs[a] @ np.swapaxes(t, 1, 2)
+        inside = covs[b] - t @ covs[a] @ np.swapaxes(t, 1, 2)
         c = frame @ inside @ np.swapaxes(frame, 1, 2)
         out[j] = 0.5 * (c + np.swapaxes(c, 1, 2))
-    return out
+        if win is not None:
+            out[j] += win[0]  # (3b)
+            cross = np.zeros((len(units), a.size - 1, 3, 3)) if cross is None else cross
+            cross[j] = win[1]
+    return out, cross
 
 
 def term_window_covs(
     drive: Drive, readings: FloatArray, dt: FloatArray | None, bounds: np.ndarray, terms: NoiseTerms
-) -> FloatArray:
-    """The windows' covariance per unit variance of each term (eq. 5), (J, W, 3, 3)."""
+) -> tuple[FloatArray, FloatArray | None]:
+    """The windows' covariance per unit variance of each term (eq. 5), (J, W, 3, 3), and
+    with the next window (J, W - 1, 3, 3) or None (eq. 3b)."""
     n = len(terms.names)
     probes = [terms.probe(j) for j in range(n)]
-    units = unit_window_covs(
+    units, cross = unit_window_covs(
         drive, readings, dt, bounds, [terms.alone(j, probes[j]) for j in range(n)]
     )
-    scale = np.array([probes[j] ** terms.power[j] for j in range(n)])
-    out: FloatArray = units / scale[:, None, None, None]
-    return out
+    scale = np.array([probes[j] ** terms.power[j] for j in range(n)])[:, None, None, None]
+    out: FloatArray = units / scale
+    return out, None if cross is None else cross / scale
 
 
-RunUnits = tuple[np.ndarray, np.ndarray, FloatArray]  # bounds, their truth rows, units
+# bounds, their truth rows, unit covariances, those with the next window (or None)
+RunUnits = tuple[np.ndarray, np.ndarray, FloatArray, FloatArray | None]
 
 
 def run_units(
     drive: Drive, runs: Sequence[DriveRun], terms: NoiseTerms, window: int
 ) -> list[RunUnits]:
-    """Each run's window bounds, their rows in ``truth`` and unit covariances (J, W, 3, 3)."""
+    """Each run's window bounds, their rows in ``truth``, unit covariances (J, W, 3, 3)
+    and those with the next window (J, W - 1, 3, 3) or None (eq. 3b)."""
     out = []
     for run in runs:
         bounds, idx = window_bounds(run, window)
-        out.append((bounds, idx, term_window_covs(drive, run.readings, run.dt, bounds, terms)))
+        units, cross = term_window_covs(drive, run.readings, run.dt, bounds, terms)
+        out.append((bounds, idx, units, cross))
     return out
 
 

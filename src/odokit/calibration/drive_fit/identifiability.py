@@ -144,7 +144,7 @@ def motion_checks(
     piece = 0
     for r, dt, bounds in motions:
         rels, jacs = relative_motion(drive, r, dt, bounds)
-        covs = term_window_covs(drive, r, dt, bounds, terms)  # (J, W, 3, 3)
+        covs = term_window_covs(drive, r, dt, bounds, terms)[0]  # (J, W, 3, 3)
         for k in range(rels.shape[0]):
             piece += 1
             out += _piece_checks(

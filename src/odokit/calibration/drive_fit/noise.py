@@ -13,6 +13,7 @@ import numpy as np
 from odokit.calibration.drive_fit._likelihood import (
     Block,
     derivatives,
+    deviance,
     minimize,
     profile_interval,
     stack_chunks,
@@ -33,7 +34,14 @@ from odokit.core.checks import FloatArray
 from odokit.core.drives.base import Drive, DriveNoise
 from odokit.errors import OdokitInputError
 
-__all__ = ["DriveNoiseFit", "fit_drive_noise", "free_mask", "noise_blocks", "start_variances"]
+__all__ = [
+    "DriveNoiseFit",
+    "fit_drive_noise",
+    "free_mask",
+    "held_noise",
+    "noise_blocks",
+    "start_variances",
+]
 
 
 @dataclass(frozen=True)
@@ -79,10 +87,10 @@ def noise_blocks(
     """The chunks' residuals at ``drive``, unit covariances and ground-truth covariance
     (eqs. 1-5), stacked by size."""
     out = []
-    for run, (bounds, idx, units) in zip(runs, parts, strict=True):
+    for run, (bounds, idx, units, cross) in zip(runs, parts, strict=True):
         rel, _ = relative_motion(drive, run.readings, run.dt, bounds)
         e = truth_residuals(run, idx, rel)
-        for a, b, dense, truth in chunk_parts(run, idx, units, chunk):
+        for a, b, dense, truth in chunk_parts(run, idx, units, chunk, cross):
             out.append((e[a:b].ravel(), dense, truth))
     return stack_chunks(out)
 
@@ -160,6 +168,15 @@ def noise_result(
         dev,
         windows,
     )
+
+
+def held_noise(terms: NoiseTerms, v: FloatArray, blocks: Sequence[Block]) -> DriveNoiseFit:
+    """The result of fitting no field: the noise as given (variances ``v``), its deviance
+    on ``blocks``, no interval."""
+    free = np.zeros(len(terms.names), bool)
+    windows = int(sum(b.e.size for b in blocks) // 3)
+    empty = np.zeros((0, 0))
+    return noise_result(terms, free, v, deviance(blocks, v), empty, empty, {}, windows)
 
 
 def fit_drive_noise(

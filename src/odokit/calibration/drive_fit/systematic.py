@@ -73,9 +73,9 @@ def whiteners(
     """Per run, per chunk of windows, the lower Cholesky factor of its covariance ``V``
     under the noise of variances ``v`` plus the ground truth's (eqs. 3-5)."""
     out = []
-    for i, (run, (_, idx, units)) in enumerate(zip(runs, parts, strict=True)):
+    for i, (run, (_, idx, units, cross)) in enumerate(zip(runs, parts, strict=True)):
         mine = []
-        for a, b, dense, truth in chunk_parts(run, idx, units, chunk):
+        for a, b, dense, truth in chunk_parts(run, idx, units, chunk, cross):
             try:
                 chol = cholesky(truth + np.einsum("j,jab->ab", v, dense), lower=True)
             except np.linalg.LinAlgError:

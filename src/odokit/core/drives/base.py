@@ -207,6 +207,23 @@ class DriveNoise(ABC):
         None when there are none (and then ``rng`` is not used)."""
         return None
 
+    def correlated_window_cov(
+        self,
+        drive: Drive,
+        readings: FloatArray,
+        dt: FloatArray | None,
+        poses: FloatArray,
+        bounds: np.ndarray,
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """First-order covariance, from those correlated reading errors, of the relative
+        poses over the windows ``(bounds[i], bounds[i + 1]]`` (sample indices, each pose
+        in the frame of its window's start; ``poses`` as for :meth:`correlated_cov`): each
+        window's (W, 3, 3) and each with the next (W - 1, 3, 3), for errors that correlate
+        neighbouring windows only (a compass's level error). None when there are none or
+        the noise does not give them (a calibration then weights the windows by eq. P2,
+        :mod:`odokit.calibration.drive_fit`)."""
+        return None
+
 
 def as_readings(drive: Drive, readings: ArrayLike, name: str = "readings") -> FloatArray:
     """``readings`` checked as a log of shape (N, R) for ``drive``: finite, R its channels."""

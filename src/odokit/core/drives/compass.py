@@ -32,6 +32,10 @@ lives in the noise (:class:`CompassNoise`), through the ``correlated_cov`` hook:
    :func:`odokit.core.kelly.propagate_direct`).                                     (H4)
 5. Wheel noise as for the gyro (eq. G3 of :mod:`~odokit.core.drives.gyro`): along-track
    only, ``(k_L^2 |d_L| + k_R^2 |d_R|) / 4`` per sample.                           (H5)
+6. Over a calibration's windows (relative poses between ground-truth samples) the
+   heading's error is ``e_b - e_a``, variance ``2 sigma_c^2``, and neighbouring windows
+   share the reading at their common boundary: eqs. C8-C9 of
+   :mod:`~odokit.core.drives.correlated`, through the ``correlated_window_cov`` hook. (H6)
 
 Real compass errors are not all white: a heading-dependent deviation (soft iron) and
 local magnetic fields are correlated along the path; only the white part and a constant
@@ -47,7 +51,11 @@ import numpy as np
 
 from odokit.core.checks import FloatArray, as_noise_constant, as_positive_scalar
 from odokit.core.drives.base import Drive, DriveNoise, step_turn_column
-from odokit.core.drives.correlated import draw_level_errors, level_error_cov
+from odokit.core.drives.correlated import (
+    draw_level_errors,
+    level_error_cov,
+    level_window_cov,
+)
 from odokit.core.drives.gyro import example_motion
 from odokit.core.error_model import ErrorModel
 from odokit.core.stats import wrap_angle
@@ -201,6 +209,22 @@ class CompassNoise(DriveNoise):
         var = np.full(readings.shape[0], self.compass_sd**2)
         out[..., 2] = draw_level_errors(var, rng, runs)
         return out
+
+    def correlated_window_cov(
+        self,
+        drive: Drive,
+        readings: FloatArray,
+        dt: FloatArray | None,
+        poses: FloatArray,
+        bounds: np.ndarray,
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """Eq. H6 (C8-C9): the compass errors over windows, neighbours sharing a reading."""
+        c = self._drive(drive)
+        if not self.compass_sd:
+            return None
+        ell = step_turn_column(poses[:-1, 2], c.motion(readings, dt))
+        var = np.full(readings.shape[0], self.compass_sd**2)
+        return level_window_cov(ell, poses, var, bounds)  # (H6)
 
     def __add__(self, other: DriveNoise) -> ErrorModel:
         return ErrorModel((self,)) + other  # type: ignore[arg-type,operator]

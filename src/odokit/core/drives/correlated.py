@@ -67,6 +67,27 @@ heading (Kelly's direct heading, section 3.1, ``Phi = I``), and::
     P_n = sum_{k<n} v_k D_k D_k^T + v_n l_n l_n^T                                      (C7)
 
 a running sum; the heading's variance is ``v_n``, one reading's.
+
+The same errors over windows (a calibration's relative poses)
+-------------------------------------------------------------
+The relative pose over a window ``(a, b]`` (samples ``a + 1..b``, in the frame of pose
+``a``) is a function of the window's increments only, whose errors are ``e_k - e_{k-1}``
+for ``k = a + 1..b``: readings ``a..b``. With ``A_a = diag(R(theta_a)^T, 1)``, its error is
+``A_a (dp_b - T(p_b - p_a) dp_a)``, and (C6) in it (``T D_k = D_k``) leaves::
+
+    drel_ab = A_a (l_b e_b + sum_{a<k<b} D_k e_k - m_a e_a),
+    m_a = T(p_b - p_{a+1}) l_{a+1}                                                     (C8)
+
+(the heading's error ``e_b - e_a``: two readings, not the none of eq. P2's difference).
+Windows share no reading but their boundary's: window ``(a, b]`` and the next ``(b, c]``
+share ``e_b`` only, and::
+
+    Cov(drel_ab) = A_a (v_b l_b l_b^T + sum_{a<k<b} v_k D_k D_k^T + v_a m_a m_a^T) A_a^T
+    Cov(drel_ab, drel_bc) = -v_b A_a l_b m_b^T A_b^T,  m_b = T(p_c - p_{b+1}) l_{b+1}  (C9)
+
+windows further apart being independent; ``v_0 = 0`` (reading 0's error is ``cov0``'s, a
+persisting offset, as in (C6)). Checked against a Monte Carlo of windows
+(``tests/calibration/test_drive_fit.py``).
 """
 
 from __future__ import annotations
@@ -76,7 +97,13 @@ import numpy as np
 from odokit.core import _sym
 from odokit.core.checks import FloatArray
 
-__all__ = ["draw_level_errors", "draw_random_walk", "level_error_cov", "random_walk_cov"]
+__all__ = [
+    "draw_level_errors",
+    "draw_random_walk",
+    "level_error_cov",
+    "level_window_cov",
+    "random_walk_cov",
+]
 
 _CHUNK = 8192
 """Samples per chunk of (C5), as propagate's: against chunks of 32 samples the result differs
@@ -214,3 +241,46 @@ def draw_level_errors(var: FloatArray, rng: np.random.Generator, runs: int) -> F
     e = np.sqrt(var) * rng.standard_normal((runs, var.shape[0]))
     out: FloatArray = np.diff(e, axis=1, prepend=0.0)
     return out
+
+
+def _start_frames(theta: FloatArray) -> FloatArray:
+    """``A = diag(R(theta)^T, 1)``, shape (..., 3, 3)."""
+    c, s = np.cos(theta), np.sin(theta)
+    out = np.zeros((*np.shape(theta), 3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, s, -s, c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def level_window_cov(
+    ell: FloatArray, poses: FloatArray, var: FloatArray, bounds: np.ndarray
+) -> tuple[FloatArray, FloatArray]:
+    """Covariance of the relative poses over the windows ``(bounds[i], bounds[i + 1]]``
+    (each in its start's frame) under white level errors of variance ``var`` (N,) seen
+    through their increments (``ell`` (N, 3), ``ell[:, 2] = 1``, as for
+    :func:`level_error_cov`): each window's (W, 3, 3) and each with the next (W - 1, 3, 3)
+    (eqs. C8-C9)."""
+    n = ell.shape[0]
+    lk = np.vstack((np.zeros(3), ell))  # lk[k] = l_k, sample k = 1..N
+    v = np.concatenate(([0.0], var))  # v_0 = 0: reading 0 is pose0's   (C9)
+    step = poses[2:, :2] - poses[1:-1, :2]  # p_{k+1} - p_k, k = 1..N-1
+    d = np.zeros((n + 1, 2))  # D_k, k = 1..N-1 (its heading 0)   (C6)
+    d[1:n, 0] = lk[1:n, 0] - step[:, 1] - lk[2:, 0]
+    d[1:n, 1] = lk[1:n, 1] + step[:, 0] - lk[2:, 1]
+    dd = v[:, None, None] * d[:, :, None] * d[:, None, :]
+    run = np.concatenate((np.zeros((1, 2, 2)), np.cumsum(dd, axis=0)))  # run[k]: D_j, j < k
+    a, b = np.asarray(bounds[:-1]), np.asarray(bounds[1:])
+    own = np.zeros((a.size, 3, 3))
+    own[:, :2, :2] = run[b] - run[a + 1]  # sum over a < k < b   (C9)
+    m = lk[a + 1].copy()  # m_a = T(p_b - p_{a+1}) l_{a+1}   (C8)
+    rel = poses[b, :2] - poses[a + 1, :2]
+    m[:, 0] -= rel[:, 1]
+    m[:, 1] += rel[:, 0]
+    lb = lk[b]
+    own += v[b, None, None] * lb[:, :, None] * lb[:, None, :]
+    own += v[a, None, None] * m[:, :, None] * m[:, None, :]  # (C9)
+    frame = _start_frames(poses[a, 2])
+    own = frame @ own @ np.swapaxes(frame, 1, 2)
+    cross = -v[b[:-1], None, None] * lb[:-1, :, None] * m[1:, None, :]  # (C9)
+    cross = frame[:-1] @ cross @ np.swapaxes(frame[1:], 1, 2)
+    return 0.5 * (own + np.swapaxes(own, 1, 2)), cross
