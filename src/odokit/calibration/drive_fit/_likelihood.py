@@ -65,9 +65,10 @@ def stack_chunks(
     return out
 
 
-def _factor(b: Block, v: FloatArray) -> FloatArray | None:
+def _factor(b: Block, v: FloatArray, cov: FloatArray | None = None) -> FloatArray | None:
+    """The Cholesky factors of ``V`` (``cov`` when the caller has it), None if singular."""
     try:
-        chol = np.asarray(np.linalg.cholesky(b.cov(v)), dtype=float)
+        chol = np.asarray(np.linalg.cholesky(b.cov(v) if cov is None else cov), dtype=float)
     except np.linalg.LinAlgError:
         return None
     return chol if np.all(np.diagonal(chol, axis1=1, axis2=2) > 0) else None
@@ -95,10 +96,11 @@ def derivatives(
     dev, n = 0.0, v.size
     grad, info, outer = np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
     for b in blocks:
-        chol = _factor(b, v)
+        cov = b.cov(v)
+        chol = _factor(b, v, cov)
         if chol is None:
             return None
-        inv = np.linalg.inv(b.cov(v))
+        inv = np.linalg.inv(cov)
         wv = np.einsum("gab,gb->ga", inv, b.e)
         dev += 2.0 * float(np.log(np.diagonal(chol, axis1=1, axis2=2)).sum())
         dev += float(np.sum(wv * b.e))

@@ -62,9 +62,12 @@ class NoiseTerms:
 
     def build(self, values: FloatArray) -> DriveNoise:
         """The noise with every field set to ``values`` (field units)."""
-        noise: Any = self.template
+        by_source: dict[tuple[int, ...], dict[str, float]] = {}
         for (path, field), v in zip(self.paths, values, strict=True):
-            noise = _replaced(noise, path, {field: float(v)})
+            by_source.setdefault(path, {})[field] = float(v)
+        noise: Any = self.template
+        for path, fields in by_source.items():  # one replacement (and check) per source
+            noise = _replaced(noise, path, fields)
         return noise  # type: ignore[no-any-return]
 
     def alone(self, j: int, value: float) -> DriveNoise:

@@ -38,9 +38,11 @@ def window_bounds(run: DriveRun, window: int) -> tuple[np.ndarray, np.ndarray]:
     truth poses at least ``window`` samples apart (derivation 1); a short tail joins the
     last window."""
     keep = [0]
-    for j in range(1, run.at.size):
-        if run.at[j] - run.at[keep[-1]] >= window:
-            keep.append(j)
+    while True:  # the first truth pose at least `window` after the last kept (at increases)
+        j = int(np.searchsorted(run.at, run.at[keep[-1]] + window, side="left"))
+        if j >= run.at.size:
+            break
+        keep.append(j)
     if keep[-1] != run.at.size - 1:
         if len(keep) > 1:
             keep[-1] = run.at.size - 1
