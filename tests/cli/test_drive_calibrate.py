@@ -6,8 +6,9 @@ One seeded example (seed 0, 2000 samples at 50 Hz) per kind, with the noise fiel
 example path determines (``--fit-noise``; the coverage over many data sets is in
 tests/calibration/test_drive_fit.py and docs/drives.md). The skid-steer is not here: on
 seed 0 its x_icr interval (0.07048 to 0.07391) misses the truth 0.07 (one 95 % interval of
-its seven); the wheels-gyro's noise is not determined by one example log, and the
-wheels-compass's windows cannot be weighted by the generic fit (docs/drives.md).
+its seven). The wheels-gyro's noise is not determined by one example log: refused unless
+``--fit-noise none``, which fits its systematic parameters alone and writes the noise
+unchanged (docs/drives.md).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ FIELDS = {
     "ackermann": "k_traction,steering,lateral",
     "tricycle": "steering,lateral",
     "mecanum": "lateral,turn_heading",
+    "wheels-compass": "compass_sd",
 }
 
 
@@ -70,6 +72,39 @@ def test_the_calibration_of_an_example_contains_the_truth_and_dead_reckons(
     again = ["-o", str(out)]
     assert "exists; pass --force" in refused(capsys, *args, *again)
     assert cli(capsys, *args, *again, "--force")[0] == 0
+
+
+def test_the_gyro_s_systematic_parameters_alone_with_fit_noise_none_the_noise_written_unchanged(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    ex = tmp_path / "ex"
+    assert cli(capsys, "example-data", "--drive", "wheels-gyro", str(ex))[0] == 0
+    out = tmp_path / "cal.toml"
+    args = ["calibrate", "drive", "--robot", str(ex / "robot.toml"), "--log", str(ex / "log.csv")]
+    args += ["--truth", str(ex / "ground_truth.csv"), "-o", str(out)]
+    # one example log does not determine the gyro's noise: the refusal names the fields
+    # and the flag
+    line = refused(capsys, *args)
+    assert "the noise's k_left, k_right, gyro_density not determined" in line
+    assert "give --fit-noise none" in line and not out.exists()
+    code, text, _ = cli(capsys, *args, "--fit-noise", "none", "--json")
+    assert code == 0
+    res = json.loads(text)
+    drive, noise = drive_types()["wheels-gyro"].example(), noise_types()["wheels-gyro"].example()
+    assert set(res["intervals"]) == set(drive.parameters)  # no noise field fitted
+    for name, value in zip(drive.parameters, drive.parameter_values(), strict=True):
+        lo, hi = res["intervals"][name]
+        assert lo <= value <= hi, (name, lo, value, hi)
+    df = read_drive_robot(out)
+    assert df.noise == noise  # the robot file's noise, unchanged
+    np.testing.assert_allclose(
+        df.drive.parameter_values(), [res["estimates"][k] for k in drive.parameters], rtol=1e-15
+    )
+    table = read_calibration(out)
+    assert table is not None and table["by"].endswith("calibrate drive --fit-noise none")  # type: ignore[union-attr]
+    assert table["noise_fitted"] == []
+    assert table["noise_held"] == ["k_left", "k_right", "gyro_density", "bias_density"]
+    assert "the noise not fitted" in out.read_text()
 
 
 def test_a_straight_line_cannot_determine_the_wheelbase_one_line_exit_2(

@@ -37,7 +37,8 @@ def add_drive_options(p: argparse.ArgumentParser) -> None:
         metavar="FIELDS",
         default=None,
         help="drive: the noise fields to fit, comma-separated (default all); the others are "
-        "held at the robot file's [noise] values",
+        "held at the robot file's [noise] values; 'none': the systematic parameters alone, "
+        "the noise held known and written unchanged (for runs that do not determine it)",
     )
 
 
@@ -70,6 +71,15 @@ def _check(args: argparse.Namespace) -> None:
         raise CliError(f"{others[0]} does not apply to calibrate drive")
 
 
+def _fields(text: str | None) -> tuple[str, ...] | None:
+    """``--fit-noise``: None (all), ``()`` for ``none``, else the names."""
+    if text is None:
+        return None
+    if text.strip().lower() == "none":
+        return ()
+    return tuple(f.strip() for f in text.split(","))
+
+
 def run_drive(args: argparse.Namespace) -> int:
     """``calibrate drive``: fit, print (``--json``: the fit's ``as_dict``), write ``-o``."""
     import json
@@ -86,21 +96,29 @@ def run_drive(args: argparse.Namespace) -> int:
         check_output(args.output, kind="robot", force=args.force, inputs=inputs, name="-o")
     df, runs = read_drive_runs(args.robot, args.logs, args.truths)
     assert df.noise is not None  # read_drive_runs requires [noise]
-    fields = None if args.fit_noise is None else [f.strip() for f in args.fit_noise.split(",")]
+    fields = _fields(args.fit_noise)
     try:
         got = fit_logged_runs(
             df.drive, df.noise, runs, fit=fields, window=args.window, conservative=args.conservative
         )
     except UndeterminedError as exc:
         where = f"not writing {args.output}: " if args.output else ""
+        noise = [k for k in exc.parameters if k not in df.drive.parameters]
+        hint = (
+            f"the noise's {', '.join(noise)} not determined: give --fit-noise none to fit "
+            "the systematic parameters alone, the robot file's [noise] held, or "
+            if noise and fields != ()
+            else "or give "
+        )
         raise CliError(
-            f"calibrate drive: {where}the runs do not determine the drive: {exc} (or give "
+            f"calibrate drive: {where}the runs do not determine the drive: {exc} ({hint}"
             "--conservative for a deliberately conservative file)"
         ) from None
     if args.output:
         by = f"odokit {__version__} calibrate drive" + (
             " --conservative" if args.conservative else ""
         )
+        by += " --fit-noise none" if fields == () else ""
         table = calibration_table(got, by, [str(p) for p in inputs])
         write_calibrated_drive(
             args.output, got.drive, got.noise, table, inputs=inputs, force=args.force
@@ -108,7 +126,9 @@ def run_drive(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(got.as_dict()))
     else:
-        print(_table(got.drive.kind, got.estimates, got.intervals, got.determined))
+        nf = got.noise_fit
+        held = tuple(k for k in nf.names if k not in nf.fitted)
+        print(_table(got.drive.kind, got.estimates, got.intervals, got.determined, held))
     return 0
 
 
@@ -117,6 +137,7 @@ def _table(
     estimates: dict[str, float],
     intervals: dict[str, tuple[float, float]],
     determined: bool,
+    held: tuple[str, ...] = (),
 ) -> str:
     lines = [f"calibrate drive ({kind})", f"{'name':<24} {'estimate':>13}  95 % interval"]
     for k, v in estimates.items():
@@ -125,4 +146,6 @@ def _table(
         lines.append(f"{k:<24} {v:>13.6g}  {ends}")
     if not determined:
         lines.append("not determined by the runs (--conservative: the upper ends written)")
+    if held:
+        lines.append(f"noise not fitted, held at the robot file's values: {', '.join(held)}")
     return "\n".join(lines)

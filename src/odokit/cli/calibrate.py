@@ -42,6 +42,8 @@ any drive with a [drive] robot file (its logs and ground truth, CSV t,x,y,theta)
 on the simulated Ackermann example:
   odokit example-data --drive ackermann c
   odokit calibrate drive --robot c/robot.toml --log c/log.csv --truth c/ground_truth.csv -o c.toml
+  (a noise the runs do not determine, a gyro's: add --fit-noise none to fit the systematic
+  parameters alone, the robot file's [noise] held and written unchanged)
 the steps one by one (for experts):
   odokit calibrate umbmark --bundled square --json
   odokit calibrate trajectory --bundled all --write-robot geometry.toml

@@ -145,6 +145,8 @@ def write_calibrated_drive(
     comment = f"by {calibration.get('by', 'odokit')}"
     if calibration.get("conservative"):
         comment += ": the noise fields at the upper ends of their 95 % intervals"
+    if calibration.get("noise_fitted") == []:
+        comment += "; the noise not fitted, the input's [noise] held"
     return write_drive_robot(
         path, drive, noise, force=force, comment=comment, inputs=inputs, calibration=calibration
     )

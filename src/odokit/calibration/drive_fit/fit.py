@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit.calibration.drive_fit._terms import noise_leaves, noise_terms
+from odokit.calibration.drive_fit._terms import NoiseTerms, noise_leaves, noise_terms
 from odokit.calibration.drive_fit._windows import DEFAULT_CHUNK, run_units
 from odokit.calibration.drive_fit.identifiability import (
     PIECE_SAMPLES,
@@ -23,6 +23,7 @@ from odokit.calibration.drive_fit.noise import (
     DriveNoiseFit,
     fit_variances,
     free_mask,
+    held_noise,
     intervals_of,
     noise_blocks,
     noise_result,
@@ -123,7 +124,10 @@ def fit_drive(
     noise0 : DriveNoise
         The noise model and its start values (a sum of noises is fine).
     fit : sequence of str, optional
-        The noise fields to fit (default all; the others held at ``noise0``'s values).
+        The noise fields to fit (default all; the others held at ``noise0``'s values);
+        empty (``()``): none, the systematic parameters alone with the noise held known
+        (one Gauss-Newton fit weighted by ``noise0``, eq. 9; checks 1-2 of
+        :mod:`~odokit.calibration.drive_fit.identifiability`).
     window, chunk : int
         Samples per window (at least; between ground-truth poses) and windows per chunk.
     motions : sequence of (readings, dt), optional
@@ -148,27 +152,9 @@ def fit_drive(
         raise OdokitInputError(f"Expected `conservative` to be True or False, got {conservative!r}")
     pieces = representative_motions(drive, motions, PIECE_SAMPLES)
     terms = noise_terms(noise0, drive, checked[0].readings, checked[0].dt)
-    free = free_mask(terms, fit)
-    parts = run_units(drive, checked, terms, w)
-    v = start_variances(noise_blocks(drive, checked, parts, c), terms, free)
-    current, rounds = drive, 0
-    for rounds in range(1, ROUNDS + 1):
-        sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c), w)
-        parts = run_units(sysfit.drive, checked, terms, w)
-        blocks = noise_blocks(sysfit.drive, checked, parts, c)
-        v_new, dev, cov, null, info = fit_variances(blocks, terms, free, v)
-        se_p = np.sqrt(np.maximum(np.diag(sysfit.cov), 0.0))
-        se_v = np.zeros(v.size)
-        se_v[free] = np.sqrt(np.maximum(np.diag(cov), 0.0))
-        done = not _moved(current.parameter_values(), sysfit.drive.parameter_values(), se_p)
-        done = done and not _moved(v, v_new, se_v)
-        current, v = sysfit.drive, v_new
-        if done and rounds > 1:
-            break
-    sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c), w)
-    intervals = intervals_of(blocks, terms, free, v, dev, info)
-    windows = int(sum(b.e.size for b in blocks) // 3)
-    nfit = noise_result(terms, free, v, dev, cov, null, intervals, windows)
+    held = fit is not None and not isinstance(fit, str) and len(fit) == 0
+    free = np.zeros(len(terms.names), bool) if held else free_mask(terms, fit)
+    sysfit, nfit, rounds = _alternate(drive, checked, terms, free, w, c)
     zeros = tuple(k for k in drive.parameters if getattr(drive, k) == 0.0)
     checks = motion_checks(sysfit.drive, terms, nfit, sysfit, pieces, zeros)
     verdict = judge_drive_fit(drive, sysfit, nfit, checks, pieces)
@@ -199,3 +185,41 @@ def fit_drive(
         checks,
         rounds,
     )
+
+
+def _alternate(
+    drive: Drive,
+    checked: Sequence[DriveRun],
+    terms: NoiseTerms,
+    free: np.ndarray,
+    w: int,
+    c: int,
+) -> tuple[DriveSystematicFit, DriveNoiseFit, int]:
+    """Derivation 11: the two fits alternated until nothing moves, then the intervals;
+    with no field free, the systematic fit alone weighted by the noise as given."""
+    held = not free.any()
+    parts = run_units(drive, checked, terms, w)
+    if held:  # fit=(): the noise known, no alternation
+        v = terms.to_variance(terms.values)
+    else:
+        v = start_variances(noise_blocks(drive, checked, parts, c), terms, free)
+    current, rounds = drive, 0
+    for rounds in range(1, 0 if held else ROUNDS + 1):
+        sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c), w)
+        parts = run_units(sysfit.drive, checked, terms, w)
+        blocks = noise_blocks(sysfit.drive, checked, parts, c)
+        v_new, dev, cov, null, info = fit_variances(blocks, terms, free, v)
+        se_p = np.sqrt(np.maximum(np.diag(sysfit.cov), 0.0))
+        se_v = np.zeros(v.size)
+        se_v[free] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        done = not _moved(current.parameter_values(), sysfit.drive.parameter_values(), se_p)
+        done = done and not _moved(v, v_new, se_v)
+        current, v = sysfit.drive, v_new
+        if done and rounds > 1:
+            break
+    sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c), w)
+    if held:
+        return sysfit, held_noise(terms, v, noise_blocks(sysfit.drive, checked, parts, c)), 0
+    intervals = intervals_of(blocks, terms, free, v, dev, info)
+    windows = int(sum(b.e.size for b in blocks) // 3)
+    return sysfit, noise_result(terms, free, v, dev, cov, null, intervals, windows), rounds

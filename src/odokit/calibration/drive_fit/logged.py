@@ -63,14 +63,19 @@ def fit_logged_runs(
 
 def calibration_table(got: DriveFit, by: str, sources: Sequence[str]) -> dict[str, object]:
     """The ``[calibration]`` table of a robot file written from ``got``: ``by`` what made
-    it, ``sources`` its inputs, ``conservative``, ``determined`` (and ``reason``), and the
-    ``estimates`` and 95 % ``intervals`` of every parameter and fitted noise field."""
+    it, ``sources`` its inputs, ``conservative``, ``determined`` (and ``reason``), the
+    noise fields fitted (``noise_fitted``) and those ``noise_held`` at the input's values
+    (not fitted: all of them with ``fit=()``), and the ``estimates`` and 95 %
+    ``intervals`` of every parameter and fitted noise field."""
+    nf = got.noise_fit
     return {
         "by": by,
         "sources": list(sources),
         "conservative": got.conservative,
         "determined": got.determined,
         "reason": got.reason or None,
+        "noise_fitted": list(nf.fitted),
+        "noise_held": [k for k in nf.names if k not in nf.fitted],
         "estimates": dict(got.estimates),
         "intervals": {k: [float(a), float(b)] for k, (a, b) in got.intervals.items()},
     }
