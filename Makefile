@@ -22,8 +22,12 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
+# on pytest-xdist's workers, one per core; tests sharing a computation on one worker
+# (tests/conftest.py)
+XDIST := -n auto --dist loadgroup
+
 pytest: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(XDIST)
 
 # everything, as CI runs it (under 5 minutes on an idle two-core machine)
 test: lint typecheck pytest
@@ -31,7 +35,7 @@ test: lint typecheck pytest
 # the developer's loop: lint, types and the tests without the long statistical studies
 # (`slow`), under 3 minutes
 check: lint typecheck $(STAMP)
-	$(BIN)/python -m pytest -m "not slow" -q
+	$(BIN)/python -m pytest $(XDIST) -m "not slow" -q
 
 docs: $(STAMP)
 	$(BIN)/mkdocs build --strict --site-dir site

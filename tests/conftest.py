@@ -1,20 +1,21 @@
 """Shared test settings: hypothesis runs derandomized so CI is reproducible.
 
-The few long computations of independent tests (:data:`EARLY`) start with the session in
-a background process (the ``early`` fixture), so that on two cores they run beside the
-rest of the suite; each of those tests then asserts on its computation's outcome as it did
-when it computed it itself. The background process turns warnings into errors, as the
-``filterwarnings = ["error"]`` of pyproject.toml does in the tests themselves.
+A few long computations serve several tests (:data:`EARLY`: the README's commands, whose
+folder also serves the figures of docs/calibration.md and docs/validation.md, and the
+provenance test of ``calibrate robot``): the ``early`` fixture computes each once, on its
+first use, in a fresh folder of its own, and each test asserts on the outcome as it did
+when it computed it itself. ``make test`` runs the suite on pytest-xdist's workers
+(``-n auto --dist loadgroup``): :func:`pytest_collection_modifyitems` puts the tests of
+one job, and those of one file, on one worker, and the jobs first.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
-import multiprocessing
 import warnings
-from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Callable
+from concurrent.futures import Future
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -91,7 +92,7 @@ FIGURE_DOCS = ("docs/calibration.md", "docs/validation.md")
 
 
 # name -> (the test or tests that use it, the job, given a fresh empty folder of its own),
-# longest first (two background processes take them in this order)
+# longest first (pytest-xdist hands their groups out in this order)
 EARLY: dict[str, tuple[str | tuple[str, ...], Callable[[Path], object]]] = {
     "README.md": (
         (
@@ -117,66 +118,85 @@ EARLY: dict[str, tuple[str | tuple[str, ...], Callable[[Path], object]]] = {
 SHARED = {"README.md": ("README.md", "figures")}
 
 
+class _Lazy(Future[Any]):
+    """A job's outcome, computed in this process on the first :meth:`result` (an
+    exception, raised then, is the outcome too): under pytest-xdist the workers are the
+    parallelism, and the tests sharing a job run on one worker (:func:`_group`)."""
+
+    def __init__(self, job: Callable[[], Any]) -> None:
+        super().__init__()
+        self._job = job
+
+    def result(self, timeout: float | None = None) -> Any:
+        if not self.done():
+            try:
+                self.set_result(self._job())
+            except Exception as error:  # the outcome, as a future of a process holds it
+                self.set_exception(error)
+        return super().result(timeout)
+
+
 def _part(job: Future[Any], name: str) -> Future[Any]:
     """A future of ``job``'s outcome ``[name]`` (:data:`SHARED`)."""
-    part: Future[Any] = Future()
-
-    def done(f: Future[Any]) -> None:
-        error = f.exception()
-        if error is not None:
-            part.set_exception(error)
-        else:
-            part.set_result(f.result()[name])
-
-    job.add_done_callback(done)
-    return part
+    return _Lazy(lambda: job.result()[name])
 
 
-def _early_tests() -> set[str]:
-    return {t for ts, _ in EARLY.values() for t in ((ts,) if isinstance(ts, str) else ts)}
+def _early_tests() -> dict[str, str]:
+    """Each test waiting on a job of :data:`EARLY` -> the job's name."""
+    out = {}
+    for name, (ts, _) in EARLY.items():
+        for t in (ts,) if isinstance(ts, str) else ts:
+            out[t] = name
+    return out
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The tests that wait on a background job (:data:`EARLY`) run last, in their order:
-    the rest of the suite runs while the background process computes (with tests grouped
-    by layer, ``calibration/`` comes first, and its wait blocked the suite for two minutes
-    at the start)."""
-    waiting = _early_tests()
-    last = [i for i in items if i.nodeid.removeprefix("tests/") in waiting]
-    if last:
-        items[:] = [i for i in items if i not in last] + last
+# files whose tests pytest-xdist may spread over its workers one by one (they share no
+# module fixture and are long enough to balance the load); every other file's tests run on
+# one worker (its group, the file), so that a module fixture is computed once
+SPREAD = ("calibration/test_drive_fit.py", "core/test_exact.py", "core/test_moments.py")
 
 
-@pytest.fixture(scope="session", autouse=True)
-def early(
-    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> Iterator[dict[str, Future[Any]]]:
-    """The jobs of :data:`EARLY` whose tests are selected (their outcomes by name, a shared
-    job's parts by theirs, :data:`SHARED`), handed at once to a background
-    process that runs them one after the other (two processes, side by side, when no test
-    of another module is selected: there is nothing else to run beside them)."""
-    ids = [item.nodeid.removeprefix("tests/") for item in request.session.items]
-    tests = {name: (t,) if isinstance(t, str) else t for name, (t, _) in EARLY.items()}
-    names = [name for name, ts in tests.items() if any(t in ids for t in ts)]
-    if not names:
-        yield {}
+def _group(item: pytest.Item, jobs: dict[str, str]) -> str | None:
+    """The xdist group of a test: its job's (:data:`EARLY`), its file's, or none
+    (:data:`SPREAD`)."""
+    nodeid = item.nodeid.removeprefix("tests/")
+    if nodeid in jobs:
+        return "job-" + jobs[nodeid]
+    path = nodeid.split("::")[0]
+    return None if path in SPREAD else path
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's own, which reads the groups
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist (``--dist loadgroup``, as ``make test`` runs), the tests that
+    share a job of :data:`EARLY` or a file's module fixture go to one worker, and the
+    jobs' tests come first, longest job first: the workers hand out groups in this order,
+    and a long group taken last is the run's tail. Without it the order is pytest's."""
+    if not hasattr(config, "workerinput") and config.getoption("dist", "no") == "no":
         return
-    # two background processes, whether or not other tests run beside them: the jobs take
-    # longer than the rest of the suite (the critical path), and three processes on two
-    # cores finish sooner than one process waiting on a queue of jobs (make check: 6 min 44 s
-    # with one, the rest of the suite done after about 4)
-    workers = min(2, len(names))
-    ctx = multiprocessing.get_context("spawn")  # no fork of a process with threads
-    pool = ProcessPoolExecutor(workers, mp_context=ctx)
-    try:
-        jobs = {
-            name: pool.submit(EARLY[name][1], tmp_path_factory.mktemp(name.replace("/", "_")))
-            for name in names
-        }
-        yield {
-            part: _part(job, part) if name in SHARED else job
-            for name, job in jobs.items()
-            for part in SHARED.get(name, (name,))
-        }
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    jobs = _early_tests()
+    for item in items:
+        group = _group(item, jobs)
+        if group is not None and not item.get_closest_marker("xdist_group"):
+            item.add_marker(pytest.mark.xdist_group(group))
+    order = {"job-" + name: k for k, name in enumerate(EARLY)}
+    first = sorted(
+        (i for i in items if _group(i, jobs) in order), key=lambda i: order[_group(i, jobs)]
+    )
+    items[:] = first + [i for i in items if i not in first]
+
+
+@pytest.fixture(scope="session")
+def early(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Future[Any]]:
+    """The jobs of :data:`EARLY` (their outcomes by name, a shared job's parts by theirs,
+    :data:`SHARED`), each computed on its first use, in a fresh empty folder of its own."""
+
+    def job(name: str) -> Callable[[], Any]:
+        return lambda: EARLY[name][1](tmp_path_factory.mktemp(name.replace("/", "_")))
+
+    jobs = {name: _Lazy(job(name)) for name in EARLY}
+    return {
+        part: _part(fut, part) if name in SHARED else fut
+        for name, fut in jobs.items()
+        for part in SHARED.get(name, (name,))
+    }

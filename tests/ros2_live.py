@@ -24,7 +24,17 @@ import pytest
 from hang_guard import HANG_GUARD_S
 from odokit.io.ros2_dds import check_env, loopback_env
 
-DOMAIN_ID = 40 + os.getpid() % 60  # one per test run: parallel runs do not meet
+
+def _domain_id() -> int:
+    """One per test run, and under pytest-xdist one per worker of it (workers ``gw0``,
+    ``gw1``, ... are children of the run's process; four apart): parallel runs do not meet."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if worker.startswith("gw") and worker[2:].isdigit():
+        return 40 + 4 * (os.getppid() % 15) + int(worker[2:]) % 4
+    return 40 + 4 * (os.getpid() % 15)
+
+
+DOMAIN_ID = _domain_id()
 NODE = [sys.executable, "-m", "odokit.io.ros2_node"]
 
 

@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from test_psd import assert_psd, cov0, moves, noise, start
 
 from odokit import OdokitInputError
+from odokit.core import engine as engine_module
 from odokit.core import exact
 from odokit.core.exact import exact_moments
 from references import relerr
@@ -171,6 +172,7 @@ def _hide_numba(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(
         importlib.util, "find_spec", lambda name, *a: None if name == "numba" else real(name, *a)
     )
+    monkeypatch.setattr(engine_module, "have_numba", lambda: False)  # its lookup is cached
 
 
 def test_without_numba_the_numpy_path_runs_unchanged(monkeypatch: pytest.MonkeyPatch) -> None:

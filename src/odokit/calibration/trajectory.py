@@ -46,7 +46,8 @@ from odokit.calibration.runs import (
 )
 from odokit.core.checks import FloatArray, as_nonnegative_scalar, as_positive_scalar
 from odokit.core.dead_reckoning import dead_reckon
-from odokit.core.kinematics import integrate
+from odokit.core.kinematics import integrate_unchecked
+from odokit.core.relative import rotate_covariance
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import ground_truth_cov
 from odokit.errors import OdokitInputError
@@ -109,6 +110,9 @@ class TrajectoryCalibration:
         }
 
 
+_ORIGIN = np.zeros(3)
+
+
 @dataclass(frozen=True)
 class _Window:
     run: int
@@ -150,7 +154,7 @@ def _residuals(
         dl, dr = wheel_distances(r, robot)
         if beta:
             dl, dr = corrected_distances(dl, dr, beta)
-        p, g = integrate(dl, dr, robot.wheel_base), r.gt
+        p, g = integrate_unchecked(dl, dr, robot.wheel_base, _ORIGIN), r.gt  # runs checked
         a, b = idx[sel, 1], idx[sel, 2]
         d = p[b, :2] - p[a, :2]
         rot = g[a, 2] - p[a, 2]
@@ -159,6 +163,38 @@ def _residuals(
         out[sel, 1] = g[b, 1] - (g[a, 1] + s * d[:, 0] + c * d[:, 1])
         out[sel, 2] = g[b, 2] - (g[a, 2] + p[b, 2] - p[a, 2])
     return out
+
+
+def _window_covs(
+    runs: Sequence[RunWithTruth], robot: DiffDrive, windows: list[_Window], k: tuple[float, float]
+) -> tuple[FloatArray, FloatArray]:
+    """Each window's odometry covariance, world frame, started at its ground-truth heading
+    with ``cov0 = 0`` (n, 3, 3), and its displacement (n, 2): one dead reckoning per run,
+    ``P_b - T P_a T^T`` (``T = T(p_b - p_a)``, Kelly's transition of the window: the
+    covariance the window adds, exact for first-order propagation, where the transitions
+    compose) turned by the ground truth's heading minus the odometry's at the start."""
+    covs = np.empty((len(windows), 3, 3))
+    disp = np.empty((len(windows), 2))
+    idx = np.array([(w.run, w.a, w.b) for w in windows], dtype=np.intp).reshape(-1, 3)
+    for i, r in enumerate(runs):
+        sel = np.flatnonzero(idx[:, 0] == i)
+        if not sel.size:
+            continue
+        dl, dr = wheel_distances(r, robot)
+        res = dead_reckon(dl, dr, robot.wheel_base, k[0], k[1], engine="numpy")
+        a, b = idx[sel, 1], idx[sel, 2]
+        p, c = res.poses, res.covs
+        t = np.broadcast_to(np.eye(3), (sel.size, 3, 3)).copy()
+        t[:, 0, 2] = -(p[b, 1] - p[a, 1])
+        t[:, 1, 2] = p[b, 0] - p[a, 0]
+        inside = c[b] - t @ c[a] @ np.swapaxes(t, 1, 2)
+        turn = r.gt[a, 2] - p[a, 2]
+        covs[sel] = rotate_covariance(0.5 * (inside + np.swapaxes(inside, 1, 2)), turn)
+        d = p[b, :2] - p[a, :2]
+        cs, sn = np.cos(turn), np.sin(turn)
+        disp[sel, 0] = cs * d[:, 0] - sn * d[:, 1]
+        disp[sel, 1] = sn * d[:, 0] + cs * d[:, 1]
+    return covs, disp
 
 
 def _whiteners(
@@ -171,33 +207,19 @@ def _whiteners(
     """Inverse Cholesky factors of each window's residual covariance, (n, 3, 3), and each
     window's lever ``T`` of its start pose's ground-truth noise, (n, 3, 3)."""
     gt = ground_truth_cov(gt_sigma)
-    out = np.empty((len(windows), 3, 3))
-    levers = np.empty((len(windows), 3, 3))
-    wheels = [wheel_distances(r, robot) for r in runs]
-    for i, w in enumerate(windows):
-        dl, dr = wheels[w.run]
-        h = runs[w.run].gt[w.a, 2]
-        res = dead_reckon(
-            dl[w.a : w.b],
-            dr[w.a : w.b],
-            robot.wheel_base,
-            k[0],
-            k[1],
-            pose0=(0.0, 0.0, h),
-            engine="numpy",
-        )
-        d = res.pose[:2] - res.poses[0, :2]
-        t = np.array([[1, 0, -d[1]], [0, 1, d[0]], [0, 0, 1.0]])
-        levers[i] = t
-        cov = res.cov + gt + t @ gt @ t.T
-        try:
-            out[i] = np.linalg.inv(np.linalg.cholesky(cov))
-        except np.linalg.LinAlgError:
-            raise OdokitInputError(
-                f"Expected `k` and `gt_sigma` to give every window a positive definite "
-                f"residual covariance, got a singular one (k = {k}, gt_sigma = "
-                f"{gt_sigma.tolist()}): give some noise"
-            ) from None
+    covs, d = _window_covs(runs, robot, windows, k)
+    levers = np.broadcast_to(np.eye(3), (len(windows), 3, 3)).copy()
+    levers[:, 0, 2] = -d[:, 1]
+    levers[:, 1, 2] = d[:, 0]
+    cov = covs + gt + levers @ gt @ np.swapaxes(levers, 1, 2)
+    try:
+        out: FloatArray = np.linalg.inv(np.linalg.cholesky(cov))
+    except np.linalg.LinAlgError:
+        raise OdokitInputError(
+            f"Expected `k` and `gt_sigma` to give every window a positive definite "
+            f"residual covariance, got a singular one (k = {k}, gt_sigma = "
+            f"{gt_sigma.tolist()}): give some noise"
+        ) from None
     return out, levers
 
 

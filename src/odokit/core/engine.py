@@ -29,6 +29,7 @@ thing faster.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import sys
 from collections.abc import Callable
@@ -133,6 +134,13 @@ _KERNEL_WARM = 20_000
 ENGINES = ("auto", "numpy", "numba")
 
 
+@functools.cache
+def have_numba() -> bool:
+    """Whether numba is installed (looked up once: a lookup costs a file-system search, and
+    a calibration dead-reckons tens of thousands of windows)."""
+    return importlib.util.find_spec("numba") is not None
+
+
 def check_engine(engine: str) -> bool:
     """Validate ``engine`` (one of :data:`ENGINES`); return whether numba is installed.
 
@@ -141,7 +149,7 @@ def check_engine(engine: str) -> bool:
     """
     if engine not in ENGINES:
         raise OdokitInputError(f"Expected `engine` to be one of {ENGINES}, got {engine!r}")
-    have = importlib.util.find_spec("numba") is not None
+    have = have_numba()
     if engine == "numba" and not have:
         raise OdokitInputError(
             "engine='numba' needs numba: pip install 'odokit[fast]' (or use engine='auto')"
@@ -168,7 +176,7 @@ def expect_samples(n: int) -> None:
     ``_KERNEL_WARM`` or more (the CLI: 10^5 rows) announces its total here, and at
     ``_KERNEL_ALWAYS`` or more numba is loaded now so that every chunk runs compiled.
     """
-    if n >= _KERNEL_ALWAYS and importlib.util.find_spec("numba") is not None:
+    if n >= _KERNEL_ALWAYS and have_numba():
         import odokit.core._kernels  # noqa: F401  (numba's import and cache load, once)
 
 

@@ -149,7 +149,12 @@ class Identifiability:
 
     @property
     def widest(self) -> MotionWidth | None:
-        return max(self.widths, key=lambda w: w.half_width, default=None)
+        """The widest of :attr:`widths`; of widths equal to 1e-9 (a spot turn's x and y
+        variances, equal by symmetry), the first: round-off does not pick."""
+        if not self.widths:
+            return None
+        top = max(w.half_width for w in self.widths)
+        return next(w for w in self.widths if w.half_width >= top * (1.0 - 1e-9))
 
     def as_dict(self) -> dict[str, object]:
         return {
