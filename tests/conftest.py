@@ -41,13 +41,6 @@ def strictly(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
             return fn(*args, **kwargs)
 
 
-def _demo(folder: Path) -> tuple[Path, int]:
-    from odokit.cli import main
-
-    out = folder / "report"
-    return out, strictly(main, ["demo", "--out", str(out)])
-
-
 def _consistency(folder: Path) -> object:
     from odokit.studies.consistency import measure
 
@@ -91,6 +84,16 @@ def _readme_and_figures(folder: Path) -> dict[str, object]:
 FIGURE_DOCS = ("docs/calibration.md", "docs/validation.md")
 
 
+def _cli_and_demo(folder: Path) -> dict[str, object]:
+    """docs/cli.md's commands (:func:`_document`), among them ``odokit demo -o
+    odokit-report``, whose report the demo's test reads: the demo runs once. The outcomes by
+    name: ``"docs/cli.md"`` its failures, ``"demo"`` the report's folder and the demo's exit
+    status (1 when its command is among the failures)."""
+    failures = _document("docs/cli.md", folder)
+    status = int(any(": odokit demo " in f.splitlines()[0] + " " for f in failures))
+    return {"docs/cli.md": failures, "demo": (folder / "odokit-report", status)}
+
+
 # name -> (the test or tests that use it, the job, given a fresh empty folder of its own),
 # longest first (pytest-xdist hands their groups out in this order)
 EARLY: dict[str, tuple[str | tuple[str, ...], Callable[[Path], object]]] = {
@@ -104,18 +107,21 @@ EARLY: dict[str, tuple[str | tuple[str, ...], Callable[[Path], object]]] = {
         _readme_and_figures,
     ),
     "consistency": ("core/test_online.py::test_consistency_on_the_real_robot", _consistency),
-    "demo": ("studies/test_ecosystem.py::test_demo_report", _demo),
-    **{
-        doc: (
-            f"contract/test_readme_commands.py::test_commands_run_as_written[{doc}]",
-            partial(_document, doc),
-        )
-        for doc in ("docs/cli.md", "docs/ros2_node.md")
-    },
+    "docs/cli.md": (
+        (
+            "contract/test_readme_commands.py::test_commands_run_as_written[docs/cli.md]",
+            "studies/test_ecosystem.py::test_demo_report",
+        ),
+        _cli_and_demo,
+    ),
+    "docs/ros2_node.md": (
+        "contract/test_readme_commands.py::test_commands_run_as_written[docs/ros2_node.md]",
+        partial(_document, "docs/ros2_node.md"),
+    ),
 }
 
 # job -> the names its outcome (a dict) is shared out to
-SHARED = {"README.md": ("README.md", "figures")}
+SHARED = {"README.md": ("README.md", "figures"), "docs/cli.md": ("docs/cli.md", "demo")}
 
 
 class _Lazy(Future[Any]):

@@ -199,8 +199,8 @@ def test_demo_report(
     early: dict[str, Future[tuple[Path, int]]], capsys: pytest.CaptureFixture[str]
 ) -> None:
     pytest.importorskip("matplotlib")
-    # started with the session (conftest.py): out = a fresh folder / "report" and
-    # status = main(["demo", "--out", str(out)])
+    # docs/cli.md's commands (conftest.py), among them `odokit demo -o odokit-report`: out =
+    # their folder / "odokit-report", status its exit status
     out, status = early["demo"].result()
     assert status == 0
     md = (out / "report.md").read_text()
