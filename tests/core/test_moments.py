@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import mpmath as mp
 import numpy as np
 import pytest
@@ -9,21 +11,36 @@ import pytest
 from odokit.core._moments import MOMENT_NAMES, arc_moments, series_coefficients
 
 
-def defining_integral(name: str, a: float) -> float:
-    a_mp = mp.mpf(a)
-
-    def f(u: mp.mpf) -> mp.mpf:
-        c, s = mp.cos(a_mp * u), mp.sin(a_mp * u)
-        x = (mp.sin(a_mp) - mp.sin(a_mp * u)) / a_mp
-        y = (mp.cos(a_mp * u) - mp.cos(a_mp)) / a_mp
-        v = {"c": c, "s": s, "X": x, "Y": y}
-        out = mp.mpf(1)
-        for ch in name:
-            out *= v[ch]
-        return out
-
+@functools.cache
+def _gauss_legendre(n: int) -> tuple[list[mp.mpf], list[mp.mpf]]:
+    """Gauss-Legendre nodes and weights on [0, 1] at 60 digits."""
     with mp.workdps(60):
-        return float(mp.quad(f, mp.linspace(0, 1, 8 + int(abs(a)))))
+        x, w = mp.gauss_quadrature(n, "legendre")
+        return [(xi + 1) / 2 for xi in x], [wi / 2 for wi in w]
+
+
+def defining_integrals(a: float, n: int) -> dict[str, mp.mpf]:
+    """All 14 integrals of their definitions at 60 digits: composite Gauss-Legendre of ``n``
+    nodes on each of ``8 + |a|`` equal pieces of [0, 1] (each piece turns by less than
+    1 rad, where the rule's error for these trigonometric products is far below 1e-40),
+    ``c, s, X, Y`` evaluated once per node for all 14."""
+    pieces = 8 + int(abs(a))
+    with mp.workdps(60):
+        a_mp = mp.mpf(a)
+        sa, ca = mp.sin(a_mp), mp.cos(a_mp)
+        x, w = _gauss_legendre(n)
+        out = {name: mp.mpf(0) for name in MOMENT_NAMES}
+        for p in range(pieces):
+            for xi, wi in zip(x, w, strict=True):
+                u = (p + xi) / pieces
+                c, s = mp.cos(a_mp * u), mp.sin(a_mp * u)
+                v = {"c": c, "s": s, "X": (sa - s) / a_mp, "Y": (c - ca) / a_mp}
+                for name in MOMENT_NAMES:
+                    f = wi / pieces
+                    for ch in name:
+                        f *= v[ch]
+                    out[name] += f
+        return out
 
 
 # around the series / closed-form switch at |a| = 1 and far from it
@@ -36,8 +53,11 @@ ANGLES += [np.pi + 1e-7, 2 * np.pi - 1e-6, 8 * np.pi + 1e-5]
 @pytest.mark.slow
 def test_moments_match_quadrature(a: float) -> None:
     ours = arc_moments(np.array([a]))
+    refs, check = defining_integrals(a, 32), defining_integrals(a, 24)
     for name in MOMENT_NAMES:
-        ref = defining_integral(name, a)
+        # the reference's own error: two rules agree far below the tolerance asked of ours
+        assert abs(refs[name] - check[name]) <= 1e-25 * abs(refs[name]), name
+        ref = float(refs[name])
         assert ours[name][0] == pytest.approx(ref, rel=5e-15, abs=1e-300), name
 
 

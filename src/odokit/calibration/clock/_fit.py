@@ -94,14 +94,16 @@ def grid_offset(ch: Channels, max_offset: float, s: IndexArray) -> tuple[float, 
     offsets = np.linspace(-max_offset, max_offset, 2 * round(max_offset / GRID_STEP) + 1)
     g = ch.g[:, s]
     gg = np.sum(g * g, axis=1)
-    ssr = np.full((offsets.size, ch.size), np.inf)
+    # every offset at once: the same interpolation and sums as offset by offset
+    t = ch.t
+    lo, hi = t[s] + offsets[:, None], t[s + ch.lag] + offsets[:, None]
+    d = np.stack([np.interp(hi, t, qc) - np.interp(lo, t, qc) for qc in ch.q], axis=1)
+    dd, gd = np.sum(d * d, axis=2), np.sum(g * d, axis=2)  # (offsets, C)
+    ok = dd > 0.0
     scale = np.ones((offsets.size, ch.size))
-    for i, o in enumerate(offsets):
-        d = ch.shifted(o, 0.0, s + ch.lag)[0] - ch.shifted(o, 0.0, s)[0]
-        dd, gd = np.sum(d * d, axis=1), np.sum(g * d, axis=1)
-        ok = dd > 0.0
-        scale[i, ok] = gd[ok] / dd[ok]
-        ssr[i, ok] = gg[ok] - scale[i, ok] * gd[ok]
+    ssr = np.full((offsets.size, ch.size), np.inf)
+    scale[ok] = gd[ok] / dd[ok]
+    ssr[ok] = gg[np.nonzero(ok)[1]] - scale[ok] * gd[ok]
     least = np.maximum(np.min(ssr, axis=0), 1e-300)
     best = int(np.argmin(np.sum(ssr / least, axis=1)))
     rms = np.sqrt(np.maximum(ssr[best], least) / max(s.size, 1))
