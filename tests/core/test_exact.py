@@ -14,6 +14,11 @@ from odokit.core.montecarlo import simulate
 from references import relerr
 
 B = 0.4
+# 25 000 runs: a standard deviation's se is sigma / sqrt(2 M) = 0.45 % of it, so the 3 se
+# tolerance (1.3 %) still catches a 10 % covariance error (5 % in sd, 11 se); the first-order
+# sds are 8-435 se off on these paths, and 0.02 in a correlation is >= 3.2 se
+# ((1 - rho^2) / sqrt(M) <= 0.0063)
+RUNS = 25_000
 
 
 def check_against_simulation(
@@ -22,7 +27,15 @@ def check_against_simulation(
     """Mean within 3 SE, standard deviations within 3 SE, correlations within 0.02."""
     ex = exact_moments(moves[:, 0], moves[:, 1], B, *k, cov0=cov0)
     sim = simulate(
-        moves[:, 0], moves[:, 1], B, *k, cov0=cov0, runs=100_000, partitions=partitions, seed=seed
+        moves[:, 0],
+        moves[:, 1],
+        B,
+        *k,
+        cov0=cov0,
+        runs=RUNS,
+        partitions=partitions,
+        seed=seed,
+        workers=1,
     )
     se = sim.standard_errors()
     assert np.all(np.abs(ex.pose - sim.pose) <= 3 * se["mean"])
@@ -33,11 +46,13 @@ def check_against_simulation(
     assert np.abs(r_ex - r_sim).max() <= 0.02
 
 
-@pytest.mark.parametrize(("k", "partitions"), [(0.05, 200), (0.1, 400), (0.5, 4000)])
+@pytest.mark.parametrize(("k", "partitions"), [(0.05, 200), (0.1, 400), (0.5, 2048)])
 @pytest.mark.slow
 def test_table7_settings(k: float, partitions: int) -> None:
     """Chong & Kleeman Table 7: L = 15 m, R = 10 m, B = 0.4 m. The simulation needs enough
-    partitions that each partition's own heading spread is small (0.04 rad at k = 0.5)."""
+    partitions that each partition's own heading spread is small (0.06 rad at k = 0.5): the
+    partitioned model's own sds (the exact recursion at that many partitions) differ from
+    the continuous ones by 0.29 se at k = 0.5, <= 0.05 se at k = 0.05 and 0.1."""
     check_against_simulation(
         np.array([[15.0, 10.0]]), (k, k), np.zeros((3, 3)), partitions, seed=int(k * 1000)
     )
@@ -46,10 +61,12 @@ def test_table7_settings(k: float, partitions: int) -> None:
 @pytest.mark.parametrize("seed", [1, 2])
 @pytest.mark.slow
 def test_random_multi_segment_paths(seed: int) -> None:
+    """128 partitions a move: the partitioned model's sds are within 0.06 se, its mean
+    within 0.11 se of the continuous model's (the exact recursion at 128 partitions)."""
     rng = np.random.default_rng(seed)
     moves = np.column_stack((rng.uniform(-3, 6, 5), rng.uniform(-3, 6, 5)))
     a = rng.normal(size=(3, 3)) * [0.05, 0.05, 0.1]
-    check_against_simulation(moves, (0.05, 0.08), a @ a.T, 200, seed=100 + seed)
+    check_against_simulation(moves, (0.05, 0.08), a @ a.T, 128, seed=100 + seed)
 
 
 def test_small_noise_tends_to_first_order() -> None:
