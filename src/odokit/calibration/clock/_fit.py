@@ -66,8 +66,19 @@ class Channels:
         t = self.t
         tau = t[idx] + offset + rate * (t[idx] - t[0])
         seg = np.clip(np.searchsorted(t, tau, side="right"), 1, t.size - 1) - 1
-        q = np.stack([np.interp(tau, t, qc) for qc in self.q])
-        return q, self.rates[:, seg]
+        return self._signal(tau), self.rates[:, seg]
+
+    def _signal(self, tau: FloatArray) -> FloatArray:
+        return np.stack([np.interp(tau, self.t, qc) for qc in self.q])
+
+    def residual_only(self, x: FloatArray, s: IndexArray) -> FloatArray:
+        """The residuals of :meth:`residual` without the Jacobian (the same numbers)."""
+        t = self.t
+        e = s + self.lag
+        q0 = self._signal(t[s] + x[0] + x[1] * (t[s] - t[0]))
+        q1 = self._signal(t[e] + x[0] + x[1] * (t[e] - t[0]))
+        out: FloatArray = self.g[:, s] - x[2:, None] * (q1 - q0)
+        return out
 
     def residual(self, x: FloatArray, s: IndexArray) -> tuple[FloatArray, FloatArray]:
         """Unweighted residuals of windows ``s`` at ``x``, shape (C, m), and their
@@ -123,7 +134,7 @@ def _least_squares(
         def fun(z: FloatArray, s: IndexArray = s) -> FloatArray:
             full = x.copy()
             full[free] = z
-            out: FloatArray = (ch.residual(full, s)[0] * w).ravel()
+            out: FloatArray = (ch.residual_only(full, s) * w).ravel()
             return out
 
         def jac(z: FloatArray, s: IndexArray = s) -> FloatArray:
@@ -155,7 +166,7 @@ def fit_channels(
     sigma = np.asarray(sigma, dtype=np.float64).copy()
     for _ in range(passes):
         x, s = _least_squares(ch, x, free, sigma)
-        rms = np.sqrt(np.mean(ch.residual(x, s)[0] ** 2, axis=1))
+        rms = np.sqrt(np.mean(ch.residual_only(x, s) ** 2, axis=1))
         sigma = np.where(rms > 0.0, rms, np.maximum(sigma, 1e-300))
     return x, s, sigma
 
