@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from odokit.calibration.clock import ClockFit, estimate_clock
 from odokit.calibration.runs import run_kind
-from odokit.calibration.validation import validate
+from odokit.calibration.validation import Validation, validate
 from odokit.core.error_model import WheelNoise
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
@@ -70,37 +71,52 @@ def synthetic() -> list[Run]:
     return [_synthetic_run(rng, i, offset=0.03) for i in range(N_RUNS)]
 
 
-def _scores(runs: list[Run], k: float) -> tuple[float, float]:
-    res = validate(
-        runs, ["run"] * len(runs), ["g"] * len(runs), ROBOT, WheelNoise(k, k), gt_sigma=GT
+@pytest.fixture(scope="module")
+def clocks(synthetic: list[Run]) -> list[ClockFit]:
+    """The synthetic runs' clocks, estimated once: what ``validate`` estimates by default
+    (``estimate_clock(run, ROBOT)``; the scores do not depend on the noise model), passed to
+    the three studies below (the default path: test_clock_offset_is_estimated_and_reported)."""
+    return [estimate_clock(run, ROBOT) for run in synthetic]
+
+
+def _validate(runs: list[Run], clocks: list[ClockFit], k: float) -> Validation:
+    n = len(runs)
+    return validate(
+        runs, ["run"] * n, ["g"] * n, ROBOT, WheelNoise(k, k), gt_sigma=GT, clocks=clocks
     )
-    return res.pooled.inside, res.pooled.nees_mean
+
+
+@pytest.fixture(scope="module")
+def true_model(synthetic: list[Run], clocks: list[ClockFit]) -> Validation:
+    """The scores with the true model (two tests read them)."""
+    return _validate(synthetic, clocks, K)
 
 
 @pytest.mark.slow
-def test_true_model_scores_honest(synthetic: list[Run]) -> None:
-    inside, mean = _scores(synthetic, K)
+@pytest.mark.xdist_group("held_out_synthetic")
+def test_true_model_scores_honest(true_model: Validation) -> None:
+    inside, mean = true_model.pooled.inside, true_model.pooled.nees_mean
     se = math.sqrt(0.95 * 0.05 / N_RUNS)  # binomial
     assert abs(inside - 0.95) <= 3 * se + 1 / N_RUNS
     assert abs(mean - 3.0) <= 3 * math.sqrt(6.0 / N_RUNS)  # chi2(3): sd sqrt(6)
 
 
 @pytest.mark.slow
-def test_whitened_components_near_one_for_the_true_model(synthetic: list[Run]) -> None:
+@pytest.mark.xdist_group("held_out_synthetic")
+def test_whitened_components_near_one_for_the_true_model(true_model: Validation) -> None:
     """Each component's z**2 has mean ~1 and sd ~sqrt(2) (chi2_1; the components of one
     run are correlated, each on its own is chi2_1), so its mean over N runs lies within
     3 sqrt(2 / N) of 1."""
-    res = validate(
-        synthetic, ["run"] * N_RUNS, ["g"] * N_RUNS, ROBOT, WheelNoise(K, K), gt_sigma=GT
-    )
     tol = 3 * math.sqrt(2.0 / N_RUNS)
-    for z in res.pooled.whitened_rms:
-        assert abs(z**2 - 1.0) <= tol, res.pooled.whitened_rms
+    for z in true_model.pooled.whitened_rms:
+        assert abs(z**2 - 1.0) <= tol, true_model.pooled.whitened_rms
 
 
 @pytest.mark.slow
-def test_overconfident_model_is_caught(synthetic: list[Run]) -> None:
-    inside, mean = _scores(synthetic, K / 3)
+@pytest.mark.xdist_group("held_out_synthetic")
+def test_overconfident_model_is_caught(synthetic: list[Run], clocks: list[ClockFit]) -> None:
+    res = _validate(synthetic, clocks, K / 3)
+    inside, mean = res.pooled.inside, res.pooled.nees_mean
     assert inside < 0.8
     assert mean > 6.0
 
