@@ -93,7 +93,6 @@ def true_model(synthetic: list[Run], clocks: list[ClockFit]) -> Validation:
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("held_out_synthetic")
 def test_true_model_scores_honest(true_model: Validation) -> None:
     inside, mean = true_model.pooled.inside, true_model.pooled.nees_mean
     se = math.sqrt(0.95 * 0.05 / N_RUNS)  # binomial
@@ -102,7 +101,6 @@ def test_true_model_scores_honest(true_model: Validation) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("held_out_synthetic")
 def test_whitened_components_near_one_for_the_true_model(true_model: Validation) -> None:
     """Each component's z**2 has mean ~1 and sd ~sqrt(2) (chi2_1; the components of one
     run are correlated, each on its own is chi2_1), so its mean over N runs lies within
@@ -113,7 +111,6 @@ def test_whitened_components_near_one_for_the_true_model(true_model: Validation)
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("held_out_synthetic")
 def test_overconfident_model_is_caught(synthetic: list[Run], clocks: list[ClockFit]) -> None:
     res = _validate(synthetic, clocks, K / 3)
     inside, mean = res.pooled.inside, res.pooled.nees_mean
