@@ -79,13 +79,15 @@ class Banana:
         inv = np.linalg.inv(self.cov_xi)
         norm = 1.0 / np.sqrt((2 * np.pi) ** 3 * np.linalg.det(self.cov_xi))
         out = np.zeros(p.shape[0])
+        (a00, a01, a02), (_, a11, a12), (_, _, a22) = 0.5 * (inv + inv.T)
+        q0, q1 = q[:, 0], q[:, 1]
         for w in ws:
             s, c = _v(np.array(w))
             det = float(s * s + c * c)
-            # V^-1 = [[s, c], [-c, s]] / det
-            v = np.column_stack((s * q[:, 0] + c * q[:, 1], -c * q[:, 0] + s * q[:, 1])) / det
-            xi = np.column_stack((v, np.full(p.shape[0], w)))
-            out += np.exp(-0.5 * np.einsum("ni,ij,nj->n", xi, inv, xi)) * norm / det
+            # V^-1 = [[s, c], [-c, s]] / det; xi = (V^-1 q, w), its quadratic form expanded
+            v0, v1 = (s * q0 + c * q1) / det, (s * q1 - c * q0) / det
+            form = v0 * (a00 * v0 + 2 * (a01 * v1 + a02 * w)) + v1 * (a11 * v1 + 2 * a12 * w)
+            out += np.exp(-0.5 * (form + a22 * w * w)) * (norm / det)
         out *= ws[1] - ws[0]
         return out
 
