@@ -27,6 +27,7 @@ from odokit.core.relative import between_factor_covariance, body_to_world_covari
 from odokit.core.stats import CHI2_3DOF_95, nees
 from odokit.io.optiodom import bundled_set_dirs, read_set
 from odokit.studies import factor_graph as fg
+from odokit.studies.real_robot import RealRobotStudy, run_study
 
 gtsam = pytest.importorskip("gtsam")
 
@@ -103,8 +104,14 @@ def test_graph_is_consistent_on_noise_from_the_model() -> None:
 
 
 @pytest.fixture(scope="module")
-def real() -> list[fg.GraphResult]:
-    return fg.measure()
+def study() -> RealRobotStudy:
+    """The calibration every measurement starts from (the same for all: computed once)."""
+    return run_study()
+
+
+@pytest.fixture(scope="module")
+def real(study: RealRobotStudy) -> list[fg.GraphResult]:
+    return fg.measure(study=study)
 
 
 def test_real_robot_figures(real: list[fg.GraphResult]) -> None:
@@ -137,13 +144,13 @@ def test_real_robot_heading_is_overconfident(real: list[fg.GraphResult]) -> None
 
 
 @pytest.mark.slow
-def test_real_robot_with_both_wheels_at_the_fitted_k_right() -> None:
+def test_real_robot_with_both_wheels_at_the_fitted_k_right(study: RealRobotStudy) -> None:
     """k_left = k_right = 2.06e-3 (inside the fit's k_left interval): consistent on average.
 
     Only on average: heading still over (1.34), y conservative (0.72); they cancel.
     """
     k = 0.002062704796354107
-    ours, _ = fg.measure(noise=WheelNoise(k, k))
+    ours, _ = fg.measure(noise=WheelNoise(k, k), study=study)
     assert abs(ours.nees_mean - 3.0) <= Z * math.sqrt(6 / ours.gaps)
     assert abs(ours.inside_95 - 0.95) <= Z * math.sqrt(0.05 * 0.95 / ours.gaps)
     assert ours.nees_mean == pytest.approx(3.03, abs=0.02)
@@ -156,10 +163,15 @@ def test_real_robot_with_both_wheels_at_the_fitted_k_right() -> None:
 )
 @pytest.mark.slow
 def test_real_robot_other_fix_intervals(
-    every: float, ours_mean: float, ours_inside: float, const_mean: float, const_inside: float
+    every: float,
+    ours_mean: float,
+    ours_inside: float,
+    const_mean: float,
+    const_inside: float,
+    study: RealRobotStudy,
 ) -> None:
     """The other figures of docs/filters.md: fixes every 5 s and every 20 s."""
-    ours, const = fg.measure(fix_every=every)
+    ours, const = fg.measure(fix_every=every, study=study)
     assert ours.nees_mean == pytest.approx(ours_mean, abs=0.02)
     assert ours.inside_95 == pytest.approx(ours_inside, abs=0.003)
     assert const.nees_mean == pytest.approx(const_mean, abs=0.02)

@@ -49,7 +49,7 @@ from odokit.core.robot import DiffDrive
 from odokit.core.stats import CHI2_3DOF_95, ground_truth_cov, nees, wrap_angle
 from odokit.errors import OdokitInputError
 from odokit.io.optiodom import OptiOdomRun, bundled_set_dirs, read_set
-from odokit.studies.real_robot import run_study
+from odokit.studies.real_robot import RealRobotStudy, run_study
 
 __all__ = [
     "GraphResult",
@@ -287,13 +287,15 @@ def measure(
     seed: int = 14,
     kind: str = "circular",
     noise: WheelNoise | None = None,
+    study: RealRobotStudy | None = None,
 ) -> list[GraphResult]:
     """NEES at the keyframes of odokit's graph and of the tuned constant one (module doc).
 
-    ``noise`` replaces the noise constants fitted on the squares (``run_study().noise``).
+    ``noise`` replaces the noise constants fitted on the squares (``run_study().noise``);
+    ``study``: :func:`~odokit.studies.real_robot.run_study`'s result if the caller has it.
     """
     import_gtsam()
-    study = run_study()
+    study = run_study() if study is None else study
     robot = study.trajectory.robot
     noise = study.noise.model if noise is None else noise
     runs = [r for d in bundled_set_dirs(kind) for r in read_set(d).runs]
