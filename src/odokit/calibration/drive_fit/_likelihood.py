@@ -17,6 +17,7 @@ __all__ = [
     "Block",
     "derivatives",
     "deviance",
+    "held_in",
     "minimize",
     "profile_interval",
     "stack_chunks",
@@ -32,14 +33,26 @@ _NULL = 1e-10  # eigenvalue of the diagonally scaled information below which: no
 
 @dataclass(frozen=True)
 class Block:
-    """Chunks of windows of equal size ``m``, stacked (G of them): residuals ``e``
-    (G, m), the unit covariances ``units`` (J, G, m, m) (block diagonal: windows share no
-    reading, but for a compass's, eq. 3b) and ``fixed`` (G, m, m), the ground truth's
-    (eq. 4). Chunks are independent."""
+    """Chunks of windows, stacked (G of them), each padded to the largest size ``m``:
+    residuals ``e`` (G, m), the unit covariances ``units`` (J, G, m, m) (block diagonal:
+    windows share no reading, but for a compass's, eq. 3b) and ``fixed`` (G, m, m), the
+    ground truth's (eq. 4). Chunks are independent. ``padding`` rows in all: there ``e``
+    and ``units`` are 0 and ``fixed`` the identity, which adds nothing to ``-2 log L``
+    (``log 1 = 0``, ``e = 0``) nor to its derivatives (``U_j = 0``)."""
 
     e: FloatArray
     units: FloatArray
     fixed: FloatArray
+    padding: int = 0
+
+    @property
+    def windows(self) -> int:
+        return int((self.e.size - self.padding) // 3)
+
+    @property
+    def fixed_trace(self) -> float:
+        """``tr G`` of the chunks, the padding's identity left out."""
+        return float(np.einsum("gaa->", self.fixed)) - self.padding
 
     def cov(self, v: FloatArray) -> FloatArray:
         """``V = fixed + sum_j v_j U_j`` (eq. 6), (G, m, m)."""
@@ -50,19 +63,16 @@ class Block:
 def stack_chunks(
     chunks: Sequence[tuple[FloatArray, FloatArray, FloatArray]],
 ) -> list[Block]:
-    """Chunks ``(e (m,), units (J, m, m), fixed (m, m))`` grouped by size into blocks."""
-    sizes = sorted({c[0].size for c in chunks})
-    out = []
-    for m in sizes:
-        group = [c for c in chunks if c[0].size == m]
-        out.append(
-            Block(
-                np.stack([c[0] for c in group]),
-                np.stack([c[1] for c in group], axis=1),
-                np.stack([c[2] for c in group]),
-            )
-        )
-    return out
+    """Chunks ``(e (m,), units (J, m, m), fixed (m, m))`` padded into one block (one
+    batch of linear algebra for all: chunks differ in size only at a run's end)."""
+    m = max(c[0].size for c in chunks)
+    g, j = len(chunks), chunks[0][1].shape[0]
+    e, units = np.zeros((g, m)), np.zeros((j, g, m, m))
+    fixed = np.broadcast_to(np.eye(m), (g, m, m)).copy()
+    for k, (ek, uk, fk) in enumerate(chunks):
+        size = ek.size
+        e[k, :size], units[:, k, :size, :size], fixed[k, :size, :size] = ek, uk, fk
+    return [Block(e, units, fixed, g * m - sum(c[0].size for c in chunks))]
 
 
 def _factor(b: Block, v: FloatArray, cov: FloatArray | None = None) -> FloatArray | None:
@@ -92,23 +102,27 @@ def derivatives(
 ) -> tuple[float, FloatArray, FloatArray, FloatArray] | None:
     """``-2 log L``, its gradient ``tr(V^-1 U_j) - w^T U_j w`` (6b), the expected
     information ``F_jk = tr(V^-1 U_j V^-1 U_k)`` (6c) and the Hessian
-    ``-F_jk + 2 w^T U_j V^-1 U_k w`` (6d), ``w = V^-1 e``; None where a ``V`` is singular."""
+    ``-F_jk + 2 w^T U_j V^-1 U_k w`` (6d), ``w = V^-1 e``; None where a ``V`` is singular.
+    With ``V = L L^T``: ``tr(V^-1 U_j) = tr(K_j)`` and ``F_jk = sum(K_j * K_k)`` for the
+    symmetric ``K_j = L^-1 U_j L^-T``; ``w^T U_j V^-1 U_k w = q_j . q_k``, ``q_j = L^-1 U_j w``."""
     dev, n = 0.0, v.size
     grad, info, outer = np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
     for b in blocks:
-        cov = b.cov(v)
-        chol = _factor(b, v, cov)
+        chol = _factor(b, v)
         if chol is None:
             return None
-        inv = np.linalg.inv(cov)
-        wv = np.einsum("gab,gb->ga", inv, b.e)
+        li = np.linalg.inv(chol)  # L^-1, (G, m, m)
+        z = np.einsum("gab,gb->ga", li, b.e)
+        wv = np.einsum("gba,gb->ga", li, z)  # w = L^-T L^-1 e
         dev += 2.0 * float(np.log(np.diagonal(chol, axis1=1, axis2=2)).sum())
-        dev += float(np.sum(wv * b.e))
-        x = inv[None] @ b.units  # V^-1 U_j, (J, G, m, m)
+        dev += float(np.sum(z * z))
+        k = li @ b.units @ np.swapaxes(li, 1, 2)  # K_j, (J, G, m, m)
         y = np.einsum("jgab,gb->jga", b.units, wv)  # U_j w
-        grad += np.einsum("jgaa->j", x) - np.einsum("ga,jga->j", wv, y)
-        info += x.reshape(n, -1) @ np.swapaxes(x, 2, 3).reshape(n, -1).T
-        outer += np.einsum("jga,gab,kgb->jk", y, inv, y)
+        q = np.einsum("gab,jgb->jga", li, y).reshape(n, -1)
+        grad += np.einsum("jgaa->j", k) - np.einsum("ga,jga->j", wv, y)
+        flat = k.reshape(n, -1)
+        info += flat @ flat.T
+        outer += q @ q.T
     info = 0.5 * (info + info.T)
     return dev, grad, info, 2.0 * (0.5 * (outer + outer.T)) - info
 
@@ -125,39 +139,56 @@ def _step(g: FloatArray, f: FloatArray, h: FloatArray) -> FloatArray:
         return scoring
 
 
+def held_in(blocks: Sequence[Block], v: FloatArray, keep: np.ndarray) -> list[Block]:
+    """The blocks with only the terms ``keep`` left variable: the others' ``v_j U_j``
+    folded into ``fixed`` (the same ``V``, eq. 6, from fewer terms)."""
+    if keep.all():
+        return list(blocks)
+    out = []
+    for b in blocks:
+        fixed = b.fixed + np.einsum("j,jgab->gab", v[~keep], b.units[~keep])
+        out.append(Block(b.e, b.units[keep], fixed, b.padding))
+    return out
+
+
 def minimize(
     blocks: Sequence[Block], v0: FloatArray, free: np.ndarray, tol: float = _TOLERANCE
 ) -> tuple[FloatArray, float]:
     """Projected Newton (Fisher scoring where the Hessian is not positive definite) of
     ``-2 log L`` over the ``free`` variances, each >= 0 (eq. 7): terms on their bound with
     the gradient pointing out are held; the step of the others is projected on the bounds
-    and halved until it descends."""
+    and halved until it descends. The terms held throughout are folded into ``fixed``."""
     v = np.where(free, np.maximum(v0, 0.0), v0)
-    dev = deviance(blocks, v)
+    idx = np.flatnonzero(free)
+    red = held_in(blocks, v, free)
+    x = v[idx]
+    dev = deviance(red, x)
+    if idx.size == 0:
+        return v, dev
     for _ in range(_ITERATIONS):
-        got = derivatives(blocks, v)
+        got = derivatives(red, x)
         if got is None:
             break
         dev, g, f, h = got
-        act = ~free | ((v <= 0.0) & (g > 0.0))
-        idx = np.flatnonzero(~act)
-        if idx.size == 0:
+        move = np.flatnonzero(~((x <= 0.0) & (g > 0.0)))
+        if move.size == 0:
             break
-        step = np.zeros_like(v)
-        step[idx] = _step(g[idx], f[np.ix_(idx, idx)], h[np.ix_(idx, idx)])
-        t, new, dn = 1.0, v, math.inf
+        step = np.zeros_like(x)
+        step[move] = _step(g[move], f[np.ix_(move, move)], h[np.ix_(move, move)])
+        t, new, dn = 1.0, x, math.inf
         while t > 1e-8:
-            new = np.where(free, np.maximum(v + t * step, 0.0), v)
-            dn = deviance(blocks, new)
+            new = np.maximum(x + t * step, 0.0)
+            dn = deviance(red, new)
             if dn <= dev:
                 break
             t *= 0.5
         if not dn <= dev:
             break
-        v, done = new, dev - dn < tol
+        x, done = new, dev - dn < tol
         dev = dn
         if done:
             break
+    v[idx] = x
     return v, dev
 
 

@@ -198,15 +198,16 @@ def _alternate(
     """Derivation 11: the two fits alternated until nothing moves, then the intervals;
     with no field free, the systematic fit alone weighted by the noise as given."""
     held = not free.any()
-    parts = run_units(drive, checked, terms, w)
+    skip = ~free & (terms.values == 0)  # held at 0: no unit covariance needed
+    parts = run_units(drive, checked, terms, w, skip)
     if held:  # fit=(): the noise known, no alternation
         v = terms.to_variance(terms.values)
     else:
         v = start_variances(noise_blocks(drive, checked, parts, c), terms, free)
     current, rounds = drive, 0
     for rounds in range(1, 0 if held else ROUNDS + 1):
-        sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c), w)
-        parts = run_units(sysfit.drive, checked, terms, w)
+        sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c))
+        parts = run_units(sysfit.drive, checked, terms, w, skip)
         blocks = noise_blocks(sysfit.drive, checked, parts, c)
         v_new, dev, cov, null, info = fit_variances(blocks, terms, free, v)
         se_p = np.sqrt(np.maximum(np.diag(sysfit.cov), 0.0))
@@ -217,9 +218,9 @@ def _alternate(
         current, v = sysfit.drive, v_new
         if done and rounds > 1:
             break
-    sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c), w)
+    sysfit = gauss_newton(current, checked, whiteners(checked, parts, v, c))
     if held:
         return sysfit, held_noise(terms, v, noise_blocks(sysfit.drive, checked, parts, c)), 0
     intervals = intervals_of(blocks, terms, free, v, dev, info)
-    windows = int(sum(b.e.size for b in blocks) // 3)
+    windows = sum(b.windows for b in blocks)
     return sysfit, noise_result(terms, free, v, dev, cov, null, intervals, windows), rounds

@@ -24,7 +24,7 @@ from odokit.calibration.drive_fit._windows import (
     DEFAULT_CHUNK,
     RunUnits,
     chunk_parts,
-    relative_motion,
+    relative_poses,
     run_units,
     truth_residuals,
 )
@@ -88,8 +88,7 @@ def noise_blocks(
     (eqs. 1-5), stacked by size."""
     out = []
     for run, (bounds, idx, units, cross) in zip(runs, parts, strict=True):
-        rel, _ = relative_motion(drive, run.readings, run.dt, bounds)
-        e = truth_residuals(run, idx, rel)
+        e = truth_residuals(run, idx, relative_poses(drive, run.readings, run.dt, bounds))
         for a, b, dense, truth in chunk_parts(run, idx, units, chunk, cross):
             out.append((e[a:b].ravel(), dense, truth))
     return stack_chunks(out)
@@ -99,7 +98,7 @@ def start_variances(blocks: Sequence[Block], terms: NoiseTerms, free: np.ndarray
     """The start model's variances; a fitted term at 0 starts at its share of the residuals'
     sum of squares beyond the ground truth's (a method-of-moments split)."""
     v = terms.to_variance(terms.values)
-    excess = sum(float(np.sum(b.e * b.e) - np.einsum("gaa->", b.fixed)) for b in blocks)
+    excess = sum(float(np.sum(b.e * b.e)) - b.fixed_trace for b in blocks)
     tr = np.sum([np.einsum("jgaa->j", b.units) for b in blocks], axis=0)
     need = free & (v <= 0) & (tr > 0)
     if need.any():
@@ -174,7 +173,7 @@ def held_noise(terms: NoiseTerms, v: FloatArray, blocks: Sequence[Block]) -> Dri
     """The result of fitting no field: the noise as given (variances ``v``), its deviance
     on ``blocks``, no interval."""
     free = np.zeros(len(terms.names), bool)
-    windows = int(sum(b.e.size for b in blocks) // 3)
+    windows = sum(b.windows for b in blocks)
     empty = np.zeros((0, 0))
     return noise_result(terms, free, v, deviance(blocks, v), empty, empty, {}, windows)
 
@@ -203,11 +202,11 @@ def fit_drive_noise(
     w = check_window(window)
     terms = noise_terms(noise0, drive, checked[0].readings, checked[0].dt)
     free = free_mask(terms, fit)
-    parts = run_units(drive, checked, terms, w)
+    parts = run_units(drive, checked, terms, w, skip=~free & (terms.values == 0))
     blocks = noise_blocks(drive, checked, parts, check_window(chunk, "chunk"))
     v, dev, cov, null, info = fit_variances(
         blocks, terms, free, start_variances(blocks, terms, free)
     )
     intervals = intervals_of(blocks, terms, free, v, dev, info)
-    windows = int(sum(b.e.size for b in blocks) // 3)
+    windows = sum(b.windows for b in blocks)
     return noise_result(terms, free, v, dev, cov, null, intervals, windows)

@@ -18,7 +18,6 @@ from odokit.calibration.drive_fit._windows import (
     relative_motion,
     run_units,
     truth_residuals,
-    window_bounds,
 )
 from odokit.calibration.drive_fit.run import DriveRun, check_drive_runs
 from odokit.core.checks import FloatArray
@@ -64,17 +63,20 @@ def check_window(window: object, name: str = "window") -> int:
     return int(window)
 
 
-Whitener = tuple[int, int, FloatArray]  # chunk [a, b) of a run's windows, Cholesky of V
+# a run's window bounds, their rows in ``truth``, and the inverse Cholesky factors of its
+# chunks as one map (n, 3W) of its windows' residuals to whitened ones
+Whitener = tuple[np.ndarray, np.ndarray, FloatArray]
 
 
 def whiteners(
     runs: Sequence[DriveRun], parts: Sequence[RunUnits], v: FloatArray, chunk: int
-) -> list[list[Whitener]]:
-    """Per run, per chunk of windows, the lower Cholesky factor of its covariance ``V``
-    under the noise of variances ``v`` plus the ground truth's (eqs. 3-5)."""
+) -> list[Whitener]:
+    """Per run, ``L^-1`` of each chunk of windows, ``L`` the lower Cholesky factor of its
+    covariance ``V`` under the noise of variances ``v`` plus the ground truth's (eqs.
+    3-5), placed on the chunk's residuals (the windows left out between chunks: none)."""
     out = []
-    for i, (run, (_, idx, units, cross)) in enumerate(zip(runs, parts, strict=True)):
-        mine = []
+    for i, (run, (bounds, idx, units, cross)) in enumerate(zip(runs, parts, strict=True)):
+        rows = []
         for a, b, dense, truth in chunk_parts(run, idx, units, chunk, cross):
             try:
                 chol = cholesky(truth + np.einsum("j,jab->ab", v, dense), lower=True)
@@ -83,32 +85,30 @@ def whiteners(
                     f"Expected `noise` and the runs' `truth_cov` to give every window of run "
                     f"{i} a positive definite covariance, got a singular one: give some noise"
                 ) from None
-            mine.append((a, b, chol))
-        out.append(mine)
+            inv = solve_triangular(chol, np.eye(chol.shape[0]), lower=True, check_finite=False)
+            row = np.zeros((inv.shape[0], 3 * (idx.size - 1)))
+            row[:, 3 * a : 3 * b] = inv
+            rows.append(row)
+        out.append((bounds, idx, np.vstack(rows)))
     return out
 
 
 def _whitened(
-    drive: Drive, runs: Sequence[DriveRun], white: Sequence[Sequence[Whitener]], window: int
+    drive: Drive, runs: Sequence[DriveRun], white: Sequence[Whitener]
 ) -> tuple[FloatArray, FloatArray]:
     """Whitened residuals (n,) and their Jacobian ``d r / d p`` (n, P), all chunks stacked."""
     rs, js = [], []
-    for run, chunks in zip(runs, white, strict=True):
-        bounds, idx = window_bounds(run, window)
+    for run, (bounds, idx, inv) in zip(runs, white, strict=True):
         rel, jac = relative_motion(drive, run.readings, run.dt, bounds)
-        e = truth_residuals(run, idx, rel)
-        for a, b, chol in chunks:
-            rs.append(solve_triangular(chol, e[a:b].ravel(), lower=True, check_finite=False))
-            flat = -jac[a:b].reshape(-1, jac.shape[-1])
-            js.append(solve_triangular(chol, flat, lower=True, check_finite=False))
+        rs.append(inv @ truth_residuals(run, idx, rel).ravel())
+        js.append(inv @ -jac.reshape(-1, jac.shape[-1]))
     return np.concatenate(rs), np.concatenate(js)
 
 
 def gauss_newton(
     drive: Drive,
     runs: Sequence[DriveRun],
-    white: Sequence[Sequence[Whitener]],
-    window: int,
+    white: Sequence[Whitener],
     iterations: int = 20,
 ) -> DriveSystematicFit:
     """Gauss-Newton on the whitened windows (eq. 9) with a truncated pseudo-inverse:
@@ -116,7 +116,7 @@ def gauss_newton(
     names = drive.parameters
     p = drive.parameter_values()
     for _ in range(iterations):
-        r, jac = _whitened(drive, runs, white, window)
+        r, jac = _whitened(drive, runs, white)
         col = np.linalg.norm(jac, axis=0)
         col = np.where(col > 0, col, 1.0)
         u, s, vt = np.linalg.svd(jac / col, full_matrices=False)
@@ -127,7 +127,7 @@ def gauss_newton(
         sd = np.sqrt(np.sum((vt[keep].T / s[keep]) ** 2, axis=1)) / col
         if np.all(np.abs(step) <= STEP_TOLERANCE * np.where(sd > 0, sd, np.inf)):
             break
-    r, jac = _whitened(drive, runs, white, window)
+    r, jac = _whitened(drive, runs, white)
     col = np.linalg.norm(jac, axis=0)
     col = np.where(col > 0, col, 1.0)
     _, s, vt = np.linalg.svd(jac / col, full_matrices=False)
@@ -189,9 +189,9 @@ def fit_drive_systematic(
             f"Expected `iterations` to be a whole number >= 1, got {iterations!r}"
         )
     terms = noise_terms(noise, drive, checked[0].readings, checked[0].dt)
-    parts = run_units(drive, checked, terms, w)
+    parts = run_units(drive, checked, terms, w, skip=terms.values == 0)
     white = whiteners(checked, parts, terms.to_variance(terms.values), check_window(chunk, "chunk"))
-    fit = gauss_newton(drive, checked, white, w, iterations)
+    fit = gauss_newton(drive, checked, white, iterations)
     if conservative and fit.chi2 > max(fit.dof, 1):
         f = fit.chi2 / max(fit.dof, 1)
         sd = np.sqrt(np.maximum(np.diag(fit.cov), 0.0) * f)
