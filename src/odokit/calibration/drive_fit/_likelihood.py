@@ -244,14 +244,17 @@ def profile_interval(
 
 def _end(root: Callable[[float], float], v0: float, side: int, scale: float, xtol: float) -> float:
     """Where ``root`` (-1.96 at ``v0``, growing away from it, nearly linearly) crosses 0 on
-    ``side`` (8b): from the Wald point, extrapolated until bracketed, then the Illinois
-    method (8c). The lower end is 0 when ``root(0) <= 0``; the upper inf when the crossing
-    lies beyond ``1e6 (v0 + scale)``."""
+    ``side`` (8b): from the Wald point, extrapolated until bracketed, then inverse
+    quadratic interpolation through the last three points (8d) where it falls inside the
+    bracket, else the Illinois method (8c). The lower end is 0 when ``root(0) <= 0``; the
+    upper inf when the crossing lies beyond ``1e6 (v0 + scale)``."""
     a, fa = v0, -1.959963984540054
+    seen = [(a, fa)]  # every point evaluated, its true value (Illinois halves fa, fb)
     b = v0 + side * 1.959963984540054 * scale
     if side < 0 and b <= 0.0:
         b = 0.0
     fb = root(b)
+    seen.append((b, fb))
     while fb <= 0.0:
         if side < 0 and b <= 0.0:
             return 0.0
@@ -262,12 +265,16 @@ def _end(root: Callable[[float], float], v0: float, side: int, scale: float, xto
         elif b > 1e6 * (v0 + scale):
             return math.inf
         fb = root(b)
+        seen.append((b, fb))
     side_kept = 0
     for _ in range(60):
         if abs(b - a) <= xtol:
             break
-        c = b - fb * (b - a) / (fb - fa) if math.isfinite(fb) else 0.5 * (a + b)
+        c = _inverse_quadratic(*seen[-3:]) if len(seen) >= 3 else math.nan
+        if not min(a, b) < c < max(a, b):  # (8c)
+            c = b - fb * (b - a) / (fb - fa) if math.isfinite(fb) else 0.5 * (a + b)
         fc = root(c)
+        seen.append((c, fc))
         if fc > 0:
             b, fb = c, fc
             if side_kept == -1:
@@ -281,3 +288,18 @@ def _end(root: Callable[[float], float], v0: float, side: int, scale: float, xto
         if abs(fc) < 1e-3:
             return float(c)
     return float(0.5 * (a + b))
+
+
+def _inverse_quadratic(
+    p: tuple[float, float], q: tuple[float, float], r: tuple[float, float]
+) -> float:
+    """Where the quadratic ``x(f)`` through three points is at ``f = 0`` (8d); nan when two
+    share an ``f`` (or one is not finite)."""
+    (x0, f0), (x1, f1), (x2, f2) = p, q, r
+    if not all(map(math.isfinite, (f0, f1, f2))) or len({f0, f1, f2}) < 3:
+        return math.nan
+    return (
+        x0 * f1 * f2 / ((f0 - f1) * (f0 - f2))
+        + x1 * f0 * f2 / ((f1 - f0) * (f1 - f2))
+        + x2 * f0 * f1 / ((f2 - f0) * (f2 - f1))
+    )
