@@ -65,11 +65,12 @@ theta_b - theta_a)``; ``A_a = diag(R(theta_a)^T, 1)``; ``T(d) = [[1, 0, -d_y], [
    (-2 log L_hat) <= chi2_1(0.95)}``, found on the variance scale (invariant: the same
    interval in field units). Each profile point starts the others at their linear
    response ``-F_oo^-1 F_oj`` (8a); the signed root of the excess is nearly linear, so the
-   end is sought from the Wald point, extrapolated until bracketed (8b), then by the
-   Illinois method (8c). The lower end is 0 when 0 is inside (a one-sided interval for a
-   field at its bound; its upper end at the same 3.84, as odokit's error-model fit, is a
-   97.5 % one-sided bound, conservative against the 2.71 of a 95 % one); the upper end
-   inf when no end lies below 1e6 times the estimate.
+   end is sought from the Wald point, extrapolated until bracketed (8b), then by inverse
+   quadratic interpolation through the last three points where it falls inside the
+   bracket (8d), else the Illinois method (8c). The lower end is 0 when 0 is inside (a
+   one-sided interval for a field at its bound; its upper end at the same 3.84, as
+   odokit's error-model fit, is a 97.5 % one-sided bound, conservative against the 2.71
+   of a 95 % one); the upper end inf when no end lies below 1e6 times the estimate.
 9. Systematic parameters: Gauss-Newton on the whitened residuals ``L^-1 e`` (``L L^T = V``
    per chunk), with a truncated pseudo-inverse of the column-scaled Jacobian (singular
    values below 1e-9 of the largest: directions not determined, left at their start).

@@ -270,7 +270,7 @@ def _end(root: Callable[[float], float], v0: float, side: int, scale: float, xto
     for _ in range(60):
         if abs(b - a) <= xtol:
             break
-        c = _inverse_quadratic(*seen[-3:]) if len(seen) >= 3 else math.nan
+        c = _inverse_quadratic(*seen[-3:]) if len(seen) >= 3 else math.nan  # (8d)
         if not min(a, b) < c < max(a, b):  # (8c)
             c = b - fb * (b - a) / (fb - fa) if math.isfinite(fb) else 0.5 * (a + b)
         fc = root(c)
