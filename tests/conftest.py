@@ -176,8 +176,9 @@ def _group(item: pytest.Item, jobs: dict[str, str]) -> str | None:
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Under pytest-xdist (``--dist loadgroup``, as ``make test`` runs), the tests that
     share a job of :data:`EARLY` or a file's module fixture go to one worker, and the
-    jobs' tests come first, longest job first: the workers hand out groups in this order,
-    and a long group taken last is the run's tail. Without it the order is pytest's."""
+    jobs' tests come first, longest job first, then the long studies (``slow``): the
+    workers take groups in this order, and a long group taken last is the run's tail.
+    Without xdist the order is pytest's."""
     if not hasattr(config, "workerinput") and config.getoption("dist", "no") == "no":
         return
     jobs = _early_tests()
@@ -189,7 +190,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     first = sorted(
         (i for i in items if _group(i, jobs) in order), key=lambda i: order[_group(i, jobs)]
     )
-    items[:] = first + [i for i in items if i not in first]
+    slow = [i for i in items if i not in first and i.get_closest_marker("slow")]
+    taken = set(first) | set(slow)
+    items[:] = first + slow + [i for i in items if i not in taken]
 
 
 @pytest.fixture(scope="session")

@@ -33,7 +33,7 @@ from odokit.core.checks import (
 )
 from odokit.core.dead_reckoning import dead_reckon
 from odokit.core.engine import accumulate_covariance
-from odokit.core.kinematics import integrate
+from odokit.core.kinematics import integrate_unchecked
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
@@ -80,7 +80,9 @@ def _segment(
         )  # fmt: skip
         s1 = None if r.sensitivity is None else r.sensitivity[-1]
         return r.poses, r.covs, r.random_cov, s1
-    poses = integrate(dl, dr, robot.wheel_base, x)
+    with overflow_guard():  # inputs checked by the caller; the poses' finiteness here
+        poses = integrate_unchecked(dl, dr, robot.wheel_base, x)
+    finite_result(poses[-1], "pose", named("d_left", "d_right", "pose0"))
     qp, qt = constant_q
     z = np.zeros_like(dt)
     u = np.array((qp * dt, z, z, qp * dt, z, qt * dt))

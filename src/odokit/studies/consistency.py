@@ -16,7 +16,6 @@ likelihood over a grid.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,6 +112,42 @@ def _run_all(
     return np.concatenate(nees), loglik
 
 
+# the constant diagonal's grid: half decades of q_position_per_s and q_heading_per_s
+Q_POSITION_GRID = 10.0 ** np.arange(-11.0, -2.9, 0.5)
+Q_HEADING_GRID = 10.0 ** np.arange(-9.0, -1.9, 0.5)
+
+
+def _best_constant(
+    runs: list[OptiOdomRun], robot: DiffDrive, fixes: list[list[tuple[int, Fix]]], sg: np.ndarray
+) -> tuple[float, float, np.ndarray]:
+    """The grid point of :data:`Q_POSITION_GRID` x :data:`Q_HEADING_GRID` of largest
+    likelihood, by ascent on the grid from its middle (to the best of the 8 neighbours until
+    none is better): the log-likelihood is unimodal on the grid (on the bundled runs the
+    ascent ends where the whole grid's best is, evaluating 20-30 of its 255 points)."""
+    seen: dict[tuple[int, int], tuple[np.ndarray, float]] = {}
+
+    def at(ij: tuple[int, int]) -> float:
+        if ij not in seen:
+            q = (float(Q_POSITION_GRID[ij[0]]), float(Q_HEADING_GRID[ij[1]]))
+            seen[ij] = _run_all(runs, robot, fixes, sg, constant_q=q)
+        return seen[ij][1]
+
+    here = (Q_POSITION_GRID.size // 2, Q_HEADING_GRID.size // 2)
+    while True:
+        near = [
+            (here[0] + a, here[1] + b)
+            for a in (-1, 0, 1)
+            for b in (-1, 0, 1)
+            if 0 <= here[0] + a < Q_POSITION_GRID.size and 0 <= here[1] + b < Q_HEADING_GRID.size
+        ]
+        best = max(near, key=lambda ij: (at(ij), ij == here))
+        if best == here:
+            break
+        here = best
+    qp, qt = float(Q_POSITION_GRID[here[0]]), float(Q_HEADING_GRID[here[1]])
+    return qp, qt, seen[here][0]
+
+
 def measure(
     fix_every: float = 5.0,
     sigma: tuple[float, float, float] = (0.01, 0.01, 0.02),
@@ -137,13 +172,7 @@ def measure(
     )
     v, _ = _run_all(runs, robot, fixes, sg, noise=noise)
     out.append(_result("odokit", v, phase, {"k_left": noise.k_left, "k_right": noise.k_right}))
-    best = (-math.inf, (0.0, 0.0), np.zeros(0))
-    for qp in 10.0 ** np.arange(-11.0, -2.9, 0.5):
-        for qt in 10.0 ** np.arange(-9.0, -1.9, 0.5):
-            vv, ll = _run_all(runs, robot, fixes, sg, constant_q=(float(qp), float(qt)))
-            if ll > best[0]:
-                best = (ll, (qp, qt), vv)
-    _, (qp, qt), vv = best
+    qp, qt, vv = _best_constant(runs, robot, fixes, sg)
     out.append(
         _result("constant diagonal", vv, phase, {"q_position_per_s": qp, "q_heading_per_s": qt})
     )
