@@ -22,9 +22,9 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-# on pytest-xdist's workers, one per core; tests sharing a computation on one worker
-# (tests/conftest.py)
-XDIST := -n auto --dist loadgroup
+# on pytest-xdist's workers, one per core; tests sharing a computation on one worker, in
+# the order tests/conftest.py gives (longest first), not xdist's (largest group first)
+XDIST := -n auto --dist loadgroup --no-loadscope-reorder
 
 pytest: $(STAMP)
 	$(BIN)/python -m pytest $(XDIST)

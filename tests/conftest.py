@@ -5,8 +5,9 @@ folder also serves the figures of docs/calibration.md and docs/validation.md, an
 provenance test of ``calibrate robot``): the ``early`` fixture computes each once, on its
 first use, in a fresh folder of its own, and each test asserts on the outcome as it did
 when it computed it itself. ``make test`` runs the suite on pytest-xdist's workers
-(``-n auto --dist loadgroup``): :func:`pytest_collection_modifyitems` puts the tests of
-one job, and those of one file, on one worker, and the jobs first.
+(``-n auto --dist loadgroup --no-loadscope-reorder``):
+:func:`pytest_collection_modifyitems` puts the tests of one job, and those of one file,
+on one worker, the jobs first and the long studies next.
 """
 
 from __future__ import annotations
