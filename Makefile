@@ -25,9 +25,12 @@ typecheck: $(STAMP)
 # on pytest-xdist's workers, one per core; tests sharing a computation on one worker, in
 # the order tests/conftest.py gives (longest first), not xdist's (largest group first)
 XDIST := -n auto --dist loadgroup --no-loadscope-reorder
+# one BLAS thread per worker: the workers already take every core, and OpenBLAS's threads
+# spin while they wait (measured: 1,137 s of CPU for the suite with them, 684 s without)
+ONE_THREAD := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 
 pytest: $(STAMP)
-	$(BIN)/python -m pytest $(XDIST)
+	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST)
 
 # everything, as CI runs it (under 5 minutes on an idle two-core machine)
 test: lint typecheck pytest
@@ -35,7 +38,7 @@ test: lint typecheck pytest
 # the developer's loop: lint, types and the tests without the long statistical studies
 # (`slow`), under 3 minutes
 check: lint typecheck $(STAMP)
-	$(BIN)/python -m pytest $(XDIST) -m "not slow" -q
+	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST) -m "not slow" -q
 
 docs: $(STAMP)
 	$(BIN)/mkdocs build --strict --site-dir site
