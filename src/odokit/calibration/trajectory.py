@@ -30,7 +30,7 @@ was (conservative) for what prints and decides identifiability.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,6 +129,18 @@ def _windows(runs: Sequence[RunWithTruth], window: int | None) -> list[_Window]:
     return out
 
 
+def _by_run(
+    runs: Sequence[RunWithTruth], windows: list[_Window]
+) -> Iterator[tuple[RunWithTruth, np.ndarray, np.ndarray, np.ndarray]]:
+    """Each run that has windows: the run, its windows' rows in ``windows``, their first
+    and last samples (sample indices)."""
+    idx = np.array([(w.run, w.a, w.b) for w in windows], dtype=np.intp).reshape(-1, 3)
+    for i, r in enumerate(runs):
+        sel = np.flatnonzero(idx[:, 0] == i)
+        if sel.size:
+            yield r, sel, idx[sel, 1], idx[sel, 2]
+
+
 def window_residuals(
     runs: Sequence[RunWithTruth], robot: DiffDrive, windows: list[_Window], beta: float = 0.0
 ) -> FloatArray:
@@ -146,16 +158,11 @@ def _residuals(
     evaluates them thousands of times: one window at a time, in Python, was most of
     ``calibrate robot``)."""
     out = np.empty((len(windows), 3))
-    idx = np.array([(w.run, w.a, w.b) for w in windows], dtype=np.intp).reshape(-1, 3)
-    for i, r in enumerate(runs):
-        sel = np.flatnonzero(idx[:, 0] == i)
-        if not sel.size:
-            continue
+    for r, sel, a, b in _by_run(runs, windows):
         dl, dr = wheel_distances(r, robot)
         if beta:
             dl, dr = corrected_distances(dl, dr, beta)
         p, g = integrate_unchecked(dl, dr, robot.wheel_base, _ORIGIN), r.gt  # runs checked
-        a, b = idx[sel, 1], idx[sel, 2]
         d = p[b, :2] - p[a, :2]
         rot = g[a, 2] - p[a, 2]
         c, s = np.cos(rot), np.sin(rot)
@@ -175,14 +182,9 @@ def _window_covs(
     compose) turned by the ground truth's heading minus the odometry's at the start."""
     covs = np.empty((len(windows), 3, 3))
     disp = np.empty((len(windows), 2))
-    idx = np.array([(w.run, w.a, w.b) for w in windows], dtype=np.intp).reshape(-1, 3)
-    for i, r in enumerate(runs):
-        sel = np.flatnonzero(idx[:, 0] == i)
-        if not sel.size:
-            continue
+    for r, sel, a, b in _by_run(runs, windows):
         dl, dr = wheel_distances(r, robot)
         res = dead_reckon(dl, dr, robot.wheel_base, k[0], k[1], engine="numpy")
-        a, b = idx[sel, 1], idx[sel, 2]
         p, c = res.poses, res.covs
         t = np.broadcast_to(np.eye(3), (sel.size, 3, 3)).copy()
         t[:, 0, 2] = -(p[b, 1] - p[a, 1])
