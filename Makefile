@@ -36,9 +36,9 @@ pytest: $(STAMP)
 test: lint typecheck pytest
 
 # the developer's loop: lint, types and the tests without the long statistical studies
-# (`slow`), under 3 minutes
+# (`slow`) and the documents' commands run end to end (`documents`), under 3 minutes
 check: lint typecheck $(STAMP)
-	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST) -m "not slow" -q
+	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST) -m "not slow and not documents" -q
 
 docs: $(STAMP)
 	$(BIN)/mkdocs build --strict --site-dir site

@@ -121,6 +121,9 @@ EARLY: dict[str, tuple[str | tuple[str, ...], Callable[[Path], object]]] = {
     ),
 }
 
+# the jobs that run a document's commands end to end (their tests are marked `documents`)
+DOCUMENT_JOBS = ("README.md", "docs/cli.md", "docs/ros2_node.md")
+
 # job -> the names its outcome (a dict) is shared out to
 SHARED = {"README.md": ("README.md", "figures"), "docs/cli.md": ("docs/cli.md", "demo")}
 
@@ -179,10 +182,14 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     share a job of :data:`EARLY` or a file's module fixture go to one worker, and the
     jobs' tests come first, longest job first, then the long studies (``slow``): the
     workers take groups in this order, and a long group taken last is the run's tail.
-    Without xdist the order is pytest's."""
+    Without xdist the order is pytest's. The tests of :data:`DOCUMENT_JOBS` are marked
+    ``documents`` either way."""
+    jobs = _early_tests()
+    for item in items:  # `make check` leaves the documents' commands out (-m)
+        if jobs.get(item.nodeid.removeprefix("tests/")) in DOCUMENT_JOBS:
+            item.add_marker(pytest.mark.documents)
     if not hasattr(config, "workerinput") and config.getoption("dist", "no") == "no":
         return
-    jobs = _early_tests()
     for item in items:
         group = _group(item, jobs)
         if group is not None and not item.get_closest_marker("xdist_group"):
