@@ -32,7 +32,7 @@ ONE_THREAD := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 pytest: $(STAMP)
 	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST)
 
-# everything, as CI runs it (under 5 minutes on an idle two-core machine)
+# everything, as CI runs it (about 5 1/2 minutes on an idle two-core machine, venv installed)
 test: lint typecheck pytest
 
 # the developer's loop: lint, types and the tests without the long statistical studies
