@@ -46,6 +46,7 @@ from odokit.calibration.runs import (
 )
 from odokit.core.checks import FloatArray, as_nonnegative_scalar, as_positive_scalar
 from odokit.core.dead_reckoning import dead_reckon
+from odokit.core.kelly import transition_matrix
 from odokit.core.kinematics import integrate_unchecked
 from odokit.core.relative import rotate_covariance
 from odokit.core.robot import DiffDrive
@@ -186,9 +187,7 @@ def _window_covs(
         dl, dr = wheel_distances(r, robot)
         res = dead_reckon(dl, dr, robot.wheel_base, k[0], k[1], engine="numpy")
         p, c = res.poses, res.covs
-        t = np.broadcast_to(np.eye(3), (sel.size, 3, 3)).copy()
-        t[:, 0, 2] = -(p[b, 1] - p[a, 1])
-        t[:, 1, 2] = p[b, 0] - p[a, 0]
+        t = transition_matrix(p[b], p[a])
         inside = c[b] - t @ c[a] @ np.swapaxes(t, 1, 2)
         turn = r.gt[a, 2] - p[a, 2]
         covs[sel] = rotate_covariance(0.5 * (inside + np.swapaxes(inside, 1, 2)), turn)
@@ -210,9 +209,7 @@ def _whiteners(
     window's lever ``T`` of its start pose's ground-truth noise, (n, 3, 3)."""
     gt = ground_truth_cov(gt_sigma)
     covs, d = _window_covs(runs, robot, windows, k)
-    levers = np.broadcast_to(np.eye(3), (len(windows), 3, 3)).copy()
-    levers[:, 0, 2] = -d[:, 1]
-    levers[:, 1, 2] = d[:, 0]
+    levers = transition_matrix(np.column_stack([d, np.zeros(len(windows))]), _ORIGIN)
     cov = covs + gt + levers @ gt @ np.swapaxes(levers, 1, 2)
     try:
         out: FloatArray = np.linalg.inv(np.linalg.cholesky(cov))

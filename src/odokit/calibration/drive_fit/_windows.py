@@ -19,6 +19,7 @@ from odokit.core.drives.base import (
     step_jacobian_entries,
 )
 from odokit.core.drives.propagation import motion_covariance, propagate
+from odokit.core.kelly import transition_matrix
 from odokit.core.relative import relative_pose
 from odokit.core.stats import wrap_angle
 
@@ -120,14 +121,6 @@ def _start_frame(theta: FloatArray) -> FloatArray:
     return out
 
 
-def _transition(start: FloatArray, end: FloatArray) -> FloatArray:
-    """Kelly's ``T(p_b - p_a)``, shape (W, 3, 3)."""
-    out = np.broadcast_to(np.eye(3), (start.shape[0], 3, 3)).copy()
-    out[:, 0, 2] = -(end[:, 1] - start[:, 1])
-    out[:, 1, 2] = end[:, 0] - start[:, 0]
-    return out
-
-
 def relative_motion(
     drive: Drive, readings: FloatArray, dt: FloatArray | None, bounds: np.ndarray
 ) -> tuple[FloatArray, FloatArray]:
@@ -200,7 +193,7 @@ def unit_window_covs(
         if win is not None:  # eq. 3b: the correlated part over the windows, not P's
             corr = unit.correlated_cov(drive, readings, dt, res.poses)
             covs = covs if corr is None else covs - corr
-        t = _transition(res.poses[a], res.poses[b])
+        t = transition_matrix(res.poses[b], res.poses[a])  # Kelly's T(p_b - p_a)
         frame = _start_frame(res.poses[a, 2])
         inside = covs[b] - t @ covs[a] @ np.swapaxes(t, 1, 2)
         c = frame @ inside @ np.swapaxes(frame, 1, 2)
