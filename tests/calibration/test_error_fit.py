@@ -285,6 +285,18 @@ def test_fit_recovers_known_parameters(synthetic_fit: tuple[object, list[Synthet
     assert fit.start_clock == (0.0, 0.0) and fit.lever_arm == (0.0, 0.0)
 
 
+def test_a_fit_without_intervals_has_the_same_estimates(
+    synthetic_fit: tuple[object, list[SyntheticRun]],
+) -> None:
+    """``intervals=False`` (the cross-validation's folds) skips only the profile intervals."""
+    fit, runs = synthetic_fit
+    terms = ("k_left", "k_right", "turn_heading", "gt_pos", "gt_head")
+    bare = fit_error_model(runs, ROBOT, terms=terms, select=False, intervals=False)
+    assert bare.intervals == {} and fit.intervals
+    assert bare.parameters == fit.parameters and bare.deviance == fit.deviance
+    assert bare.noise == fit.noise and bare.terms == fit.terms
+
+
 def test_end_prediction_is_the_propagated_covariance(
     synthetic_fit: tuple[object, list[SyntheticRun]],
 ) -> None:
@@ -339,6 +351,7 @@ def test_selection_follows_the_protocol() -> None:
         ({"calibration_cov": np.eye(2)}, "calibration_cov"),
         ({"alpha": 1.5}, "alpha"),
         ({"alpha": True}, "alpha"),
+        ({"intervals": "no"}, "intervals"),
     ],
 )
 def test_bad_input_names_the_argument(kwargs: dict[str, object], name: str) -> None:

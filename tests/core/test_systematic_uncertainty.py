@@ -221,3 +221,23 @@ def test_between_sets_bad_input_names_the_argument() -> None:
         between_set_moments(np.zeros((1, 3)), np.zeros((1, 3, 3)))
     with pytest.raises(OdokitInputError, match="`runs_by_set`"):
         fit_between_sets([], DiffDrive(0.2, 0.084, 0.084, 2796.8))  # type: ignore[arg-type]
+
+
+def test_between_sets_takes_the_per_set_calibrations_it_is_given() -> None:
+    """``calibrations=`` (calibrate robot's, one per set for every fold) gives the result
+    the fit computes itself from the same start; a mapping that lacks a set is refused."""
+    from odokit.calibration.between_sets import fit_between_sets
+    from odokit.calibration.trajectory import calibrate_trajectory
+    from odokit.core.robot import DiffDrive
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    sets = [read_set(d) for d in bundled_set_dirs("circular")[:3]]
+    runs = {s.set_id: list(s.runs) for s in sets}
+    robot = DiffDrive(0.2, 0.084, 0.084, 2796.8)
+    own = {n: calibrate_trajectory(r, robot, window=40) for n, r in runs.items()}
+    given = fit_between_sets(runs, robot, calibrations=own)
+    computed = fit_between_sets(runs, robot)
+    np.testing.assert_array_equal(given.between, computed.between)
+    np.testing.assert_array_equal(given.mean, computed.mean)
+    with pytest.raises(OdokitInputError, match="`calibrations`"):
+        fit_between_sets(runs, robot, calibrations=dict(list(own.items())[:2]))

@@ -108,3 +108,67 @@ def test_bundled_days_hold_the_documented_runs() -> None:
         bundled_set_dirs("square", "2021-01")
     with pytest.raises(DataFormatError, match="`kind`"):
         bundled_set_dirs("squares")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "0,1,2\n0.5,1e-3,-2\n",  # plain: numpy's parser
+        "0,1,2\n\n0.5,1e-3,-2\n\n",  # blank lines: rows keep their line numbers
+        "0,1,2\r\n0.5,1e-3,-2\r\n",  # CRLF: the careful reader
+        '"0",1,2\n0.5,1e-3,-2\n',  # quoted cells
+        "0,1,2,\n0.5,1e-3,-2,,\n",  # a spreadsheet's trailing empty cells
+        "0,1,2\n  \n0.5,1_000,-2\n",  # an underscore float() reads and numpy does not
+    ],
+)
+def test_plain_tables_read_as_the_careful_reader_reads_them(
+    tmp_path: Path, text: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from odokit.io import optiodom
+
+    p = tmp_path / "run.csv"
+    p.write_bytes(text.encode())
+    fast = optiodom._table(p, 3)
+    monkeypatch.setattr(optiodom, "_plain_table", lambda text, ncol: None)
+    careful = optiodom._table(p, 3)
+    assert fast[1] == careful[1]
+    np.testing.assert_array_equal(fast[0], careful[0])
+    assert careful[0].shape == (2, 3)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("0,1,2\n0.5,1,#2\n", r"row 2 is not numeric"),  # '#' is no comment here
+        ("0,1,2\n0.5,1\n", r"row 2 has 2 fields"),
+        ("0,1,2\n\n0.5,inf,2\n", r"row 3, column 2 is inf"),
+    ],
+)
+def test_plain_tables_refuse_what_the_careful_reader_refuses(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    from odokit.io import optiodom
+
+    p = tmp_path / "run.csv"
+    p.write_text(text)
+    assert optiodom._plain_table(text, 3) is None
+    with pytest.raises(DataFormatError, match=message):
+        optiodom._table(p, 3)
+
+
+def test_every_bundled_run_reads_the_same_through_numpys_parser(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from odokit.io import optiodom
+
+    dirs = [*bundled_set_dirs(), *bundled_set_dirs(day="2020-06")]
+    fast = [read_set(d) for d in dirs]
+    monkeypatch.setattr(optiodom, "_plain_table", lambda text, ncol: None)
+    careful = [read_set(d) for d in dirs]
+    runs = 0
+    for a, b in zip(fast, careful, strict=True):
+        for ra, rb in zip(a.runs, b.runs, strict=True):
+            for k in ("t", "gt", "ticks_left", "ticks_right"):
+                np.testing.assert_array_equal(getattr(ra, k), getattr(rb, k))
+            runs += 1
+    assert runs == 164

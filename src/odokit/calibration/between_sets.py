@@ -272,12 +272,30 @@ def between_set_moments(
     return mean, sigma_b, v, intervals
 
 
+def _given_calibrations(
+    calibrations: Mapping[str, TrajectoryCalibration] | None,
+    runs_by_set: Mapping[str, Sequence[RunWithTruth]],
+) -> Mapping[str, TrajectoryCalibration]:
+    """``calibrations`` checked: a TrajectoryCalibration for every set (none: empty)."""
+    if calibrations is None:
+        return {}
+    if not isinstance(calibrations, Mapping) or set(calibrations) != set(runs_by_set) or not all(
+        isinstance(c, TrajectoryCalibration) for c in calibrations.values()
+    ):
+        raise OdokitInputError(
+            "Expected `calibrations` to map every set of `runs_by_set` to its "
+            f"TrajectoryCalibration, got {type(calibrations).__name__}"
+        )
+    return calibrations
+
+
 def fit_between_sets(
     runs_by_set: Mapping[str, Sequence[RunWithTruth]],
     robot: DiffDrive,
     *,
     window: int | None = 40,
     alpha: float = 0.05,
+    calibrations: Mapping[str, TrajectoryCalibration] | None = None,
     **calibrate_options: object,
 ) -> BetweenSets:
     """Per-set trajectory calibrations and their between-set spread (module docstring).
@@ -294,6 +312,12 @@ def fit_between_sets(
         Samples per window of the per-set calibrations (as ``calibrate_trajectory``).
     alpha : float
         ``1 - alpha`` intervals.
+    calibrations : mapping of str to TrajectoryCalibration, optional
+        Each set's own trajectory calibration, when the caller has it (a key for every set
+        of ``runs_by_set``): :func:`~odokit.calibration.robot.calibrate_robot` computes
+        them once, from the nominal robot, for the whole fit and every fold of its
+        cross-validation. Default: computed here on each set's runs, starting from
+        ``robot``.
     **calibrate_options
         Passed to ``calibrate_trajectory`` (``k``, ``gt_sigma``, ...).
 
@@ -313,9 +337,13 @@ def fit_between_sets(
             f"{type(runs_by_set).__name__}"
         )
     rb = check_robot(robot)
+    given = _given_calibrations(calibrations, runs_by_set)
     sets, excluded = [], []
     for name, runs in runs_by_set.items():
-        cal = calibrate_trajectory(list(runs), rb, window=window, **calibrate_options)  # type: ignore[arg-type]
+        if name in given:
+            cal = given[name]
+        else:
+            cal = calibrate_trajectory(list(runs), rb, window=window, **calibrate_options)  # type: ignore[arg-type]
         if not all(cal.determined.values()):
             excluded.append(str(name))
             continue

@@ -246,11 +246,32 @@ def _check_sets(
     return names, sets, labels
 
 
+def _own_calibrations(
+    names: Sequence[str],
+    sets: Sequence[Sequence[RunWithTruth]],
+    nominal: DiffDrive,
+    window: int | None,
+) -> dict[str, TrajectoryCalibration] | None:
+    """Each set's trajectory calibration on its runs alone, from the nominal robot: one
+    per set for step 3 of the whole fit and of every fold (which differ only in the sets
+    they take); None when a set's runs cannot be calibrated, which step 3 then reports."""
+    if len(sets) < 2:
+        return None
+    try:
+        return {
+            n: calibrate_trajectory(list(s), nominal, window=window)
+            for n, s in zip(names, sets, strict=True)
+        }
+    except OdokitInputError:
+        return None
+
+
 def _between_sets(
     names: Sequence[str],
     sets: Sequence[Sequence[RunWithTruth]],
     robot: DiffDrive,
     window: int | None,
+    own: Mapping[str, TrajectoryCalibration] | None = None,
 ) -> tuple[SystematicUncertainty | None, str]:
     """Step 3: the robot's :class:`SystematicUncertainty` on a new recording set
     (:func:`~odokit.calibration.between_sets.fit_between_sets`, one set per recording set),
@@ -259,7 +280,10 @@ def _between_sets(
     if len(sets) < 2:
         return None, "one recording set: no between-set term"
     try:
-        bs = fit_between_sets(dict(zip(names, sets, strict=True)), robot, window=window)
+        given = None if own is None else {n: own[n] for n in names}
+        bs = fit_between_sets(
+            dict(zip(names, sets, strict=True)), robot, window=window, calibrations=given
+        )
     except OdokitInputError as exc:  # the inputs are checked: fewer than 2 usable sets
         return None, f"no between-set term: {exc}"
     note = f"from {bs.m} sets"
@@ -274,10 +298,14 @@ def _fit(
     kinds: Sequence[str] | None,
     groups: Sequence[str],
     systematic: SystematicUncertainty | None,
+    intervals: bool = True,
 ) -> ErrorModelFit:
-    """Step 4: the error model, the systematic term in its likelihood (model C)."""
+    """Step 4: the error model, the systematic term in its likelihood (model C); a fold
+    needs no intervals unless it is conservative."""
     cal = None if systematic is None else relative_cov(systematic, robot)
-    return fit_error_model(runs, robot, kinds=kinds, groups=groups, calibration_cov=cal)
+    return fit_error_model(
+        runs, robot, kinds=kinds, groups=groups, calibration_cov=cal, intervals=intervals
+    )
 
 
 def conservative_noise(fit: ErrorModelFit) -> WheelNoise | ErrorModel:
@@ -310,6 +338,7 @@ def _cross_validate(
     window: int | None,
     conservative: bool,
     progress: Progress,
+    own: Mapping[str, TrajectoryCalibration] | None,
 ) -> CrossValidation:
     folds = []
     nees: list[tuple[str, str, float]] = []
@@ -320,8 +349,10 @@ def _cross_validate(
         geometry = calibrate_trajectory(train, nominal, window=window)
         robot = geometry.robot
         keep = [j for j in range(len(sets)) if j != i]
-        unc, _ = _between_sets([names[j] for j in keep], [sets[j] for j in keep], robot, window)
-        fit = _fit(train, robot, None, groups, unc)
+        unc, _ = _between_sets(
+            [names[j] for j in keep], [sets[j] for j in keep], robot, window, own
+        )
+        fit = _fit(train, robot, None, groups, unc, intervals=conservative)
         if conservative:
             fit = _conservative_fit(fit)
         folds.append((name, fit.terms))
@@ -394,7 +425,8 @@ def calibrate_robot(
     say("trajectory calibration")
     geometry = calibrate_trajectory(runs, nominal, window=window)
     say("between-set uncertainty")
-    systematic, note = _between_sets(names, sets, geometry.robot, window)
+    own = _own_calibrations(names, sets, nominal, window)
+    systematic, note = _between_sets(names, sets, geometry.robot, window, own)
     say("error model")
     fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)
     say("identifiability")
@@ -402,7 +434,7 @@ def calibrate_robot(
     noise = conservative_noise(fit) if conservative else fit.noise
     cv = None
     if cross_validate and len(sets) > 1 and (ident.determined or conservative):
-        cv = _cross_validate(names, sets, labels, nominal, window, conservative, say)
+        cv = _cross_validate(names, sets, labels, nominal, window, conservative, say, own)
     return RobotCalibration(
         tuple(names),
         tuple(len(s) for s in sets),

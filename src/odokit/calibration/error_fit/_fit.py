@@ -54,7 +54,8 @@ class ErrorModelFit:
         ``turn_heading`` rad^(1/2), ``gt_pos`` m, ``gt_head`` rad, ``tau`` s), values for the
         fixed effects (``mu_tau`` s, ``lever_x``, ``lever_y`` m).
     intervals : dict
-        Name -> ``(lo, hi)``, ``1 - alpha`` profile-likelihood interval.
+        Name -> ``(lo, hi)``, ``1 - alpha`` profile-likelihood interval (empty when the
+        fit was asked for none: ``fit_error_model(..., intervals=False)``).
     gt_sigma : (float, float)
         GT noise, position (m) and heading (rad).
     start_clock : (float, float)
@@ -167,6 +168,7 @@ def fit_error_model(
     calibration_cov: FloatArray | None = None,
     alpha: float = 0.05,
     every: float | None = None,
+    intervals: bool = True,
 ) -> ErrorModelFit:
     """Fit the random error model to runs with ground truth (module docstring).
 
@@ -193,6 +195,10 @@ def fit_error_model(
         standstills too), each as the relative pose of its end seen from its start
         (:mod:`odokit.calibration.error_fit._windows`; clock-sensitive, derivation 3b of
         :mod:`odokit.calibration.error_fit._blocks`); default: the errors at the standstills.
+    intervals : bool
+        Compute the profile-likelihood intervals (most of a fit's time); False leaves
+        ``intervals`` empty, for callers that use only the estimates (a cross-validation's
+        folds).
 
     Returns
     -------
@@ -215,9 +221,11 @@ def fit_error_model(
     cal = None if calibration_cov is None else as_cov(calibration_cov, "calibration_cov")
     a = _check_alpha(alpha)
     step = None if every is None else _check_every(every, checked)
+    if not isinstance(intervals, bool):
+        raise OdokitInputError(f"Expected `intervals` to be True or False, got {intervals!r}")
     with threadpool_limits(limits=1, user_api="blas"):  # many small matrices: one BLAS
         # thread is 20 times faster than several on a loaded two-core machine
-        return _fit(checked, rb, kind_l, group_l, terms_t, select, cal, a, step)
+        return _fit(checked, rb, kind_l, group_l, terms_t, select, cal, a, step, intervals)
 
 
 # the windows: at least this many encoder samples each (a shorter window is sampling noise),
@@ -264,6 +272,7 @@ def _fit(
     cal: FloatArray | None,
     a: float,
     step: float | None,
+    with_intervals: bool = True,
 ) -> ErrorModelFit:
     blocks = [build_block(r, rb, every=step) for r in checked]
     if step is not None:  # the points along the motion as windows (derivation 12)
@@ -280,7 +289,7 @@ def _fit(
             "has no finite likelihood (a fixed effect without signal, or no variance term)"
         )
     names = [*best.model.free, *best.model.fixed]
-    intervals = {k: profile_interval(data, best, k, a) for k in names}
+    intervals = {k: profile_interval(data, best, k, a) for k in names} if with_intervals else {}
     per_run = tuple(
         {"kind": k, "group": g, "points": int(b.idx.size)}
         for k, g, b in zip(kind_l, group_l, blocks, strict=True)
