@@ -279,8 +279,10 @@ def _given_calibrations(
     """``calibrations`` checked: a TrajectoryCalibration for every set (none: empty)."""
     if calibrations is None:
         return {}
-    if not isinstance(calibrations, Mapping) or set(calibrations) != set(runs_by_set) or not all(
-        isinstance(c, TrajectoryCalibration) for c in calibrations.values()
+    if (
+        not isinstance(calibrations, Mapping)
+        or set(calibrations) != set(runs_by_set)
+        or not all(isinstance(c, TrajectoryCalibration) for c in calibrations.values())
     ):
         raise OdokitInputError(
             "Expected `calibrations` to map every set of `runs_by_set` to its "
