@@ -6,12 +6,16 @@ lateral parameter.
 
 Coverage tolerance: with ``n`` data sets and a true coverage of 95 %, the observed share
 has the binomial se ``sqrt(.95 * .05 / n)`` (0.031 at n = 50); the fast test asserts
-every parameter within 3 se of 95 %. The issue's criterion, 90-99 % per parameter, is
-asserted on 200 sets (``slow``; 3 se = 0.046 there, so a true 95 % passes it with
-probability above 0.998 per parameter). The fast test's 52 data sets are the first 52 of
-the 200 (the same seeds, 2 runs of 1000 samples): each drive's are fitted once per test
-session, by whichever of the two tests runs first (``_study``), and the other reuses them;
-under pytest-xdist the two tests of a drive share a group (``--dist loadgroup``).
+every parameter within 3 se of 95 %. The issue's criterion, at least 50 data sets with
+every parameter in 90-99 %, is asserted on 100 sets (``slow``; 3 se = 0.065 there, so the
+90-99 % band is the stricter test: a true 95 % falls outside it with probability about
+0.03 per parameter, and these seeds' 42 parameters and fields are all inside, 0.90-0.98).
+The fast test's 52 data sets are the first 52 of the 100 (the same seeds, 2 runs of 1000
+samples): each drive's are fitted once per test session, by whichever of the two tests runs
+first (``_study``), and the other reuses them; under pytest-xdist the two tests of a drive
+share a group (``--dist loadgroup``). The 200-set study of docs/drives.md (seeds 100-299:
+0.910-0.980, every one in 90-99 %) is ``benchmarks/study_drive_fit_coverage.py``; the
+suite ran its 200 until it had to fit in ``make test``'s five minutes.
 The seeds start at 100 (``COVERAGE_SEED``, the fast test's seed before it shared): from
 1000, the slow test's seed before and docs/drives.md's tables', the first 52 sets put the
 Ackermann's ``steering_offset`` at 44 of 52 (0.846, 3.4 se below 95 %; 0.935 over the
@@ -169,7 +173,7 @@ EXAMPLES: dict[str, tuple[Drive, DriveNoise, tuple[str, ...]]] = {
     "wheels-compass": _model("wheels-compass", ("compass_sd",)),
 }
 COVERAGE_SEED = 100  # data set k of a coverage study: seed COVERAGE_SEED + k
-FAST_SETS, SETS = 52, 200
+FAST_SETS, SETS = 52, 100
 
 
 def _with_example_path() -> list[str]:
@@ -463,7 +467,7 @@ def test_every_interval_covers_the_truth_within_binomial_tolerance_on_50_or_more
 @pytest.mark.parametrize(
     "kind", [pytest.param(k, marks=pytest.mark.xdist_group(f"drive-fit-{k}")) for k in COVERED]
 )
-def test_every_interval_covers_the_truth_in_90_to_99_percent_of_200_data_sets(kind: str) -> None:
+def test_every_interval_covers_the_truth_in_90_to_99_percent_of_100_data_sets(kind: str) -> None:
     study = _joined(_study(kind, 0, FAST_SETS), _study(kind, FAST_SETS, SETS - FAST_SETS))
     assert study.sets + study.refused == SETS
     _assert_within_binomial_tolerance(study, SETS)
