@@ -20,6 +20,8 @@ if TYPE_CHECKING:
     from odokit.calibration.clock import ClockFit as ClockFit
     from odokit.calibration.clock import align_run as align_run
     from odokit.calibration.clock import estimate_clock as estimate_clock
+    from odokit.calibration.cross_validation import CrossValidation as CrossValidation
+    from odokit.calibration.cross_validation import KindCV as KindCV
     from odokit.calibration.drive_fit import CoverageStudy as CoverageStudy
     from odokit.calibration.drive_fit import DriveFit as DriveFit
     from odokit.calibration.drive_fit import DriveNoiseFit as DriveNoiseFit
@@ -67,8 +69,6 @@ if TYPE_CHECKING:
     from odokit.calibration.noise import NoiseGroup as NoiseGroup
     from odokit.calibration.noise import fit_noise as fit_noise
     from odokit.calibration.noise import group_from_runs as group_from_runs
-    from odokit.calibration.robot import CrossValidation as CrossValidation
-    from odokit.calibration.robot import KindCV as KindCV
     from odokit.calibration.robot import RobotCalibration as RobotCalibration
     from odokit.calibration.robot import calibrate_robot as calibrate_robot
     from odokit.calibration.runs import GROUND_TRUTH_SIGMA as GROUND_TRUTH_SIGMA
@@ -148,8 +148,8 @@ _LAZY = {
     "NoiseGroup": "odokit.calibration.noise",
     "fit_noise": "odokit.calibration.noise",
     "group_from_runs": "odokit.calibration.noise",
-    "CrossValidation": "odokit.calibration.robot",
-    "KindCV": "odokit.calibration.robot",
+    "CrossValidation": "odokit.calibration.cross_validation",
+    "KindCV": "odokit.calibration.cross_validation",
     "RobotCalibration": "odokit.calibration.robot",
     "calibrate_robot": "odokit.calibration.robot",
     "GROUND_TRUTH_SIGMA": "odokit.calibration.runs",

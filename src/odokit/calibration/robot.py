@@ -15,12 +15,12 @@ decision whether the runs determine it, and its leave-one-set-out cross-validati
    likelihood (``calibration_cov``: model C, ``docs/research/between_sets/FINDINGS.md``);
 5. the identifiability decision (:mod:`odokit.calibration.error_fit.identifiability`): the kinds of
    motion, the intervals, the predicted covariance on representative motions;
-6. when determined (or ``conservative``), leave-one-set-out cross-validation: for each set,
-   steps 2-4 on the other sets (the between-set term refitted on them), and the left-out
-   runs' end errors scored against the predicted 95 % region
-   (:func:`~odokit.calibration.error_fit.end_prediction`: robot terms, GT noise, start
-   clock, lever arm and its uncertainty, the fold's ``S Sigma_p S^T`` from the fit's
-   ``calibration_cov``). Per kind of run: the share inside and the mean NEES.
+6. when determined (or ``conservative``), leave-one-set-out cross-validation
+   (:mod:`odokit.calibration.cross_validation`): for each set, steps 2-4 on the other sets
+   (the between-set term refitted on them; each set's own trajectory calibration of step 3
+   computed once, from the nominal robot, for the whole fit and every fold), and the
+   left-out runs' end errors scored against the predicted 95 % region. Per kind of run: the
+   share inside and the mean NEES.
 
 ``conservative`` writes the upper ends of the robot terms' 95 % intervals instead of the
 estimates (and cross-validates that), a deliberately conservative model for runs that do not
@@ -32,16 +32,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
 from odokit.calibration.between_sets import fit_between_sets, relative_cov
 from odokit.calibration.clock import align_run, estimate_clock
+from odokit.calibration.cross_validation import CrossValidation, KindCV, leave_one_set_out
 from odokit.calibration.error_fit import (
     ROBOT_TERMS,
     ErrorModelFit,
-    end_error,
-    end_prediction,
     fit_error_model,
 )
 from odokit.calibration.error_fit.identifiability import Identifiability, judge
@@ -54,53 +54,18 @@ from odokit.calibration.trajectory import (
 )
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.robot import DiffDrive
-from odokit.core.stats import CHI2_3DOF_95
 from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 
-__all__ = ["CrossValidation", "KindCV", "RobotCalibration", "calibrate_robot"]
+__all__ = [
+    "CrossValidation",
+    "KindCV",
+    "RobotCalibration",
+    "calibrate_robot",
+]  # the first two: .cross_validation
 
 Progress = Callable[[str], None]
 Window = int | None
-KIND_ORDER = ("square", "circular", "line", "turn", "arc", "mixed")
-
-
-@dataclass(frozen=True)
-class KindCV:
-    """Cross-validated scores of one kind of run: the share of end poses inside the 95 %
-    region, its binomial standard error, the mean NEES (3 when honest)."""
-
-    kind: str
-    runs: int
-    inside: float
-    inside_se: float
-    nees_mean: float
-
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "runs": self.runs,
-            "inside": self.inside,
-            "inside_se": self.inside_se,
-            "nees_mean": self.nees_mean,
-        }
-
-
-@dataclass(frozen=True)
-class CrossValidation:
-    """Leave-one-set-out scores: per kind and pooled (``all``), and each fold's model."""
-
-    kinds: tuple[KindCV, ...]
-    pooled: KindCV
-    folds: tuple[tuple[str, tuple[str, ...]], ...]  # (set left out, the terms selected)
-    nees: tuple[tuple[str, str, float], ...]  # (set, kind, NEES) per run
-
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "method": "leave one set out",
-            "folds": len(self.folds),
-            **{k.kind: k.as_dict() for k in self.kinds},
-            "all": self.pooled.as_dict(),
-        }
 
 
 @dataclass(frozen=True)
@@ -330,47 +295,23 @@ def _conservative_fit(fit: ErrorModelFit) -> ErrorModelFit:
     return replace(fit, parameters={k: v for k, v in params.items() if k in fit.parameters})
 
 
-def _cross_validate(
+def _fold(
     names: Sequence[str],
     sets: Sequence[Sequence[RunWithTruth]],
-    kinds: Sequence[Sequence[str]],
     nominal: DiffDrive,
     window: int | None,
-    conservative: bool,
-    progress: Progress,
     own: Mapping[str, TrajectoryCalibration] | None,
-) -> CrossValidation:
-    folds = []
-    nees: list[tuple[str, str, float]] = []
-    for i, name in enumerate(names):
-        progress(f"fold {i + 1} of {len(names)}: {name} left out")
-        train = [r for j, s in enumerate(sets) if j != i for r in s]
-        groups = [names[j] for j, s in enumerate(sets) if j != i for _ in s]
-        geometry = calibrate_trajectory(train, nominal, window=window)
-        robot = geometry.robot
-        keep = [j for j in range(len(sets)) if j != i]
-        unc, _ = _between_sets(
-            [names[j] for j in keep], [sets[j] for j in keep], robot, window, own
-        )
-        fit = _fit(train, robot, None, groups, unc, intervals=conservative)
-        if conservative:
-            fit = _conservative_fit(fit)
-        folds.append((name, fit.terms))
-        for run, kind in zip(sets[i], kinds[i], strict=True):
-            mean, cov = end_prediction(fit, run, robot)
-            d = end_error(run, robot) - mean
-            nees.append((name, kind, float(d @ np.linalg.solve(cov, d))))
-    order = [k for k in KIND_ORDER if any(x[1] == k for x in nees)]
-    order += sorted({x[1] for x in nees} - set(order))
-    per_kind = tuple(_score(k, [x[2] for x in nees if x[1] == k]) for k in order)
-    return CrossValidation(per_kind, _score("all", [x[2] for x in nees]), tuple(folds), tuple(nees))
-
-
-def _score(kind: str, values: Sequence[float]) -> KindCV:
-    v = np.asarray(values, dtype=float)
-    share = float(np.mean(v <= CHI2_3DOF_95))
-    se = math.sqrt(max(share * (1.0 - share), 0.25 / v.size) / v.size)  # floored at p = 1/2n
-    return KindCV(kind, int(v.size), share, se, float(v.mean()))
+    conservative: bool,
+    train: Sequence[int],
+) -> tuple[ErrorModelFit, DiffDrive]:
+    """A fold of step 6: steps 2-4 on the sets ``train``, the between-set term refitted on
+    them; the error model without intervals unless ``conservative`` needs their upper ends."""
+    runs = [r for j in train for r in sets[j]]
+    groups = [names[j] for j in train for _ in sets[j]]
+    robot = calibrate_trajectory(runs, nominal, window=window).robot
+    unc, _ = _between_sets([names[j] for j in train], [sets[j] for j in train], robot, window, own)
+    fit = _fit(runs, robot, None, groups, unc, intervals=conservative)
+    return (_conservative_fit(fit) if conservative else fit), robot
 
 
 def calibrate_robot(
@@ -434,7 +375,8 @@ def calibrate_robot(
     noise = conservative_noise(fit) if conservative else fit.noise
     cv = None
     if cross_validate and len(sets) > 1 and (ident.determined or conservative):
-        cv = _cross_validate(names, sets, labels, nominal, window, conservative, say, own)
+        fold = partial(_fold, names, sets, nominal, window, own, conservative)
+        cv = leave_one_set_out(names, sets, labels, fold, say)
     return RobotCalibration(
         tuple(names),
         tuple(len(s) for s in sets),
