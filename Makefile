@@ -4,10 +4,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test check lint typecheck pytest bench docs clean
+.PHONY: demo test check lint typecheck pytest pytest-quick bench docs clean
 
-# --no-compile: pip would byte-compile all 1.1 GB of the packages (a third of the install's
-# time); Python compiles the modules a run imports, once, on first import
+# --no-compile: pip byte-compiles every file of the 1.1 GB one after another (72 s for the
+# install, against 44 s); Python compiles what a run imports, once (ONE_THREAD below)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
@@ -27,18 +27,26 @@ typecheck: $(STAMP)
 # the order tests/conftest.py gives (longest first), not xdist's (largest group first)
 XDIST := -n auto --dist loadgroup --no-loadscope-reorder
 # one BLAS thread per worker: the workers already take every core, and OpenBLAS's threads
-# spin while they wait (measured: 1,137 s of CPU for the suite with them, 684 s without)
-ONE_THREAD := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+# spin while they wait (measured: 1,137 s of CPU for the suite with them, 684 s without);
+# and bytecode written: with PYTHONDONTWRITEBYTECODE set (as on this machine) each of the
+# tests' hundreds of processes compiled numpy, scipy and odokit anew (`import numpy` 0.56
+# s instead of 0.14, a small command 0.97 s instead of 0.45)
+ONE_THREAD := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 PYTHONDONTWRITEBYTECODE=
 
 pytest: $(STAMP)
 	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST)
 
-# everything, as CI runs it (about 5 1/2 minutes on an idle two-core machine, venv installed)
-test: lint typecheck pytest
+# everything, as CI runs it: lint and types beside the tests (mypy's 23 s on one core
+# would otherwise come before them); any failure fails it
+test: $(STAMP)
+	$(MAKE) --no-print-directory -j3 --output-sync=line lint typecheck pytest
 
 # the developer's loop: lint, types and the tests without the long statistical studies
 # (`slow`) and the documents' commands run end to end (`documents`), under 3 minutes
-check: lint typecheck $(STAMP)
+check: $(STAMP)
+	$(MAKE) --no-print-directory -j3 --output-sync=line lint typecheck pytest-quick
+
+pytest-quick: $(STAMP)
 	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST) -m "not slow and not documents" -q
 
 docs: $(STAMP)
