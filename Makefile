@@ -4,13 +4,17 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test check lint typecheck pytest pytest-quick bench docs clean
+.PHONY: demo test check lint typecheck pytest bench docs clean
 
-# --no-compile: pip byte-compiles every file of the 1.1 GB one after another (72 s for the
-# install, against 44 s); Python compiles what a run imports, once (ONE_THREAD below)
+# the packages by uv (from PyPI, installed by pip into the venv): 14 s from a cold cache
+# against pip's 44 s (it downloads and unpacks one package after another), the same
+# versions; pip alone where uv cannot be had. Neither byte-compiles the 1.1 GB (pip's doing
+# so cost 28 s more); Python compiles what a run imports, once (ONE_THREAD below)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
+	($(BIN)/python -m pip install --quiet uv && \
+	  $(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]') || \
+	  $(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -36,17 +40,12 @@ ONE_THREAD := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 PYTHOND
 pytest: $(STAMP)
 	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST)
 
-# everything, as CI runs it: lint and types beside the tests (mypy's 23 s on one core
-# would otherwise come before them); any failure fails it
-test: $(STAMP)
-	$(MAKE) --no-print-directory -j3 --output-sync=line lint typecheck pytest
+# everything, as CI runs it
+test: lint typecheck pytest
 
 # the developer's loop: lint, types and the tests without the long statistical studies
 # (`slow`) and the documents' commands run end to end (`documents`), under 3 minutes
-check: $(STAMP)
-	$(MAKE) --no-print-directory -j3 --output-sync=line lint typecheck pytest-quick
-
-pytest-quick: $(STAMP)
+check: lint typecheck $(STAMP)
 	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST) -m "not slow and not documents" -q
 
 docs: $(STAMP)
