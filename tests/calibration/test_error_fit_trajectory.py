@@ -184,26 +184,27 @@ def test_window_intervals_cover_where_the_end_point_intervals_do_not() -> None:
 def test_cli_every_fits_the_windows_and_refuses_what_it_does_not_apply_to(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """``calibrate noise --every 2`` on the bundled lines and turns gives the library's
+    """``calibrate noise --every 2`` on a bundled set of lines and turns gives the library's
     windowed fit of the same clock-aligned runs (over four times the end points' rows);
     ``--every`` elsewhere, or not positive, is refused with one line."""
-    robot = tmp_path / "robot.toml"
-    robot.write_text(
-        "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\nticks_per_rev = 2796.8\n"
-    )
-    base = ["calibrate", "noise", "--bundled", "ivanjko", "--robot", str(robot), "--json"]
-    status, out, err = cli(capsys, *base, "--every", "2", "--no-progress")
-    assert status == 0, err
-    res = json.loads(out)
-    assert res["runs"] == 24 and res["every"] == 2.0
-    ends = json.loads(cli(capsys, *base, "--no-progress")[1])
-    assert res["n_obs"] > 4 * ends["n_obs"]  # runs of about 10 s: 4-5 windows each
     from odokit.calibration.clock import align_run, estimate_clock
     from odokit.io.optiodom import bundled_set_dirs, read_set
     from odokit.io.robot_file import read_robot
 
+    robot = tmp_path / "robot.toml"
+    robot.write_text(
+        "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\nticks_per_rev = 2796.8\n"
+    )
+    one = bundled_set_dirs("ivanjko")[0]  # 9 runs
+    base = ["calibrate", "noise", "--optiodom", str(one), "--robot", str(robot), "--json"]
+    status, out, err = cli(capsys, *base, "--every", "2", "--no-progress")
+    assert status == 0, err
+    res = json.loads(out)
+    assert res["runs"] == 9 and res["every"] == 2.0
+    ends = json.loads(cli(capsys, *base, "--no-progress")[1])
+    assert res["n_obs"] > 4 * ends["n_obs"]  # runs of about 10 s: 4-5 windows each
     geometry = read_robot(robot).robot
-    runs = [r for d in bundled_set_dirs("ivanjko") for r in read_set(d).runs]
+    runs = list(read_set(one).runs)
     aligned = [align_run(r, estimate_clock(r, geometry)) for r in runs]
     fit = fit_error_model(aligned, geometry, every=2.0)
     assert res["k_left"] == pytest.approx(fit.parameters["k_left"], rel=1e-9)

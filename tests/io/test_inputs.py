@@ -29,10 +29,11 @@ from odokit import dead_reckon
 from odokit.core.counters import counter_increments, wrap_increment
 from odokit.core.online import OdometryEstimator
 from odokit.errors import CounterError, DataFormatError, FixesFormatError, OdokitInputError
+from odokit.io.drive_file import read_drive_robot
 from odokit.io.fixes import read_fixes
 from odokit.io.logs import LogColumns
 from odokit.io.optiodom import bundled_set_dirs, read_run_csv, read_set
-from odokit.io.robot_file import read_robot, write_robot
+from odokit.io.robot_file import write_robot
 
 
 # ------------------------------------------------------------ 7. bad log data
@@ -329,22 +330,34 @@ def test_fixes_encodings(tmp_path: Path) -> None:
 def test_calibrate_help_examples_name_real_paths(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """Every example of ``calibrate --help`` runs: those the README or docs/cli.md run (their
+    jobs check each exits as documented, conftest.py's EARLY) are found there word for word;
+    the others are run here."""
+    import sys
+
     from odokit.cli import calibrate
 
+    sys.path.insert(0, str(Path(__file__).parents[1] / "contract"))
+    from test_readme_commands import ROOT, extract
+
+    documented = {
+        c.text.split("#")[0].strip()
+        for doc in ("README.md", "docs/cli.md")
+        for c in extract((ROOT / doc).read_text())
+        if not c.not_run
+    }
     monkeypatch.chdir(tmp_path)
     examples = [
-        ln.strip().split()[1:]
-        for ln in calibrate.EPILOG.splitlines()
-        if ln.strip().startswith("odokit ")
+        ln.strip() for ln in calibrate.EPILOG.splitlines() if ln.strip().startswith("odokit ")
     ]
     assert len(examples) >= 3
-    for argv in examples:
-        if argv[:2] == ["calibrate", "robot"] and "-o" in argv:
-            continue  # a minute: run by the README's commands (conftest.py, EARLY "README.md")
-        code, _, err = cli(capsys, *argv)
-        assert code == 0, (argv, err)
-    rf = read_robot(tmp_path / "robot-noise.toml")
-    assert rf.noise is not None and rf.noise.parameters()["k_right"] > 0
+    here = [e for e in examples if e not in documented]
+    assert len(here) < len(examples), "no help example is run by the documents' jobs"
+    for example in here:
+        code, _, err = cli(capsys, *example.split()[1:])
+        assert code == 0, (example, err)
+    assert here == [e for e in examples if "--drive" in e or "calibrate drive" in e], here
+    assert read_drive_robot(tmp_path / "c.toml").drive.kind == "ackermann"
 
 
 def test_float_readings_beyond_2_53_are_refused() -> None:

@@ -46,8 +46,8 @@ on the simulated Ackermann example:
   parameters alone, the robot file's [noise] held and written unchanged)
 the steps one by one (for experts):
   odokit calibrate umbmark --bundled square --json
-  odokit calibrate trajectory --bundled all --write-robot geometry.toml
-  odokit calibrate noise --bundled all --robot geometry.toml --write-robot robot-noise.toml
+  odokit calibrate trajectory --bundled all --write-robot robot.toml
+  odokit calibrate noise --bundled all --robot robot.toml --write-robot robot-noise.toml
 your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [FILE ...]
   (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right, ticks as increments,
   ground truth relative to the start; the geometry from --robot FILE or --wheel-base,
