@@ -68,3 +68,16 @@ def test_input_not_modified() -> None:
     before = (dl.copy(), cov0.copy())
     dead_reckon(dl, dl, 0.4, 0.01, 0.01, cov0=cov0)
     assert np.array_equal(dl, before[0]) and np.array_equal(cov0, before[1])
+
+
+def test_the_chi_square_constants_are_the_quantiles_to_the_bit() -> None:
+    """core.stats writes its 95 % chi-square constants as numbers (so that a command that
+    only scores a covariance does not import scipy): they are chi2_quantile's, and
+    scipy.stats.chi2.ppf's to the last bit or two."""
+    from scipy.stats import chi2
+
+    from odokit.core.stats import CHI2_1DOF_95, CHI2_2DOF_95, CHI2_3DOF_95, chi2_quantile
+
+    for dof, value in enumerate((CHI2_1DOF_95, CHI2_2DOF_95, CHI2_3DOF_95), start=1):
+        assert value == chi2_quantile(0.95, dof)
+        assert value == pytest.approx(float(chi2.ppf(0.95, dof)), rel=4e-16)

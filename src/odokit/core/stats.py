@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import gammaincinv
 
 from odokit.core.checks import FloatArray
 from odokit.errors import OdokitInputError
@@ -38,14 +37,18 @@ def chi2_quantile(p: float, dof: int) -> float:
 
     ``2 P^-1(dof / 2, p)`` with ``P`` the regularized lower incomplete gamma function: the
     same number as ``scipy.stats.chi2.ppf(p, dof)`` (to the bit for 1-3 dof at 95 %), without
-    importing scipy.stats (0.8 s) into every command that scores a covariance.
+    importing scipy.stats (0.8 s) into every command that scores a covariance; scipy.special
+    itself is imported on the first call (0.18 s, which the constants below spare every
+    command: they are its values, tests/core/test_checks.py holds them to the bit).
     """
+    from scipy.special import gammaincinv
+
     return float(2.0 * gammaincinv(0.5 * dof, p))
 
 
-CHI2_1DOF_95 = chi2_quantile(0.95, 1)  # 3.8415
-CHI2_2DOF_95 = chi2_quantile(0.95, 2)  # 5.9915 = -2 ln 0.05; GTSAM's 2.4477 is its root
-CHI2_3DOF_95 = chi2_quantile(0.95, 3)  # 7.8147
+CHI2_1DOF_95 = 3.841458820694124  # chi2_quantile(0.95, 1)
+CHI2_2DOF_95 = 5.991464547107979  # (.., 2) = -2 ln 0.05; GTSAM's 2.4477 is its root
+CHI2_3DOF_95 = 7.814727903251179  # (.., 3)
 
 
 def wrap_angle(a: ArrayLike) -> FloatArray:
