@@ -40,13 +40,19 @@ ONE_THREAD := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 PYTHOND
 pytest: $(STAMP)
 	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST)
 
-# everything, as CI runs it
-test: lint typecheck pytest
+# everything, as CI runs it: mypy at the lowest priority beside pytest (it takes the
+# moments the tests leave a core idle, and finishes after them at worst), then both
+# outcomes; the same for the developer's loop below
+BESIDE_MYPY = nice -n 19 $(BIN)/mypy & types=$$!; $(ONE_THREAD) $(BIN)/python -m pytest $(XDIST)
+
+test: lint $(STAMP)
+	$(BESIDE_MYPY); tests=$$?; wait $$types; types=$$?; [ $$tests -eq 0 ] && [ $$types -eq 0 ]
 
 # the developer's loop: lint, types and the tests without the long statistical studies
 # (`slow`) and the documents' commands run end to end (`documents`), under 3 minutes
-check: lint typecheck $(STAMP)
-	$(ONE_THREAD) $(BIN)/python -m pytest $(XDIST) -m "not slow and not documents" -q
+check: lint $(STAMP)
+	$(BESIDE_MYPY) -m "not slow and not documents" -q; tests=$$?; wait $$types; \
+	  types=$$?; [ $$tests -eq 0 ] && [ $$types -eq 0 ]
 
 docs: $(STAMP)
 	$(BIN)/mkdocs build --strict --site-dir site
