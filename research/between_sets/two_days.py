@@ -23,18 +23,26 @@ import numpy as np
 from odokit.calibration.between_sets import BetweenSets, fit_between_sets
 from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.robot import calibrate_robot
+from odokit.calibration.runs import RunWithTruth
 from odokit.calibration.trajectory import calibrate_trajectory
+from odokit.core.robot import DiffDrive
 from odokit.core.stats import CHI2_3DOF_95
 from odokit.io.optiodom import bundled_set_dirs, read_set
 
 DAYS = ("2020-12", "2020-06")
 
 
-def between(day: str) -> BetweenSets:
-    """The day's between-set spread, as ``calibrate robot`` would estimate it."""
+def aligned(day: str) -> tuple[dict[str, list[RunWithTruth]], dict[str, str], DiffDrive]:
+    """The day's runs by set, their clocks aligned with the nominal robot (as ``calibrate
+    robot`` aligns them), each set's kind, and the nominal robot."""
     sets = [read_set(d) for d in bundled_set_dirs(day=day)]
     nominal = sets[0].robot()
     runs = {s.set_id: [align_run(r, estimate_clock(r, nominal)) for r in s.runs] for s in sets}
+    return runs, {s.set_id: s.kind for s in sets}, nominal
+
+
+def between(runs: dict[str, list[RunWithTruth]], nominal: DiffDrive) -> BetweenSets:
+    """The between-set spread of aligned runs, as ``calibrate robot`` would estimate it."""
     pooled = calibrate_trajectory([r for rs in runs.values() for r in rs], nominal).robot
     own = {k: calibrate_trajectory(v, nominal) for k, v in runs.items()}
     return fit_between_sets(runs, pooled, calibrations=own)
@@ -44,8 +52,9 @@ def main() -> None:
     print("between-set spread of the geometry, each day's sets calibrated alone")
     print(f"{'day':8} {'sets':>4}  {'left_scale sd (95 %)':>26}  {'right_scale sd':>26}  "
           f"{'wheel_base sd, mm':>24}")  # fmt: skip
-    for day in DAYS:
-        b = between(day)
+    days = {day: aligned(day) for day in DAYS}
+    for day, (runs, _, nominal) in days.items():
+        b = between(runs, nominal)
         cells = []
         for j, (k, unit) in enumerate(
             (("left_scale", 1e6), ("right_scale", 1e6), ("wheel_base", 1e3))
@@ -56,10 +65,8 @@ def main() -> None:
             cells.append(f"{sd * unit:{f}} ({lo * unit:{f}}-{hi * unit:{f}})")
         print(f"{day:8} {len(b.sets):4d}  {cells[0]:>26}  {cells[1]:>26}  {cells[2]:>24}")
         sys.stdout.flush()
-    sets = {read_set(d).set_id: read_set(d) for d in bundled_set_dirs()}
-    cal = calibrate_robot(
-        {k: list(s.runs) for k, s in sets.items()}, sets[next(iter(sets))].robot()
-    )
+    runs, set_kind, nominal = days[DAYS[0]]
+    cal = calibrate_robot(runs, nominal, align_clocks=False)  # aligned above
     assert cal.cross_validation is not None
     by_set: dict[str, list[tuple[str, float]]] = defaultdict(list)
     for name, kind, value in cal.cross_validation.nees:
@@ -70,7 +77,7 @@ def main() -> None:
         v = np.array([x for _, x in rows])
         kinds = ", ".join(sorted({k for k, _ in rows}))
         share = 100 * np.mean(v <= CHI2_3DOF_95)
-        print(f"{name}  {sets[name].kind:9} {v.size:2d} runs ({kinds}): ", end="")
+        print(f"{name}  {set_kind[name]:9} {v.size:2d} runs ({kinds}): ", end="")
         print(f"{share:5.1f} % inside, mean NEES {v.mean():5.2f}")
 
 
