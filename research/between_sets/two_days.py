@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import sys
 from collections import defaultdict
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -32,7 +33,7 @@ from odokit.io.optiodom import bundled_set_dirs, read_set
 DAYS = ("2020-12", "2020-06")
 
 
-def aligned(day: str) -> tuple[dict[str, list[RunWithTruth]], dict[str, str], DiffDrive]:
+def aligned(day: str) -> tuple[Mapping[str, Sequence[RunWithTruth]], dict[str, str], DiffDrive]:
     """The day's runs by set, their clocks aligned with the nominal robot (as ``calibrate
     robot`` aligns them), each set's kind, and the nominal robot."""
     sets = [read_set(d) for d in bundled_set_dirs(day=day)]
@@ -41,7 +42,7 @@ def aligned(day: str) -> tuple[dict[str, list[RunWithTruth]], dict[str, str], Di
     return runs, {s.set_id: s.kind for s in sets}, nominal
 
 
-def between(runs: dict[str, list[RunWithTruth]], nominal: DiffDrive) -> BetweenSets:
+def between(runs: Mapping[str, Sequence[RunWithTruth]], nominal: DiffDrive) -> BetweenSets:
     """The between-set spread of aligned runs, as ``calibrate robot`` would estimate it."""
     pooled = calibrate_trajectory([r for rs in runs.values() for r in rs], nominal).robot
     own = {k: calibrate_trajectory(v, nominal) for k, v in runs.items()}
