@@ -246,32 +246,114 @@ def test_check_passes_every_december_kind(capsys) -> None:  # type: ignore[no-un
     assert "should suffice" in out and "62 runs in 15 sets" in out
 
 
-def test_conservative_file_is_marked(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    """--conservative writes the upper interval ends even for runs that do not determine the
-    robot (lines and turns, no arcs), marked in the comment and the [calibration] table."""
+def _short_csvs(folder, seed: int) -> list[str]:  # type: ignore[no-untyped-def]
+    """Plain CSV runs that hold every kind of motion, 3 runs each way (lines, spot turns,
+    circles): enough for the kinds, often too few for the predicted covariance."""
+    files = []
+    for name, runs in _runs(("line", "turn", "circle"), 3, seed=seed).items():
+        for i, r in enumerate(runs):
+            p = folder / f"{name.replace(' ', '_')}_{i}.csv"
+            ticks = [np.concatenate([[0.0], x]) for x in (r.ticks_left, r.ticks_right)]
+            rows = np.column_stack([r.t, r.gt, *ticks])
+            np.savetxt(p, rows, delimiter=",", header=CSV_HEADER, comments="", fmt="%.12g")
+            files.append(str(p))
+    return files
+
+
+@pytest.fixture(scope="module")
+def short_runs(tmp_path_factory) -> dict[str, list[str]]:  # type: ignore[no-untyped-def]
+    """Seed 1's runs for calibrate robot (its line variance known to +-155 %; seeds 2-14 are
+    determined, the threshold is 100 %) and seed 7's for calibrate noise (its own fit, the
+    geometry given: +-156 %; seeds 1-6 and 8-29 determined)."""
+    return {
+        cmd: _short_csvs(tmp_path_factory.mktemp(cmd), seed)
+        for cmd, seed in (("robot", 1), ("noise", 7))
+    }
+
+
+CSV_HEADER = "t,x,y,theta,ticks_left,ticks_right"
+GEOMETRY_FLAGS = ["--wheel-base", "0.2", "--left-diameter", "0.084", "--right-diameter",
+                  "0.084", "--ticks-per-rev", "2796.8", "--no-align-clocks"]  # fmt: skip
+
+
+def test_conservative_file_is_marked(short_runs, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Runs with every kind of motion whose predicted covariance is too loosely known: the
+    file is refused (one line, offering --conservative); --conservative writes the upper
+    interval ends, marked in the comment and the [calibration] table, cross-validated."""
     from odokit.cli import main
-    from odokit.io.optiodom import bundled_set_dirs
     from odokit.io.robot_file import read_calibration, read_robot
 
     out = tmp_path / "robot.toml"
-    one = str(bundled_set_dirs("ivanjko")[0])  # one set of lines and turns: no arcs
-    argv = ["calibrate", "robot", "--optiodom", one, "--conservative", "-o", str(out)]
-    assert main([*argv, "--json", "--no-progress"]) == 0
+    argv = ["calibrate", "robot", "--csv", *short_runs["robot"], *GEOMETRY_FLAGS, "-o", str(out)]
+    err = _one_line(capsys, [*argv, "--no-progress"])
+    assert "straight line is known to +-155 %" in err and "record more straight lines" in err
+    assert "or give --conservative" in err and not out.exists()
+    assert main([*argv, "--conservative", "--json", "--no-progress"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["conservative"] is True and res["determined"] is False
+    assert res["identifiability"]["fatal"] is False
     text = out.read_text()
     assert "--conservative" in text.splitlines()[0]
     table = read_calibration(out)
     assert table is not None and table["conservative"] is True and table["determined"] is False
     noise = read_robot(out).noise
     assert noise is not None
-    for k, row in table["parameters"].items():  # type: ignore[union-attr]
-        if "written" in row:
-            assert row["written"] == pytest.approx(row["hi"]) == noise.parameters()[k]
-    assert "cross_validation" not in table  # one set: nothing to leave out
-    assert res["systematic"] is None and "one recording set" in res["systematic_note"]
-    assert read_robot(out).systematic is None and "[systematic]" not in text
-    assert "not run (one set only)" in out_text(main, argv, tmp_path)
+    written = [k for k, row in table["parameters"].items() if "written" in row]  # type: ignore[union-attr]
+    assert {"k_left", "k_right"} <= set(written)
+    for k in written:
+        row = table["parameters"][k]  # type: ignore[index]
+        assert row["written"] == pytest.approx(row["hi"]) == noise.parameters()[k]
+        assert row["hi"] > row["value"]
+    assert table["cross_validation"]["folds"] == 15  # type: ignore[index]
+    again = [*argv[:-2], "--conservative", "-o", str(out)]
+    assert "calibrate robot --conservative" in out_text(main, again, tmp_path)
+
+
+def test_conservative_noise_file_has_the_selected_terms_upper_ends(
+    short_runs, tmp_path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    """calibrate noise --write-robot --conservative on the same runs: the upper ends of the
+    intervals of the terms the selection kept (a slip term included, with its unit), marked,
+    read back; refused without the flag."""
+    from odokit.cli import main
+    from odokit.io.robot_file import read_robot
+
+    geometry = tmp_path / "geometry.toml"
+    geometry.write_text(
+        "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\nticks_per_rev = 2796.8\n"
+    )
+    out = tmp_path / "fitted.toml"
+    argv = ["calibrate", "noise", "--csv", *short_runs["noise"], "--robot", str(geometry),
+            "--no-align-clocks", "--no-progress", "--write-robot", str(out)]  # fmt: skip
+    err = _one_line(capsys, argv)
+    assert "calibrate noise: not writing" in err and "or give --conservative" in err
+    assert main([*argv, "--json", "--conservative"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["runs"] == 15 and res["k_left_ci"][0] <= res["k_left"] <= res["k_left_ci"][1]
+    params = read_robot(out).noise.parameters()  # type: ignore[union-attr]
+    assert "--conservative" in out.read_text().splitlines()[0]
+    assert params["k_left"] == pytest.approx(res["k_left_ci"][1], rel=1e-12)
+    slip = [k for k in ("along", "turn_along", "turn_heading") if k in res["terms"]]
+    assert slip, res["terms"]
+    for k in slip:
+        assert params[k] == pytest.approx(res[f"{k}_ci"][1], rel=1e-12)
+        assert f"{k} = " in out.read_text()
+
+
+def test_conservative_cannot_stand_in_for_a_missing_kind(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Squares only (UMBmark's protocol): --conservative is refused too, at once, naming the
+    arcs; the library raises UndeterminedError before any fit."""
+    from odokit.calibration.robot import calibrate_robot
+    from odokit.errors import UndeterminedError
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    out = tmp_path / "robot.toml"
+    argv = ["calibrate", "robot", "--bundled", "square", "-o", str(out), "--conservative"]
+    err = _one_line(capsys, argv)
+    assert "lack arcs" in err and "--conservative cannot stand in" in err and not out.exists()
+    sets = [read_set(d) for d in bundled_set_dirs("square")]
+    with pytest.raises(UndeterminedError, match=r"runs_by_set.*lack arcs"):
+        calibrate_robot({s.set_id: s.runs for s in sets}, sets[0].robot(), conservative=True)
 
 
 def out_text(main, argv, tmp_path) -> str:  # type: ignore[no-untyped-def]

@@ -225,32 +225,21 @@ def test_cli_validate_refusals(tmp_path, capsys) -> None:
     assert other.read_text() == "my notes\n"
 
 
-def test_cli_noise_fit_writes_the_selected_model_and_dead_reckon_uses_it(tmp_path, capsys) -> None:
+def test_cli_noise_fit_refuses_lines_and_turns_without_arcs(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     """calibrate noise --fit runs on turns and lines: lines and turns without arcs do not
-    determine the robot, so the file is refused (one line, exit 2, naming the arcs); with
-    --conservative it is written, marked, with the upper ends of the intervals of the terms
-    the selection kept (slip terms included, with units), and the commands read them back."""
+    determine the robot, so the file is refused (one line, exit 2, naming the arcs), with
+    --conservative too (upper interval ends cannot stand in for a kind of motion the runs
+    lack); the conservative file of runs that hold every kind: test_calibrate_robot.py."""
     from odokit.cli import main
-    from odokit.io.robot_file import read_robot
 
     geometry = _robot_file(tmp_path, noise=False)
     out = tmp_path / "fitted.toml"
     argv = ["calibrate", "noise", "--bundled", "ivanjko", "--robot", geometry, "--no-progress"]
-    assert main([*argv, "--write-robot", str(out)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "lack arcs" in err[0] and not out.exists()
-    assert main([*argv, "--write-robot", str(out), "--json", "--conservative"]) == 0
-    res = json.loads(capsys.readouterr().out)
-    assert res["fit"] == "runs" and res["runs"] == 24
-    assert res["k_left_ci"][0] <= res["k_left"] <= res["k_left_ci"][1]
-    rf = read_robot(out)
-    assert rf.noise is not None and "--conservative" in out.read_text().splitlines()[0]
-    params = rf.noise.parameters()
-    assert params["k_left"] == pytest.approx(res["k_left_ci"][1], rel=1e-12)
-    slip = [k for k in ("along", "turn_along", "turn_heading") if k in res["terms"]]
-    for k in slip:
-        assert params[k] == pytest.approx(res[f"{k}_ci"][1], rel=1e-12)
-        assert f"{k} = " in out.read_text()
+    for extra in ([], ["--conservative"]):
+        assert main([*argv, "--write-robot", str(out), *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "lack arcs" in err[0] and not out.exists()
+        assert "--conservative cannot stand in" in err[0]
     # the repeated-runs fit stays available, and refuses nothing it used to accept
     assert (
         main(

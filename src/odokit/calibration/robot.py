@@ -23,8 +23,12 @@ decision whether the runs determine it, and its leave-one-set-out cross-validati
    share inside and the mean NEES.
 
 ``conservative`` writes the upper ends of the robot terms' 95 % intervals instead of the
-estimates (and cross-validates that), a deliberately conservative model for runs that do not
-determine the robot; the result says so, and so does the file written from it.
+estimates (and cross-validates that), a deliberately conservative model for runs that hold
+every kind of motion but do not determine the predicted covariance well enough (check 3 of
+:mod:`~odokit.calibration.error_fit.identifiability`); the result says so, and so does the
+file written from it. What upper ends cannot stand in for (a kind of motion the runs lack,
+a parameter with no bound: :attr:`Identifiability.fatal`) raises
+:class:`~odokit.errors.UndeterminedError`, the lack of a kind before any fit.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ from odokit.calibration.error_fit import (
     fit_error_model,
 )
 from odokit.calibration.error_fit.identifiability import Identifiability, judge
-from odokit.calibration.motions import motion_content
+from odokit.calibration.motions import coverage, motion_content
 from odokit.calibration.runs import RunWithTruth, check_robot, check_runs
 from odokit.calibration.trajectory import (
     GEOMETRY_PARAMETERS,
@@ -55,7 +59,7 @@ from odokit.calibration.trajectory import (
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
-from odokit.errors import OdokitInputError
+from odokit.errors import OdokitInputError, UndeterminedError
 
 __all__ = [
     "CrossValidation",
@@ -314,6 +318,17 @@ def _fold(
     return (_conservative_fit(fit) if conservative else fit), robot
 
 
+def _stand_in(reason: str) -> None:
+    """Refuse a conservative model where upper interval ends cannot stand in for what the
+    runs lack (a kind of motion, a term with no bound: ``Identifiability.fatal``)."""
+    if reason:
+        raise UndeterminedError(
+            "Expected runs in `runs_by_set` that a conservative model can stand in for: "
+            f"{reason} (upper interval ends widen what the runs measured, not what they "
+            "never showed)"
+        )
+
+
 def calibrate_robot(
     runs_by_set: Mapping[str, Sequence[RunWithTruth]],
     nominal: DiffDrive,
@@ -343,7 +358,9 @@ def calibrate_robot(
         The trajectory calibration's window (samples).
     align_clocks, conservative, cross_validate : bool
         Step 1; write (and cross-validate) the upper ends of the robot terms' intervals;
-        step 6 (when determined or conservative).
+        step 6 (when determined or conservative). ``conservative`` raises
+        :class:`~odokit.errors.UndeterminedError` where upper ends cannot stand in
+        (module docstring).
     progress : callable, optional
         Called with a short description before each step.
 
@@ -356,6 +373,8 @@ def calibrate_robot(
     names, sets, labels = _check_sets(runs_by_set, kinds)
     nominal = check_robot(nominal, "nominal")
     say: Progress = progress or (lambda _: None)
+    if conservative:  # before the work: what upper interval ends cannot stand in for
+        _stand_in(coverage([r for s in sets for r in s], nominal).lack())
     if align_clocks:
         say("aligning the clocks")
         sets = [[align_run(r, estimate_clock(r, nominal)) for r in s] for s in sets]
@@ -372,6 +391,8 @@ def calibrate_robot(
     fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)
     say("identifiability")
     ident = judge(runs, geometry.robot, fit, geometry, nominal=nominal)
+    if conservative and ident.fatal:
+        _stand_in(ident.reason)
     noise = conservative_noise(fit) if conservative else fit.noise
     cv = None
     if cross_validate and len(sets) > 1 and (ident.determined or conservative):

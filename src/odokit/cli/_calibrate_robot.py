@@ -30,6 +30,7 @@ __all__ = [
     "load_runs",
     "robot_table",
     "run_robot",
+    "undetermined",
 ]
 
 NAME = "calibrate"
@@ -56,8 +57,9 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
         "--conservative",
         action="store_true",
         help="robot, drive, noise --write-robot: write the upper ends of the noise terms' 95 %% "
-        "intervals instead of the estimates, marked as such, even when the runs do not "
-        "determine the model",
+        "intervals instead of the estimates, marked as such, when the runs hold every kind "
+        "of motion but do not determine the predicted covariance well enough (it cannot "
+        "stand in for a kind of motion the runs lack)",
     )
 
 
@@ -143,8 +145,8 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
     from odokit.calibration.robot import calibrate_robot
 
     lack = coverage([r for s in sets.values() for r in s], nominal).lack()
-    if lack and not args.conservative:  # no fit supplies a kind of motion: refuse at once
-        raise CliError(undetermined(args.output, lack))
+    if lack:  # no fit supplies a kind of motion, nor do upper interval ends: refuse at once
+        raise CliError(undetermined(args.output, lack, fatal=True))
 
     days = [args.day] if args.bundled else []
     with Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar:
@@ -159,7 +161,8 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
             progress=lambda step: bar.update(1, step),
         )
     if not res.determined and not args.conservative:
-        raise CliError(undetermined(args.output, res.identifiability.reason))
+        ident = res.identifiability
+        raise CliError(undetermined(args.output, ident.reason, fatal=ident.fatal))
     write_calibrated(args, res, sources)
     if args.json:
         print(json.dumps(res.as_dict()))
@@ -168,10 +171,18 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
     return 0
 
 
-def undetermined(path: str, reason: str) -> str:
+def undetermined(path: str, reason: str, *, fatal: bool, method: str = "robot") -> str:
+    """The refusal's line: what the runs lack, and whether --conservative can stand in
+    (not for a kind of motion or a term with no bound: ``Identifiability.fatal``)."""
+    then = (
+        "--conservative cannot stand in: upper interval ends widen what the runs measured, "
+        "not what they lack"
+        if fatal
+        else "or give --conservative for a deliberately conservative file"
+    )
     return (
-        f"calibrate robot: not writing {path}: the runs do not determine the robot: {reason} "
-        "(or give --conservative for a deliberately conservative file)"
+        f"calibrate {method}: not writing {path}: the runs do not determine the robot: "
+        f"{reason} ({then})"
     )
 
 

@@ -14,6 +14,7 @@ from odokit.cli._calibrate_robot import (
     geometry_rows,
     load_runs,
     run_robot,
+    undetermined,
 )
 from odokit.cli._inputs import Progress, add_run_sources
 from odokit.cli._options import (
@@ -204,14 +205,11 @@ def _refuse_undetermined(
         from odokit.calibration.motions import coverage
 
         cover = coverage([r for g in groups for r in g], robot)
-        reason = cover.lack()
+        reason, fatal = cover.lack(), True
     else:
-        reason = ident.reason
-    if reason and not args.conservative:
-        raise CliError(
-            f"calibrate noise: not writing {args.write_robot}: the runs do not determine the "
-            f"robot: {reason} (or give --conservative for a deliberately conservative file)"
-        )
+        reason, fatal = ident.reason, ident.fatal
+    if reason and (fatal or not args.conservative):
+        raise CliError(undetermined(args.write_robot, reason, fatal=fatal, method="noise"))
 
 
 def _fit(

@@ -37,7 +37,13 @@ freedom), above the 85 % that a kind of run must reach for the file to be honest
 December runs the widest predicted variance is 0.55 (a spot turn's position, with every kind
 of run) and 0.76 (an arc's heading, squares only, which check 1 refuses).
 
-:func:`check_runs` asks the same before any fit: the kinds of motion, and the information at
+What a conservative model (the upper ends of the intervals, ``calibrate_robot(conservative=
+True)``) can stand in for: check 3 only. Upper ends widen what the runs measured; they do
+not bound a kind of motion the runs never showed (the squares' conservative file was not
+honest on circles: docs/calibration.md), nor a term with no upper end. Checks 1 and 2 are
+therefore :attr:`Identifiability.fatal`.
+
+:func:`check_runs_suffice` asks the same before any fit: the kinds of motion, and the information at
 typical values (wheel constants and ``turn_along`` 1e-3, GT noise from its scatter at rest).
 """
 
@@ -139,13 +145,16 @@ class MotionWidth:
 @dataclass(frozen=True)
 class Identifiability:
     """The decision (module docstring): ``determined``, and when not, ``reason`` (one line
-    saying what the runs lack and what to record)."""
+    saying what the runs lack and what to record) and ``fatal``: whether no conservative
+    model can stand in (a kind of motion missing, or a parameter with no bound at all;
+    upper interval ends widen what the runs measured, not what they never showed)."""
 
     determined: bool
     reason: str
     coverage: Coverage
     widths: tuple[MotionWidth, ...]
     threshold: float = MAX_RELATIVE_HALF_WIDTH
+    fatal: bool = False
 
     @property
     def widest(self) -> MotionWidth | None:
@@ -161,6 +170,7 @@ class Identifiability:
             "determined": self.determined,
             "reason": self.reason,
             "threshold": self.threshold,
+            "fatal": self.fatal,
             "coverage": self.coverage.as_dict(),
             "widths": [w.as_dict() for w in self.widths],
         }
@@ -249,14 +259,14 @@ def _decide(
     threshold: float,
 ) -> Identifiability:
     if not cover.covered:
-        return Identifiability(False, cover.lack(), cover, widths, threshold)
+        return Identifiability(False, cover.lack(), cover, widths, threshold, fatal=True)
     if unbounded:
         reason = (
             f"{', '.join(unbounded)} not determined (no upper end to the 95 % interval): "
             "record more runs of every kind (lines, circles both ways, turns on the spot "
             "both ways)"
         )
-        return Identifiability(False, reason, cover, widths, threshold)
+        return Identifiability(False, reason, cover, widths, threshold, fatal=True)
     bad = [w for w in widths if not w.half_width <= threshold]
     if bad:
         w = max(bad, key=lambda x: x.half_width)
@@ -309,7 +319,7 @@ def check_runs_suffice(
     rb = check_robot(robot)
     cover = coverage(checked, rb)
     if not cover.covered:
-        return Identifiability(False, cover.lack(), cover, (), threshold)
+        return Identifiability(False, cover.lack(), cover, (), threshold, fatal=True)
     data = _blocks_data(checked, rb)
     terms = ("k_left", "k_right", "turn_along", "gt_pos", "gt_head")
     start = start_values(data, model_of(terms))
