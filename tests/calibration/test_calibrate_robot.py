@@ -75,15 +75,17 @@ def _draw(dl, dr, truth, reps, rng):  # type: ignore[no-untyped-def]
 SYNTHETIC = {**TRUTH, "turn_heading": 0.0, "turn_along": 2e-3}
 
 
-def _runs(kinds: tuple[str, ...], reps: int, seed: int) -> dict[str, list]:
+def _runs(
+    kinds: tuple[str, ...], reps: int, seed: int, truth: dict[str, float] = SYNTHETIC
+) -> dict[str, list]:
     """Synthetic sets: each kind of test_error_fit.path, and its mirror image."""
     rng = np.random.default_rng(seed)
     out = {}
     for k in kinds:
         dl, dr = path(k)
-        out[f"{k} a"] = _draw(dl, dr, SYNTHETIC, reps, rng)
+        out[f"{k} a"] = _draw(dl, dr, truth, reps, rng)
         if k != "line":
-            out[f"{k} b"] = _draw(*_mirror(dl, dr), SYNTHETIC, reps, rng)
+            out[f"{k} b"] = _draw(*_mirror(dl, dr), truth, reps, rng)
     return out
 
 
@@ -246,28 +248,31 @@ def test_check_passes_every_december_kind(capsys) -> None:  # type: ignore[no-un
     assert "should suffice" in out and "62 runs in 15 sets" in out
 
 
-def _short_csvs(folder, seed: int) -> list[str]:  # type: ignore[no-untyped-def]
+def _short_csvs(folder, seed: int, truth: dict[str, float]) -> list[list[str]]:  # type: ignore[no-untyped-def]
     """Plain CSV runs that hold every kind of motion, 3 runs each way (lines, spot turns,
-    circles): enough for the kinds, often too few for the predicted covariance."""
-    files = []
-    for name, runs in _runs(("line", "turn", "circle"), 3, seed=seed).items():
+    circles): enough for the kinds, often too few for the predicted covariance; by
+    repetition, each a recording set of one run of each kind."""
+    sets: list[list[str]] = [[], [], []]
+    for name, runs in _runs(("line", "turn", "circle"), 3, seed, truth).items():
         for i, r in enumerate(runs):
             p = folder / f"{name.replace(' ', '_')}_{i}.csv"
             ticks = [np.concatenate([[0.0], x]) for x in (r.ticks_left, r.ticks_right)]
             rows = np.column_stack([r.t, r.gt, *ticks])
             np.savetxt(p, rows, delimiter=",", header=CSV_HEADER, comments="", fmt="%.12g")
-            files.append(str(p))
-    return files
+            sets[i].append(str(p))
+    return sets
 
 
 @pytest.fixture(scope="module")
-def short_runs(tmp_path_factory) -> dict[str, list[str]]:  # type: ignore[no-untyped-def]
-    """Seed 1's runs for calibrate robot (its line variance known to +-155 %; seeds 2-14 are
-    determined, the threshold is 100 %) and seed 7's for calibrate noise (its own fit, the
-    geometry given: +-156 %; seeds 1-6 and 8-29 determined)."""
+def short_runs(tmp_path_factory) -> dict[str, list[list[str]]]:  # type: ignore[no-untyped-def]
+    """For calibrate robot, seed 5's runs with a noisy ground truth (3 mm, 10 mrad) in 3
+    recording sets: a line's x variance known to +-135 % (seeds 1-4 and 6-8 are determined;
+    the threshold is 100 %). For calibrate noise (its own fit, the geometry given, one set),
+    seed 7's with test_error_fit's ground truth: +-156 % (seeds 1-6 and 8-29 determined)."""
+    noisy = {**SYNTHETIC, "gt_pos": 3e-3, "gt_head": 1e-2}
     return {
-        cmd: _short_csvs(tmp_path_factory.mktemp(cmd), seed)
-        for cmd, seed in (("robot", 1), ("noise", 7))
+        "robot": _short_csvs(tmp_path_factory.mktemp("robot"), 5, noisy),
+        "noise": _short_csvs(tmp_path_factory.mktemp("noise"), 7, SYNTHETIC),
     }
 
 
@@ -284,9 +289,10 @@ def test_conservative_file_is_marked(short_runs, tmp_path, capsys) -> None:  # t
     from odokit.io.robot_file import read_calibration, read_robot
 
     out = tmp_path / "robot.toml"
-    argv = ["calibrate", "robot", "--csv", *short_runs["robot"], *GEOMETRY_FLAGS, "-o", str(out)]
+    sets = [x for files in short_runs["robot"] for x in ("--csv", *files)]
+    argv = ["calibrate", "robot", *sets, *GEOMETRY_FLAGS, "-o", str(out)]
     err = _one_line(capsys, [*argv, "--no-progress"])
-    assert "straight line is known to +-155 %" in err and "record more straight lines" in err
+    assert "straight line is known to +-135 %" in err and "record more straight lines" in err
     assert "or give --conservative" in err and not out.exists()
     assert main([*argv, "--conservative", "--json", "--no-progress"]) == 0
     res = json.loads(capsys.readouterr().out)
@@ -304,7 +310,8 @@ def test_conservative_file_is_marked(short_runs, tmp_path, capsys) -> None:  # t
         row = table["parameters"][k]  # type: ignore[index]
         assert row["written"] == pytest.approx(row["hi"]) == noise.parameters()[k]
         assert row["hi"] > row["value"]
-    assert table["cross_validation"]["folds"] == 15  # type: ignore[index]
+    assert table["cross_validation"]["folds"] == 3  # type: ignore[index]
+    assert table["between_sets"] == "from 3 sets" and read_robot(out).systematic is not None
     again = [*argv[:-2], "--conservative", "-o", str(out)]
     assert "calibrate robot --conservative" in out_text(main, again, tmp_path)
 
@@ -323,7 +330,8 @@ def test_conservative_noise_file_has_the_selected_terms_upper_ends(
         "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\nticks_per_rev = 2796.8\n"
     )
     out = tmp_path / "fitted.toml"
-    argv = ["calibrate", "noise", "--csv", *short_runs["noise"], "--robot", str(geometry),
+    files = [f for s in short_runs["noise"] for f in s]
+    argv = ["calibrate", "noise", "--csv", *files, "--robot", str(geometry),
             "--no-align-clocks", "--no-progress", "--write-robot", str(out)]  # fmt: skip
     err = _one_line(capsys, argv)
     assert "calibrate noise: not writing" in err and "or give --conservative" in err
@@ -338,6 +346,39 @@ def test_conservative_noise_file_has_the_selected_terms_upper_ends(
     for k in slip:
         assert params[k] == pytest.approx(res[f"{k}_ci"][1], rel=1e-12)
         assert f"{k} = " in out.read_text()
+
+
+def test_one_recording_set_is_refused_unless_same_conditions(short_runs, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Runs of one recording set (one --csv) cannot show how the geometry moves between days:
+    refused at once, --check says so too; --same-conditions writes the file without a
+    between-set term, marked. Each run its own set (15 --csv) but none determining the
+    geometry alone: refused after the fit, naming the count."""
+    from odokit.cli import main
+    from odokit.io.robot_file import read_calibration, read_robot
+
+    files = [f for s in short_runs["noise"] for f in s]  # test_error_fit's GT, seed 7
+    out = tmp_path / "robot.toml"
+    argv = ["calibrate", "robot", "--csv", *files, *GEOMETRY_FLAGS, "--no-progress"]
+    err = _one_line(capsys, [*argv, "-o", str(out)])
+    assert "cannot show how the geometry moves between days" in err
+    assert "(one recording set)" in err and "--same-conditions" in err and not out.exists()
+    err = _one_line(capsys, [*argv, "--check"])
+    assert "will not suffice" in err and "(one recording set)" in err
+    assert main([*argv, "--check", "--same-conditions"]) == 0
+    assert "should suffice" in capsys.readouterr().out
+    assert main([*argv, "-o", str(out), "--same-conditions"]) == 0
+    capsys.readouterr()
+    assert "--same-conditions: no between-set term" in out.read_text().splitlines()[0]
+    table = read_calibration(out)
+    assert table is not None and table["between_sets"] == "one recording set: no between-set term"
+    assert read_robot(out).systematic is None and "[systematic]" not in out.read_text()
+    singles = [x for f in files for x in ("--csv", f)]
+    argv = ["calibrate", "robot", *singles, *GEOMETRY_FLAGS, "--no-progress"]
+    err = _one_line(capsys, [*argv, "-o", str(tmp_path / "each.toml")])
+    assert "0 of 15 recording sets determine the geometry on their own, 2 needed" in err
+    err = _one_line(capsys, ["calibrate", "noise", "--csv", *files, *GEOMETRY_FLAGS,
+                             "--same-conditions"])  # fmt: skip
+    assert "--same-conditions applies to calibrate robot" in err
 
 
 def test_conservative_cannot_stand_in_for_a_missing_kind(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

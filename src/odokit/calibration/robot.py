@@ -160,6 +160,7 @@ class RobotCalibration:
             "model": [t for t in self.fit.terms if t in ROBOT_TERMS],
             "nuisance": [t for t in self.fit.terms if t not in ROBOT_TERMS],
             "parameters": self.parameters(),
+            "between_sets": self.systematic_note,
             "identifiability": {
                 "rule": "relative half-width of the 95 % interval of each predicted "
                 "end-pose variance (docs/calibration.md)",
@@ -254,7 +255,13 @@ def _between_sets(
             dict(zip(names, sets, strict=True)), robot, window=window, calibrations=given
         )
     except OdokitInputError as exc:  # the inputs are checked: fewer than 2 usable sets
-        return None, f"no between-set term: {exc}"
+        if own is None:
+            return None, f"no between-set term: {exc}"
+        usable = sum(all(own[n].determined.values()) for n in names)
+        return None, (
+            f"no between-set term: {usable} of {len(sets)} recording sets determine the "
+            "geometry on their own, 2 needed"
+        )
     note = f"from {bs.m} sets"
     if bs.excluded:
         note += f" ({len(bs.excluded)} left out: their runs do not determine the geometry)"
@@ -319,8 +326,7 @@ def _fold(
 
 
 def _stand_in(reason: str) -> None:
-    """Refuse a conservative model where upper interval ends cannot stand in for what the
-    runs lack (a kind of motion, a term with no bound: ``Identifiability.fatal``)."""
+    """Refuse a conservative model for what it cannot stand in for (``Identifiability.fatal``)."""
     if reason:
         raise UndeterminedError(
             "Expected runs in `runs_by_set` that a conservative model can stand in for: "

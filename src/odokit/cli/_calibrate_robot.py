@@ -28,6 +28,7 @@ __all__ = [
     "fmt",
     "geometry_rows",
     "load_runs",
+    "one_condition",
     "robot_table",
     "run_robot",
     "undetermined",
@@ -54,6 +55,14 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
         "motion and a quick information check): exit 0 if so, 2 with what to record if not",
     )
     p.add_argument(
+        "--same-conditions",
+        action="store_true",
+        help="robot: write the file even when the runs show no between-set variation (one "
+        "recording set, or fewer than 2 that determine the geometry on their own): its "
+        "covariance then holds only where the calibration's day, floor and load repeat, "
+        "and the file says so",
+    )
+    p.add_argument(
         "--conservative",
         action="store_true",
         help="robot, drive, noise --write-robot: write the upper ends of the noise terms' 95 %% "
@@ -66,7 +75,8 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
 def check_robot_options(args: argparse.Namespace) -> None:
     """The options of one method refused with another (one line, exit 2)."""
     if args.method != "robot":
-        for flag, given in (("-o", args.output), ("--check", args.check)):
+        only = (("-o", args.output), ("--check", args.check))
+        for flag, given in (*only, ("--same-conditions", args.same_conditions)):
             if given:
                 raise CliError(
                     f"{flag} applies to calibrate robot; calibrate {args.method} writes "
@@ -91,18 +101,13 @@ def check_robot_options(args: argparse.Namespace) -> None:
 def run_sets(
     args: argparse.Namespace, sources: RunSources
 ) -> tuple[dict[str, list[Run]], dict[str, list[str]]]:
-    """The runs by set (an OptiOdom folder; with --csv, each file its own set) and their kinds."""
+    """The runs by set (an OptiOdom folder, or the files of one --csv) and their kinds."""
     from odokit.calibration.runs import run_kind
 
     with Progress(False, None, unit="set", desc=NAME) as bar:
         groups, labels, _, _ = load_runs(args, sources, bar)
     sets: dict[str, list[Run]] = {}
     kinds: dict[str, list[str]] = {}
-    if sources.files and not sources.folders:
-        for f, r in zip(map(str, sources.files), groups[0], strict=True):
-            key = f if f not in sets else f"{f} ({len(sets)})"
-            sets[key], kinds[key] = [r], ["run"]
-        return sets, kinds
     for (set_kind, set_id), g in zip(labels, groups, strict=True):
         key = set_id if set_id not in sets else f"{set_id} ({len(sets)})"
         sets[key] = g
@@ -113,7 +118,9 @@ def run_sets(
 def source_names(args: argparse.Namespace) -> list[str]:
     if args.bundled:
         return [f"odokit bundled OptiOdom: {args.bundled}, {args.day}"]
-    return [str(x) for x in (args.optiodom or args.csv or ())]  # as the user gave them
+    if args.csv:  # one --csv FILE ... a set
+        return [" ".join(map(str, files)) for files in args.csv]
+    return [str(x) for x in args.optiodom or ()]  # as the user gave them
 
 
 def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
@@ -128,25 +135,17 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
     sets, kinds = run_sets(args, sources)
     nominal = nominal_robot(args, sources)
     if args.check:
-        from odokit.calibration.error_fit.identifiability import check_runs_suffice
-
-        q = check_runs_suffice([r for s in sets.values() for r in s], nominal)
-        if not q.determined:
-            raise CliError(f"calibrate robot --check: these runs will not suffice: {q.reason}")
-        held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
-        w = q.widest
-        print(
-            f"calibrate robot --check: these runs should suffice ({sum(map(len, sets.values()))} "
-            f"runs in {len(sets)} sets; runs holding each motion: {held}; widest predicted "
-            f"variance at typical values +-{100 * (w.half_width if w else 0):.0f} %)"
-        )
-        return 0
+        return _check_mode(args, sets, nominal)
     from odokit.calibration.motions import coverage
     from odokit.calibration.robot import calibrate_robot
 
     lack = coverage([r for s in sets.values() for r in s], nominal).lack()
     if lack:  # no fit supplies a kind of motion, nor do upper interval ends: refuse at once
         raise CliError(undetermined(args.output, lack, fatal=True))
+    if len(sets) < 2 and not args.same_conditions:  # no between-set term: refuse at once
+        raise CliError(
+            f"{NAME} robot: not writing {args.output}: {one_condition('one recording set')}"
+        )
 
     days = [args.day] if args.bundled else []
     with Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar:
@@ -163,6 +162,9 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
     if not res.determined and not args.conservative:
         ident = res.identifiability
         raise CliError(undetermined(args.output, ident.reason, fatal=ident.fatal))
+    if res.systematic is None and not args.same_conditions:
+        why = one_condition(res.systematic_note)
+        raise CliError(f"{NAME} robot: not writing {args.output}: {why}")
     write_calibrated(args, res, sources)
     if args.json:
         print(json.dumps(res.as_dict()))
@@ -183,6 +185,37 @@ def undetermined(path: str, reason: str, *, fatal: bool, method: str = "robot") 
     return (
         f"calibrate {method}: not writing {path}: the runs do not determine the robot: "
         f"{reason} ({then})"
+    )
+
+
+def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: DiffDrive) -> int:
+    """``calibrate robot --check``: before any fit, will these runs suffice?"""
+    from odokit.calibration.error_fit.identifiability import check_runs_suffice
+
+    q = check_runs_suffice([r for s in sets.values() for r in s], nominal)
+    if not q.determined:
+        raise CliError(f"calibrate robot --check: these runs will not suffice: {q.reason}")
+    if len(sets) < 2 and not args.same_conditions:
+        why = one_condition("one recording set")
+        raise CliError(f"calibrate robot --check: these runs will not suffice: {why}")
+    held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
+    w = q.widest
+    print(
+        f"calibrate robot --check: these runs should suffice ({sum(map(len, sets.values()))} "
+        f"runs in {len(sets)} sets; runs holding each motion: {held}; widest predicted "
+        f"variance at typical values +-{100 * (w.half_width if w else 0):.0f} %)"
+    )
+    return 0
+
+
+def one_condition(note: str) -> str:
+    """Why runs that show no between-set variation (``note``: how) are refused, and what to
+    do (one line's end)."""
+    return (
+        f"the runs cannot show how the geometry moves between days, floors and loads ({note}), "
+        "so the covariance would assume the calibration's conditions repeat: record runs of "
+        "every kind in at least 2 recording sets (with --csv, one --csv FILE ... per set), or "
+        "give --same-conditions for a file that holds under the calibration's conditions only"
     )
 
 
@@ -231,6 +264,11 @@ def write_calibrated(args: argparse.Namespace, res: object, sources: RunSources)
     comment = "by odokit calibrate robot"
     if res.conservative:
         comment += " --conservative: the noise terms at the upper ends of their 95 % intervals"
+    if res.systematic is None:  # --same-conditions
+        comment += (
+            " --same-conditions: no between-set term, the covariance holds only where the "
+            "calibration's day, floor and load repeat"
+        )
     inputs = (args.robot, *sources.folders, *sources.files)
     write_robot(
         args.output, res.robot, res.noise, force=args.force, comment=comment, inputs=inputs,
@@ -241,9 +279,9 @@ def write_calibrated(args: argparse.Namespace, res: object, sources: RunSources)
 def load_runs(
     args: argparse.Namespace, sources: RunSources, bar: Progress
 ) -> tuple[list[list[Run]], list[tuple[str, str]], DiffDrive, float | None]:
-    """The runs (one group per OptiOdom folder; the CSV files one group: repeats of one
-    path, as the noise fit needs them), each group's (kind, set id), the nominal robot and
-    the UMBmark side (flag, else metadata)."""
+    """The runs (one group per OptiOdom folder or --csv: a recording set, or the repeats of
+    one path for the noise fit), each group's (kind, set id), the nominal robot and the
+    UMBmark side (flag, else metadata)."""
     from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import read_run_groups
 
@@ -253,8 +291,8 @@ def load_runs(
         read.append(g)
         bar.update(1)
     sets = [g for g in read if g.robot is not None]
-    groups = [list(g.runs) for g in sets] or [[r for g in read for r in g.runs]]
-    labels = [(g.kind, g.name) for g in sets] or [("run", "csv")]
+    groups = [list(g.runs) for g in read]
+    labels = [(g.kind, g.name) for g in read]
     side = next((x for x in [args.side, *(g.side for g in sets)] if x is not None), None)
     given = {k: getattr(args, k) for k in GEOMETRY}
     if not sets:

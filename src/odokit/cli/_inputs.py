@@ -247,11 +247,12 @@ class Progress:
 
 def add_run_sources(p: argparse.ArgumentParser, csv_help: str, *, required: bool = True) -> None:
     """Where runs with ground truth come from (calibrate, validate): ``--optiodom DIR ...``,
-    ``--csv FILE ...`` or ``--bundled KIND`` (one of them; not ``required`` when a command
-    checks that itself), and ``--day`` of the bundled."""
+    ``--csv FILE ...`` (repeated: one recording set each) or ``--bundled KIND`` (one of
+    them; not ``required`` when a command checks that itself), and ``--day`` of the
+    bundled."""
     src = p.add_mutually_exclusive_group(required=required)
     src.add_argument("--optiodom", nargs="+", metavar="DIR", help="OptiOdom set folders")
-    src.add_argument("--csv", nargs="+", metavar="FILE", help=csv_help)
+    src.add_argument("--csv", nargs="+", action="append", metavar="FILE", help=csv_help)
     src.add_argument(
         "--bundled",
         choices=["square", "circular", "ivanjko", "all"],

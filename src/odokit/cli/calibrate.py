@@ -50,9 +50,10 @@ the steps one by one (for experts):
   odokit calibrate trajectory --bundled all --write-robot robot.toml
   odokit calibrate noise --bundled all --robot robot.toml --write-robot robot-noise.toml
 your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [FILE ...]
-  (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right, ticks as increments,
-  ground truth relative to the start; the geometry from --robot FILE or --wheel-base,
-  --left-diameter, --right-diameter and --ticks-per-rev)"""
+  once per recording set (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right,
+  ticks as increments, ground truth relative to the start; the geometry from --robot FILE
+  or --wheel-base, --left-diameter, --right-diameter and --ticks-per-rev); calibrate robot
+  needs 2 sets or more (days, floors, loads), else --same-conditions"""
 
 SLIP = ("along", "turn_along", "turn_heading")
 
@@ -78,7 +79,8 @@ def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentPar
     p.add_argument("method", choices=["robot", "drive", "umbmark", "trajectory", "noise"])
     add_run_sources(
         p,
-        "plain CSV runs (see below); for noise, repeats of one path (a group per sense)",
+        "plain CSV runs (see below), one recording set per --csv: repeat it for each set "
+        "(day, floor, load); for noise --fit repeats, each --csv the repeats of one path",
         required=False,  # calibrate drive reads --log and --truth instead
     )
     _add_geometry(p)
@@ -179,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
         check_output(
             args.write_robot, kind="robot", force=args.force, inputs=inputs, name="--write-robot"
         )
-    steps = len(sources.folders) + len(sources.files) + 1
+    steps = len(sources.folders) + len(sources.csv_sets()) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
         groups, labels, robot, side = load_runs(args, sources, bar)
         bar.update(0, f"{args.method} fit")

@@ -31,7 +31,7 @@ score on the June 2020 runs of the same robot, which the calibration never saw:
   odokit validate --bundled all --day 2020-06 --robot robot.toml --fix-every 10
 your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders) or --csv FILE [FILE ...]
   (plain CSV runs with a header t,x,y,theta,ticks_left,ticks_right, ticks as increments,
-  ground truth relative to the start; one group per file)"""
+  ground truth relative to the start; one group per --csv)"""
 
 
 def add_parser(subparsers: Subparsers, parents: Parents) -> argparse.ArgumentParser:
@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         inputs = (args.robot, *sources.folders, *sources.files)
         check_output(args.output, kind="validation", force=args.force, inputs=inputs)
-    steps = len(sources.folders) + len(sources.files) + 1
+    steps = len(sources.folders) + len(sources.csv_sets()) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
         runs, kinds, groups = _load(sources, bar)
         bar.update(0, "scoring")

@@ -275,10 +275,16 @@ def bundled_set_dirs(kind: str | None = None, day: str = "2020-12") -> list[Path
 
 class RunSources(NamedTuple):
     """Where runs with ground truth come from: OptiOdom set ``folders`` or plain CSV run
-    ``files`` (one of the two), as :func:`run_sources` finds them."""
+    ``files`` (one of the two), as :func:`run_sources` finds them; ``file_sets``, the files
+    by recording set (each file its own set when empty)."""
 
     folders: tuple[Path, ...] = ()
     files: tuple[Path, ...] = ()
+    file_sets: tuple[tuple[Path, ...], ...] = ()
+
+    def csv_sets(self) -> tuple[tuple[Path, ...], ...]:
+        """The CSV files by recording set: :attr:`file_sets`, or each file alone."""
+        return self.file_sets or tuple((f,) for f in self.files)
 
 
 class RunGroup(NamedTuple):
@@ -296,14 +302,16 @@ class RunGroup(NamedTuple):
 def run_sources(
     *,
     optiodom: Sequence[str | Path] | None = None,
-    csv: Sequence[str | Path] | None = None,
+    csv: Sequence[str | Path | Sequence[str | Path]] | None = None,
     bundled: str | None = None,
     day: str = "2020-12",
 ) -> RunSources:
     """The runs of exactly one of: OptiOdom set folders ``optiodom``, plain CSV runs
     ``csv``, or the sets shipped with odokit of kind ``bundled`` (``"square"``,
     ``"circular"``, ``"ivanjko"`` or ``"all"``) recorded on ``day`` (:func:`bundled_set_dirs`):
-    the sources of ``odokit calibrate`` and ``odokit validate``."""
+    the sources of ``odokit calibrate`` and ``odokit validate``. Each item of ``csv`` is a
+    recording set: a path alone (a set of one run) or a sequence of paths (one ``--csv FILE
+    ...`` of the command line)."""
     given = [k for k, v in (("optiodom", optiodom), ("csv", csv), ("bundled", bundled)) if v]
     if len(given) != 1:
         raise OdokitInputError(
@@ -313,15 +321,23 @@ def run_sources(
         return RunSources(tuple(bundled_set_dirs(None if bundled == "all" else bundled, day)))
     if optiodom:
         return RunSources(tuple(Path(d) for d in optiodom))
-    return RunSources(files=tuple(Path(f) for f in csv or ()))
+    groups = tuple(
+        (Path(g),) if isinstance(g, str | Path) else tuple(Path(f) for f in g) for g in csv or ()
+    )
+    empty = [i for i, g in enumerate(groups) if not g]
+    if empty:
+        raise OdokitInputError(f"Expected `csv[{empty[0]}]` to name at least one file, got none")
+    return RunSources(files=tuple(f for g in groups for f in g), file_sets=groups)
 
 
 def read_run_groups(sources: RunSources) -> Iterator[RunGroup]:
-    """The :class:`RunGroup` of each folder (:func:`read_set`) or file
-    (:func:`read_run_csv`) of ``sources``, in order, read one at a time."""
+    """The :class:`RunGroup` of each folder (:func:`read_set`) or set of CSV files
+    (:func:`read_run_csv`; named by its first run, and how many more) of ``sources``, in
+    order, read one at a time."""
     for d in sources.folders:
         st = read_set(d)
         yield RunGroup(st.kind or "run", st.set_id, tuple(st.runs), st.robot(), st.side)
-    for f in sources.files:
-        r = read_run_csv(f)
-        yield RunGroup("run", r.name, (r,))
+    for files in sources.csv_sets():
+        runs = tuple(read_run_csv(f) for f in files)
+        name = runs[0].name + (f" (+{len(runs) - 1} more)" if len(runs) > 1 else "")
+        yield RunGroup("run", name, runs)
