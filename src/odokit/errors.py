@@ -88,11 +88,15 @@ class ImplausibleInputError(OdokitInputError):
 class UndeterminedError(OdokitInputError):
     """Runs from which a calibration cannot determine a parameter (or the covariance on the
     motions the robot will make): the message names the parameter and the motions to
-    record; ``parameters`` the names concerned."""
+    record; ``parameters`` the names concerned; ``fatal`` when no conservative result
+    (upper interval ends) can stand in for what the runs lack."""
 
-    def __init__(self, message: str, parameters: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self, message: str, parameters: tuple[str, ...] = (), *, fatal: bool = False
+    ) -> None:
         super().__init__(message)
         self.parameters = parameters
+        self.fatal = fatal
 
 
 class OutputError(OdokitInputError):

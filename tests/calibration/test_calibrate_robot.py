@@ -5,7 +5,9 @@ noise-free simulated ground truth."""
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +23,7 @@ from test_error_fit import (
 )
 
 from odokit.calibration.error_fit import fit_error_model
+from odokit.errors import UndeterminedError
 
 
 def _no_standstill(runs: list) -> list:
@@ -361,9 +364,10 @@ def test_one_recording_set_is_refused_unless_same_conditions(short_runs, tmp_pat
     argv = ["calibrate", "robot", "--csv", *files, *GEOMETRY_FLAGS, "--no-progress"]
     err = _one_line(capsys, [*argv, "-o", str(out)])
     assert "cannot show how the geometry moves between days" in err
-    assert "(one recording set)" in err and "--same-conditions" in err and not out.exists()
+    assert "(1 recording set)" in err and "at least 3 recording sets" in err
+    assert "--same-conditions" in err and not out.exists()
     err = _one_line(capsys, [*argv, "--check"])
-    assert "will not suffice" in err and "(one recording set)" in err
+    assert "will not suffice" in err and "(1 recording set)" in err
     assert main([*argv, "--check", "--same-conditions"]) == 0
     assert "should suffice" in capsys.readouterr().out
     assert main([*argv, "-o", str(out), "--same-conditions"]) == 0
@@ -379,6 +383,94 @@ def test_one_recording_set_is_refused_unless_same_conditions(short_runs, tmp_pat
     err = _one_line(capsys, ["calibrate", "noise", "--csv", *files, *GEOMETRY_FLAGS,
                              "--same-conditions"])  # fmt: skip
     assert "--same-conditions applies to calibrate robot" in err
+
+
+def test_two_sets_are_refused_and_a_set_given_twice_too(short_runs, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Two recording sets give a between-set term, but each fold of the leave-one-set-out
+    validation would train on one set and have none: refused (3 needed), by --check too. A
+    set (or a file) given twice would fake a between-set spread of zero: refused, naming it."""
+    a, b, c = short_runs["noise"]  # test_error_fit's GT: --check's information suffices
+    argv = ["calibrate", "robot", "--csv", *a, *b, "--csv", *c, *GEOMETRY_FLAGS, "--no-progress"]
+    err = _one_line(capsys, [*argv, "--check"])
+    assert "will not suffice" in err and "(2 recording sets)" in err
+    err = _one_line(capsys, [*argv, "-o", str(tmp_path / "two.toml")])
+    assert "(2 recording sets)" in err and "at least 3 recording sets" in err
+    first = short_runs["robot"][0]
+    twice = [
+        "calibrate",
+        "robot",
+        "--csv",
+        *first,
+        "--csv",
+        *first,
+        "--csv",
+        *short_runs["robot"][1],
+    ]
+    err = _one_line(capsys, [*twice, *GEOMETRY_FLAGS, "-o", str(tmp_path / "dup.toml")])
+    assert "Expected each path in `csv` once" in err and first[0] in err
+    one = str(tmp_path / ".." / Path(first[0]).relative_to(tmp_path.parent))  # the same file
+    robot = tmp_path / "robot.toml"
+    robot.write_text(
+        "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\n"
+        "ticks_per_rev = 2796.8\n[noise]\nk_left = 0.002\nk_right = 0.002\n"
+    )
+    err = _one_line(capsys, ["validate", "--robot", str(robot), "--csv", first[0], one])
+    assert "Expected each path in `csv` once" in err
+
+
+def test_run_sources_takes_sets_of_csv_files_and_refuses_what_is_not_one() -> None:
+    from odokit.errors import OdokitInputError
+    from odokit.io.optiodom import RunSources, run_sources
+
+    got = run_sources(csv=[["a.csv", "b.csv"], "c.csv"])
+    assert got.file_sets == ((Path("a.csv"), Path("b.csv")), (Path("c.csv"),))
+    assert got.files == (Path("a.csv"), Path("b.csv"), Path("c.csv"))
+    assert run_sources(csv="a.csv").csv_sets() == ((Path("a.csv"),),)
+    assert RunSources(files=(Path("x"), Path("y"))).csv_sets() == ((Path("x"),), (Path("y"),))
+    for bad, expect in (
+        ([[]], "csv[0]` to name at least one file"),
+        ([None], "`csv` to hold paths"),
+        ([["a.csv", 3]], "`csv` to hold paths"),
+        (["a.csv", "./a.csv"], "each path in `csv` once"),
+        (7, "`csv` to hold paths"),
+    ):
+        with pytest.raises(OdokitInputError, match=re.escape(expect)):
+            run_sources(csv=bad)  # type: ignore[arg-type]
+    with pytest.raises(OdokitInputError, match="each path in `optiodom` once"):
+        run_sources(optiodom=["d", "d/"])
+
+
+def test_a_term_with_no_bound_refuses_conservative_in_one_line(
+    short_runs, tmp_path, capsys, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    """A robot term with no upper end (check 2, fatal): --conservative cannot stand in; the
+    library's UndeterminedError becomes the command's one line, naming the file. The fit's
+    decision is replaced by that case (the runs here have bounded terms)."""
+    import odokit.calibration.robot as robot_module
+
+    real = robot_module.judge
+
+    def unbounded(*a, **k):  # type: ignore[no-untyped-def]
+        q = real(*a, **k)
+        return replace(q, determined=False, reason="turn_along not determined", fatal=True)
+
+    monkeypatch.setattr(robot_module, "judge", unbounded)
+    sets = [x for files in short_runs["robot"] for x in ("--csv", *files)]
+    out = tmp_path / "robot.toml"
+    argv = ["calibrate", "robot", *sets, *GEOMETRY_FLAGS, "-o", str(out), "--no-progress"]
+    err = _one_line(capsys, [*argv, "--conservative"])
+    assert f"calibrate robot: not writing {out}: Expected runs" in err
+    assert "turn_along not determined" in err and not out.exists()
+    err = _one_line(capsys, argv)
+    assert "turn_along not determined (--conservative cannot stand in" in err
+    from odokit.io.optiodom import read_run_csv
+
+    by_set = {str(i): [read_run_csv(f) for f in fs] for i, fs in enumerate(short_runs["robot"])}
+    with pytest.raises(UndeterminedError, match="turn_along not determined") as info:
+        robot_module.calibrate_robot(
+            by_set, ROBOT, align_clocks=False, conservative=True, cross_validate=False
+        )
+    assert info.value.fatal is True
 
 
 def test_conservative_cannot_stand_in_for_a_missing_kind(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

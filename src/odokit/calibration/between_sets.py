@@ -69,10 +69,13 @@ from odokit.errors import OdokitInputError
 __all__ = [
     "BetweenSets",
     "SetEstimate",
+    "SystematicTerm",
     "between_set_moments",
     "fit_between_sets",
     "predictive_inflation",
     "relative_cov",
+    "set_calibrations",
+    "systematic_term",
 ]
 
 
@@ -362,3 +365,56 @@ def fit_between_sets(
     return BetweenSets(
         UNCERTAIN_PARAMETERS, tuple(sets), mean, sigma_b, v, intervals, alpha, tuple(excluded)
     )
+
+
+def set_calibrations(
+    runs_by_set: Mapping[str, Sequence[RunWithTruth]], nominal: DiffDrive, *, window: int | None
+) -> dict[str, TrajectoryCalibration]:
+    """Each set's trajectory calibration on its runs alone, from ``nominal`` (derivation 1),
+    once for a whole calibration and every fold of its cross-validation; a set whose runs
+    cannot be calibrated is absent (:func:`systematic_term` leaves it out)."""
+    out = {}
+    for name, runs in runs_by_set.items():
+        try:
+            out[name] = calibrate_trajectory(list(runs), nominal, window=window)
+        except OdokitInputError:
+            continue
+    return out
+
+
+@dataclass(frozen=True)
+class SystematicTerm:
+    """A calibration's between-set term: its ``uncertainty`` (None: none), a ``note`` (which
+    sets it came from, or why there is none) and ``sets``, how many (0: none)."""
+
+    uncertainty: SystematicUncertainty | None
+    note: str
+    sets: int
+
+
+def systematic_term(
+    runs_by_set: Mapping[str, Sequence[RunWithTruth]],
+    robot: DiffDrive,
+    calibrations: Mapping[str, TrajectoryCalibration],
+    *,
+    window: int | None,
+) -> SystematicTerm:
+    """:func:`fit_between_sets` on the sets of ``runs_by_set`` that ``calibrations`` holds
+    (:func:`set_calibrations`), or why there is no term: fewer than 2 sets whose runs
+    determine the geometry on their own."""
+    if len(runs_by_set) < 2:
+        return SystematicTerm(None, "one recording set: no between-set term", 0)
+    usable = {n: r for n, r in runs_by_set.items() if n in calibrations}
+    lost = len(runs_by_set) - len(usable)
+    determined = sum(all(calibrations[n].determined.values()) for n in usable)
+    if determined < 2:
+        note = (
+            f"no between-set term: {determined} of {len(runs_by_set)} recording sets "
+            "determine the geometry on their own, 2 needed"
+        )
+        return SystematicTerm(None, note, 0)
+    given = {n: calibrations[n] for n in usable}
+    bs = fit_between_sets(usable, robot, window=window, calibrations=given)
+    out = len(bs.excluded) + lost
+    left = f" ({out} left out: their runs do not determine the geometry)" if out else ""
+    return SystematicTerm(bs.uncertainty(), f"from {bs.m} sets{left}", bs.m)

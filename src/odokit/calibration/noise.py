@@ -164,7 +164,8 @@ def fit_noise(
     n = sum(g.errors.shape[0] for g in groups)
     if n < 3 or all(g.errors.shape[0] < 2 for g in groups):
         raise OdokitInputError(
-            f"a noise fit needs repeated runs (at least 2 per group and 3 in all), got {n}"
+            "a noise fit needs repeated runs (at least 2 per group, one group per set or "
+            f"--csv, and 3 in all), got {n} in {len(groups)} groups"
         )
     floor = ground_truth_cov(sigma) + 1e-18 * np.eye(3)
     # scale: variances that explain the spread of the errors with the unit covariances

@@ -40,7 +40,7 @@ from functools import partial
 
 import numpy as np
 
-from odokit.calibration.between_sets import fit_between_sets, relative_cov
+from odokit.calibration.between_sets import relative_cov, set_calibrations, systematic_term
 from odokit.calibration.clock import align_run, estimate_clock
 from odokit.calibration.cross_validation import CrossValidation, KindCV, leave_one_set_out
 from odokit.calibration.error_fit import (
@@ -79,7 +79,8 @@ class RobotCalibration:
     ``noise`` is the model to write: the fit's, or with ``conservative`` the upper ends of its
     robot terms' intervals. ``systematic`` is the uncertainty of the systematic parameters
     (the robot file's ``[systematic]`` table), None with fewer than 2 sets that determine
-    the geometry; ``systematic_note`` says which sets it came from or why there is none.
+    the geometry; ``systematic_note`` says which sets it came from or why there is none,
+    ``systematic_sets`` how many (0: none).
     """
 
     sets: tuple[str, ...]
@@ -94,6 +95,7 @@ class RobotCalibration:
     cross_validation: CrossValidation | None
     systematic: SystematicUncertainty | None = None
     systematic_note: str = ""
+    systematic_sets: int = 0
 
     @property
     def robot(self) -> DiffDrive:
@@ -139,6 +141,7 @@ class RobotCalibration:
             else self.cross_validation.as_dict(),
             "systematic": None if self.systematic is None else self.systematic.as_dict(),
             "systematic_note": self.systematic_note,
+            "systematic_sets": self.systematic_sets,
             "geometry": self.geometry.as_dict(),
             "fit": self.fit.as_dict(),
         }
@@ -216,58 +219,6 @@ def _check_sets(
     return names, sets, labels
 
 
-def _own_calibrations(
-    names: Sequence[str],
-    sets: Sequence[Sequence[RunWithTruth]],
-    nominal: DiffDrive,
-    window: int | None,
-) -> dict[str, TrajectoryCalibration] | None:
-    """Each set's trajectory calibration on its runs alone, from the nominal robot: one
-    per set for step 3 of the whole fit and of every fold (which differ only in the sets
-    they take); None when a set's runs cannot be calibrated, which step 3 then reports."""
-    if len(sets) < 2:
-        return None
-    try:
-        return {
-            n: calibrate_trajectory(list(s), nominal, window=window)
-            for n, s in zip(names, sets, strict=True)
-        }
-    except OdokitInputError:
-        return None
-
-
-def _between_sets(
-    names: Sequence[str],
-    sets: Sequence[Sequence[RunWithTruth]],
-    robot: DiffDrive,
-    window: int | None,
-    own: Mapping[str, TrajectoryCalibration] | None = None,
-) -> tuple[SystematicUncertainty | None, str]:
-    """Step 3: the robot's :class:`SystematicUncertainty` on a new recording set
-    (:func:`~odokit.calibration.between_sets.fit_between_sets`, one set per recording set),
-    and a note: the sets it came from, or why there is none (fewer than 2 sets whose runs
-    determine the geometry)."""
-    if len(sets) < 2:
-        return None, "one recording set: no between-set term"
-    try:
-        given = None if own is None else {n: own[n] for n in names}
-        bs = fit_between_sets(
-            dict(zip(names, sets, strict=True)), robot, window=window, calibrations=given
-        )
-    except OdokitInputError as exc:  # the inputs are checked: fewer than 2 usable sets
-        if own is None:
-            return None, f"no between-set term: {exc}"
-        usable = sum(all(own[n].determined.values()) for n in names)
-        return None, (
-            f"no between-set term: {usable} of {len(sets)} recording sets determine the "
-            "geometry on their own, 2 needed"
-        )
-    note = f"from {bs.m} sets"
-    if bs.excluded:
-        note += f" ({len(bs.excluded)} left out: their runs do not determine the geometry)"
-    return bs.uncertainty(), note
-
-
 def _fit(
     runs: Sequence[RunWithTruth],
     robot: DiffDrive,
@@ -311,7 +262,7 @@ def _fold(
     sets: Sequence[Sequence[RunWithTruth]],
     nominal: DiffDrive,
     window: int | None,
-    own: Mapping[str, TrajectoryCalibration] | None,
+    own: Mapping[str, TrajectoryCalibration],
     conservative: bool,
     train: Sequence[int],
 ) -> tuple[ErrorModelFit, DiffDrive]:
@@ -320,19 +271,20 @@ def _fold(
     runs = [r for j in train for r in sets[j]]
     groups = [names[j] for j in train for _ in sets[j]]
     robot = calibrate_trajectory(runs, nominal, window=window).robot
-    unc, _ = _between_sets([names[j] for j in train], [sets[j] for j in train], robot, window, own)
-    fit = _fit(runs, robot, None, groups, unc, intervals=conservative)
+    unc = systematic_term({names[j]: sets[j] for j in train}, robot, own, window=window)
+    fit = _fit(runs, robot, None, groups, unc.uncertainty, intervals=conservative)
     return (_conservative_fit(fit) if conservative else fit), robot
 
 
 def _stand_in(reason: str) -> None:
     """Refuse a conservative model for what it cannot stand in for (``Identifiability.fatal``)."""
     if reason:
-        raise UndeterminedError(
+        why = (
             "Expected runs in `runs_by_set` that a conservative model can stand in for: "
             f"{reason} (upper interval ends widen what the runs measured, not what they "
             "never showed)"
         )
+        raise UndeterminedError(why, fatal=True)
 
 
 def calibrate_robot(
@@ -391,8 +343,10 @@ def calibrate_robot(
     say("trajectory calibration")
     geometry = calibrate_trajectory(runs, nominal, window=window)
     say("between-set uncertainty")
-    own = _own_calibrations(names, sets, nominal, window)
-    systematic, note = _between_sets(names, sets, geometry.robot, window, own)
+    by_set = dict(zip(names, sets, strict=True))
+    own = set_calibrations(by_set, nominal, window=window) if len(sets) > 1 else {}
+    term = systematic_term(by_set, geometry.robot, own, window=window)
+    systematic = term.uncertainty
     say("error model")
     fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)
     say("identifiability")
@@ -416,5 +370,6 @@ def calibrate_robot(
         conservative,
         cv,
         systematic,
-        note,
+        term.note,
+        term.sets,
     )

@@ -66,6 +66,7 @@ def _check(args: argparse.Namespace) -> None:
     others = [f for f, v in (("--optiodom", args.optiodom), ("--csv", args.csv)) if v]
     others += ["--bundled"] if args.bundled else []
     others += ["--check"] if args.check else []
+    others += ["--same-conditions"] if args.same_conditions else []
     others += ["--write-robot"] if args.write_robot else []
     if others:
         raise CliError(f"{others[0]} does not apply to calibrate drive")
@@ -104,15 +105,17 @@ def run_drive(args: argparse.Namespace) -> int:
     except UndeterminedError as exc:
         where = f"not writing {args.output}: " if args.output else ""
         noise = [k for k in exc.parameters if k not in df.drive.parameters]
-        hint = (
-            f"the noise's {', '.join(noise)} not determined: give --fit-noise none to fit "
-            "the systematic parameters alone, the robot file's [noise] held, or "
-            if noise and fields != ()
-            else "or give "
-        )
+        hints = []
+        if noise and fields != ():
+            hints.append(
+                f"the noise's {', '.join(noise)} not determined: give --fit-noise none to fit "
+                "the systematic parameters alone, the robot file's [noise] held"
+            )
+        if not exc.fatal and not args.conservative:
+            hints.append("give --conservative for a deliberately conservative file")
+        tail = f" ({', or '.join(hints)})" if hints else ""
         raise CliError(
-            f"calibrate drive: {where}the runs do not determine the drive: {exc} ({hint}"
-            "--conservative for a deliberately conservative file)"
+            f"calibrate drive: {where}the runs do not determine the drive: {exc}{tail}"
         ) from None
     if args.output:
         by = f"odokit {__version__} calibrate drive" + (

@@ -9,7 +9,9 @@ module parses, calls and prints.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 from odokit.cli._inputs import Progress
@@ -35,6 +37,9 @@ __all__ = [
 ]
 
 NAME = "calibrate"
+# recording sets whose runs determine the geometry on their own, for a file with a
+# between-set term whose leave-one-set-out folds have one too (2 sets each)
+MIN_SETS = 3
 GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
 
 
@@ -75,8 +80,9 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
 def check_robot_options(args: argparse.Namespace) -> None:
     """The options of one method refused with another (one line, exit 2)."""
     if args.method != "robot":
-        only = (("-o", args.output), ("--check", args.check))
-        for flag, given in (*only, ("--same-conditions", args.same_conditions)):
+        if args.same_conditions:
+            raise CliError("--same-conditions applies to calibrate robot")
+        for flag, given in (("-o", args.output), ("--check", args.check)):
             if given:
                 raise CliError(
                     f"{flag} applies to calibrate robot; calibrate {args.method} writes "
@@ -115,11 +121,11 @@ def run_sets(
     return sets, kinds
 
 
-def source_names(args: argparse.Namespace) -> list[str]:
+def source_names(args: argparse.Namespace) -> list[str] | list[list[str]]:
     if args.bundled:
         return [f"odokit bundled OptiOdom: {args.bundled}, {args.day}"]
     if args.csv:  # one --csv FILE ... a set
-        return [" ".join(map(str, files)) for files in args.csv]
+        return [[str(f) for f in files] for files in args.csv]
     return [str(x) for x in args.optiodom or ()]  # as the user gave them
 
 
@@ -142,13 +148,15 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
     lack = coverage([r for s in sets.values() for r in s], nominal).lack()
     if lack:  # no fit supplies a kind of motion, nor do upper interval ends: refuse at once
         raise CliError(undetermined(args.output, lack, fatal=True))
-    if len(sets) < 2 and not args.same_conditions:  # no between-set term: refuse at once
-        raise CliError(
-            f"{NAME} robot: not writing {args.output}: {one_condition('one recording set')}"
-        )
+    if len(sets) < MIN_SETS and not args.same_conditions:  # refuse at once
+        why = one_condition(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
+        raise CliError(f"{NAME} robot: not writing {args.output}: {why}")
 
     days = [args.day] if args.bundled else []
-    with Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar:
+    with (
+        Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar,
+        _not_writing(args.output),
+    ):
         res = calibrate_robot(
             sets,
             nominal,
@@ -162,8 +170,9 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
     if not res.determined and not args.conservative:
         ident = res.identifiability
         raise CliError(undetermined(args.output, ident.reason, fatal=ident.fatal))
-    if res.systematic is None and not args.same_conditions:
-        why = one_condition(res.systematic_note)
+    if res.systematic_sets < MIN_SETS and not args.same_conditions:
+        n = res.systematic_sets
+        why = one_condition(f"a between-set term from only {n} sets" if n else res.systematic_note)
         raise CliError(f"{NAME} robot: not writing {args.output}: {why}")
     write_calibrated(args, res, sources)
     if args.json:
@@ -188,6 +197,17 @@ def undetermined(path: str, reason: str, *, fatal: bool, method: str = "robot") 
     )
 
 
+@contextlib.contextmanager
+def _not_writing(path: str) -> Iterator[None]:
+    """The library's refusal (``conservative`` where it cannot stand in) as the CLI's line."""
+    from odokit.errors import UndeterminedError
+
+    try:
+        yield
+    except UndeterminedError as exc:
+        raise CliError(f"{NAME} robot: not writing {path}: {exc}") from None
+
+
 def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: DiffDrive) -> int:
     """``calibrate robot --check``: before any fit, will these runs suffice?"""
     from odokit.calibration.error_fit.identifiability import check_runs_suffice
@@ -195,8 +215,8 @@ def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: D
     q = check_runs_suffice([r for s in sets.values() for r in s], nominal)
     if not q.determined:
         raise CliError(f"calibrate robot --check: these runs will not suffice: {q.reason}")
-    if len(sets) < 2 and not args.same_conditions:
-        why = one_condition("one recording set")
+    if len(sets) < MIN_SETS and not args.same_conditions:
+        why = one_condition(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
         raise CliError(f"calibrate robot --check: these runs will not suffice: {why}")
     held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
     w = q.widest
@@ -214,8 +234,9 @@ def one_condition(note: str) -> str:
     return (
         f"the runs cannot show how the geometry moves between days, floors and loads ({note}), "
         "so the covariance would assume the calibration's conditions repeat: record runs of "
-        "every kind in at least 2 recording sets (with --csv, one --csv FILE ... per set), or "
-        "give --same-conditions for a file that holds under the calibration's conditions only"
+        f"every kind in at least {MIN_SETS} recording sets (with --csv, one --csv FILE ... per "
+        "set), each determining the geometry on its own, or give --same-conditions for a "
+        "file that holds under the calibration's conditions only"
     )
 
 

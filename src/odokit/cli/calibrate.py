@@ -53,7 +53,7 @@ your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [F
   once per recording set (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right,
   ticks as increments, ground truth relative to the start; the geometry from --robot FILE
   or --wheel-base, --left-diameter, --right-diameter and --ticks-per-rev); calibrate robot
-  needs 2 sets or more (days, floors, loads), else --same-conditions"""
+  needs 3 sets or more (days, floors, loads), else --same-conditions"""
 
 SLIP = ("along", "turn_along", "turn_heading")
 

@@ -88,7 +88,7 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
 
 
 def _load(sources: RunSources, bar: Progress) -> tuple[list[OptiOdomRun], list[str], list[str]]:
-    """The runs, each run's kind and group (its set's id, or its own name for a CSV run)."""
+    """The runs, each run's kind and group (its set's id, or its --csv set's first file)."""
     from odokit.calibration.runs import run_kind
     from odokit.io.optiodom import read_run_groups
 

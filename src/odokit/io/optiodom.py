@@ -289,8 +289,8 @@ class RunSources(NamedTuple):
 
 class RunGroup(NamedTuple):
     """Runs read together: an OptiOdom set (its ``kind``, id as ``name``, the nominal
-    ``robot`` of its metadata and its square ``side``), or the one run of a plain CSV file
-    (kind ``"run"``, its name, no robot, no side)."""
+    ``robot`` of its metadata and its square ``side``), or the runs of one set of plain CSV
+    files (kind ``"run"``, no robot, no side)."""
 
     kind: str
     name: str
@@ -320,24 +320,60 @@ def run_sources(
     if bundled:
         return RunSources(tuple(bundled_set_dirs(None if bundled == "all" else bundled, day)))
     if optiodom:
-        return RunSources(tuple(Path(d) for d in optiodom))
+        return RunSources(
+            _once(tuple(_path(d, "optiodom") for d in _items(optiodom, "optiodom")), "optiodom")
+        )
     groups = tuple(
-        (Path(g),) if isinstance(g, str | Path) else tuple(Path(f) for f in g) for g in csv or ()
+        (_path(g, "csv"),)
+        if isinstance(g, str | Path)
+        else tuple(_path(f, "csv") for f in _items(g, "csv"))
+        for g in _items(csv, "csv")
     )
     empty = [i for i, g in enumerate(groups) if not g]
     if empty:
         raise OdokitInputError(f"Expected `csv[{empty[0]}]` to name at least one file, got none")
-    return RunSources(files=tuple(f for g in groups for f in g), file_sets=groups)
+    files = _once(tuple(f for g in groups for f in g), "csv")
+    return RunSources(files=files, file_sets=groups)
+
+
+def _items(value: object, name: str) -> Sequence[object]:
+    """A sequence of paths (or of sets of paths), a path alone as a sequence of one."""
+    if isinstance(value, str | Path):
+        return [value]
+    if not isinstance(value, Sequence):
+        raise OdokitInputError(f"Expected `{name}` to hold paths, got {type(value).__name__}")
+    return value
+
+
+def _path(value: object, name: str) -> Path:
+    if not isinstance(value, str | Path) or not str(value):
+        raise OdokitInputError(f"Expected `{name}` to hold paths, got {value!r}")
+    return Path(value)
+
+
+def _once(paths: tuple[Path, ...], name: str) -> tuple[Path, ...]:
+    """``paths``, refused if one is given twice (the same runs would count as two sets and
+    fake a between-set term of zero, or be weighted twice)."""
+    seen: dict[Path, Path] = {}
+    for p in paths:
+        key = p.resolve()
+        if key in seen:
+            raise OdokitInputError(
+                f"Expected each path in `{name}` once, got {seen[key]} and {p} (the same runs "
+                "twice would count as two sets, or weigh twice)"
+            )
+        seen[key] = p
+    return paths
 
 
 def read_run_groups(sources: RunSources) -> Iterator[RunGroup]:
     """The :class:`RunGroup` of each folder (:func:`read_set`) or set of CSV files
-    (:func:`read_run_csv`; named by its first run, and how many more) of ``sources``, in
-    order, read one at a time."""
+    (:func:`read_run_csv`; named by its first file as given, and how many more) of
+    ``sources``, in order, read one at a time."""
     for d in sources.folders:
         st = read_set(d)
         yield RunGroup(st.kind or "run", st.set_id, tuple(st.runs), st.robot(), st.side)
     for files in sources.csv_sets():
         runs = tuple(read_run_csv(f) for f in files)
-        name = runs[0].name + (f" (+{len(runs) - 1} more)" if len(runs) > 1 else "")
+        name = str(files[0]) + (f" (+{len(runs) - 1} more)" if len(runs) > 1 else "")
         yield RunGroup("run", name, runs)

@@ -159,7 +159,7 @@ def fit_drive(
     checks = motion_checks(sysfit.drive, terms, nfit, sysfit, pieces, zeros)
     verdict = judge_drive_fit(drive, sysfit, nfit, checks, pieces)
     if not verdict.determined and (verdict.fatal or not conservative):
-        raise UndeterminedError(verdict.reason, verdict.names)
+        raise UndeterminedError(verdict.reason, verdict.names, fatal=verdict.fatal)
     out_noise = nfit.noise
     if conservative:
         upper = np.array(
