@@ -41,6 +41,9 @@ def pyplot() -> Any:
 
 
 FIGURE_DPI = 150  # every figure odokit writes
+# written into every figure's metadata, by which --force knows an earlier figure of odokit's
+# (odokit.io.outputs.FIGURE_MARK, which a test holds equal: plot imports nothing of io)
+FIGURE_MARK = "odokit"
 
 
 def save_figure(fig: Any, file: Any, *, format: str = "png", dpi: float = FIGURE_DPI) -> None:
@@ -48,7 +51,8 @@ def save_figure(fig: Any, file: Any, *, format: str = "png", dpi: float = FIGURE
     :func:`odokit.io.outputs.atomic_file`) in ``format`` (``png``, ``pdf``, ``svg``, ...).
     The figure is not closed: the caller owns it."""
     fig.tight_layout()
-    fig.savefig(file, format=format, dpi=dpi)
+    key = "Software" if format == "png" else "Creator"  # what --force recognises
+    fig.savefig(file, format=format, dpi=dpi, metadata={key: FIGURE_MARK})
 
 
 def ellipse_points(mean: ArrayLike, cov: ArrayLike, n: int = 200) -> np.ndarray:

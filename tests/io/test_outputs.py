@@ -74,7 +74,13 @@ def _earlier(kind: str, p: Path) -> Path:
     elif kind == "robot":
         write_robot(p, ROBOT)
     elif kind == "figure":
-        p.write_bytes(b"\x89PNG\r\n\x1a\n" + b"\0" * 20)
+        import matplotlib.pyplot as plt
+
+        from odokit.plot import save_figure
+
+        fig = plt.figure(figsize=(1, 1))
+        save_figure(fig, p)
+        plt.close(fig)
     elif kind == "report":
         p.mkdir()
         (p / "report.md").write_text("# odokit demo report\n")
@@ -130,6 +136,68 @@ def test_force_replaces_an_earlier_output_of_the_same_kind(tmp_path: Path, case:
     with pytest.raises(OutputError, match="exists; pass --force"):
         check_output(p, kind=kind)
     assert check_output(p, kind=kind, force=True) == p
+
+
+def _look_alike(case: str, p: Path) -> Path:
+    """A file of the user's own in the very format odokit writes: a matplotlib PNG, SVG or
+    PDF, a hand-written robot file with every key, a TUM ground truth, an odokit-like PNG
+    that merely starts with the signature."""
+    if case in ("png", "svg", "pdf"):
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(1, 1))
+        fig.savefig(p, format=case)  # matplotlib's own metadata, not odokit's
+        plt.close(fig)
+    elif case == "signature":
+        p.write_bytes(b"\x89PNG\r\n\x1a\n" + b"\0" * 4)
+    elif case == "robot":
+        p.write_text(
+            "# DO NOT LOSE: measured by hand\nwheel_base = 0.2\nleft_diameter = 0.084\n"
+            "right_diameter = 0.084\nticks_per_rev = 2796.8\n"
+        )
+    else:
+        p.write_text("1.0 0 0 0 0 0 0 1\n1.1 0.1 0 0 0 0 0 1\n")  # mocap ground truth
+    return p
+
+
+LOOK_ALIKES = {
+    "png": ("figure", "holiday.png"),
+    "svg": ("figure", "holiday.svg"),
+    "pdf": ("figure", "holiday.pdf"),
+    "signature": ("figure", "twelve.png"),
+    "robot": ("robot", "handwritten.toml"),
+    "tum": ("trajectory", "mocap_groundtruth.tum"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(LOOK_ALIKES))
+def test_force_never_replaces_a_look_alike_of_the_users_own(tmp_path: Path, case: str) -> None:
+    """Seen by a new user: --force overwrote a matplotlib PNG, a hand-written robot file
+    with the four geometry keys and a TUM ground truth (eight numbers a line): odokit's own
+    outputs carry a mark (the figure's metadata, the robot file's and TUM file's first
+    line), the user's do not."""
+    kind, name = LOOK_ALIKES[case]
+    p = _look_alike(case, tmp_path / name)
+    before = p.read_bytes()
+    assert not is_output_of_kind(p, kind)
+    with pytest.raises(OutputError, match="is not an earlier odokit"):
+        check_output(p, kind=kind, force=True)
+    assert p.read_bytes() == before
+
+
+def test_odokit_figures_carry_the_mark_in_every_format(tmp_path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from odokit.io.outputs import FIGURE_FORMATS, FIGURE_MARK
+    from odokit.plot import FIGURE_MARK as PLOT_MARK
+    from odokit.plot import save_figure
+
+    assert PLOT_MARK == FIGURE_MARK  # plot imports nothing of io: the two held equal here
+    for suffix in FIGURE_FORMATS:
+        fig = plt.figure(figsize=(1, 1))
+        save_figure(fig, tmp_path / f"f{suffix}", format=suffix[1:])
+        plt.close(fig)
+        assert is_output_of_kind(tmp_path / f"f{suffix}", "figure"), suffix
 
 
 @pytest.mark.parametrize("case", sorted(KIND_PATHS))

@@ -18,11 +18,14 @@ from odokit.errors import OutputError
 __all__ = [
     "CSV_HEADER",
     "FIGURE_FORMATS",
+    "FIGURE_MARK",
     "FOLDER_KINDS",
     "KINDS",
     "MANIFEST",
+    "ROBOT_HEADER",
     "ROS2_CONTROL_HEADER",
     "TRAJECTORY_FORMATS",
+    "TUM_HEADER",
     "VALIDATION_HEADER",
     "described",
     "is_empty_dir",
@@ -31,6 +34,12 @@ __all__ = [
 ]
 
 CSV_HEADER = "t,x,y,theta,cov_xx,cov_xy,cov_xt,cov_yy,cov_yt,cov_tt"
+# the first line of odokit's TUM trajectories (a comment, which evo's reader skips)
+TUM_HEADER = "# odokit trajectory: timestamp tx ty tz qx qy qz qw"
+# the first line of every robot file odokit writes (then ": how")
+ROBOT_HEADER = "# odokit robot description"
+# what odokit writes into its figures' metadata (PNG Software, PDF/SVG/PS Creator)
+FIGURE_MARK = "odokit"
 TRAJECTORY_FORMATS = (".csv", ".npz", ".tum")
 # figure formats odokit writes and can recognise again by their first bytes
 FIGURE_FORMATS = {
@@ -94,6 +103,16 @@ def is_empty_dir(p: Path) -> bool:
         return False
 
 
+def _tail(p: Path, n: int = 4096) -> bytes:
+    """The last ``n`` bytes (a PDF's document information sits at its end)."""
+    try:
+        with p.open("rb") as fh:
+            fh.seek(max(p.stat().st_size - n, 0))
+            return fh.read(n)
+    except OSError:
+        return b""
+
+
 def _head(p: Path, n: int = 4096) -> bytes:
     try:
         with p.open("rb") as fh:
@@ -106,12 +125,14 @@ def is_output_of_kind(path: str | os.PathLike[str], kind: str) -> bool:
     """Whether ``path`` is recognisably an output odokit writes as ``kind``.
 
     A trajectory by its content (the CSV header, the arrays ``t``, ``poses``, ``covs`` of
-    an ``.npz``, eight numbers per line of TUM); a figure by its first bytes; a robot TOML
-    by its keys (or its ``[drive]`` table's ``type``); a report or reproduction folder
-    holding only the files odokit writes there; a ROS 2 bag folder (``metadata.yaml`` and
-    ``.db3``/``.mcap`` files only) or a ROS 1 ``.bag`` file; a ``ros2-control`` YAML by
-    its first line; an ``example-data`` folder by its manifest (:func:`write_manifest`:
-    every file in it listed, with its SHA-256). A symbolic link is never an earlier output.
+    an ``.npz``, the TUM file's first line :data:`TUM_HEADER`); a figure by its first bytes
+    and odokit's mark in its metadata (:data:`FIGURE_MARK`); a robot TOML by its first line
+    (:data:`ROBOT_HEADER`) and its keys (or its ``[drive]`` table's ``type``); a report or
+    reproduction folder holding only the files odokit writes there; a ROS 2 bag folder
+    (``metadata.yaml`` and ``.db3``/``.mcap`` files only) or a ROS 1 ``.bag`` file; a
+    ``ros2-control`` YAML by its first line; an ``example-data`` folder by its manifest
+    (:func:`write_manifest`: every file in it listed, with its SHA-256). A symbolic link is
+    never an earlier output.
     """
     p = Path(os.fspath(path))
     if p.is_symlink():
@@ -129,9 +150,13 @@ def is_output_of_kind(path: str | os.PathLike[str], kind: str) -> bool:
     if kind == "figure":
         head = _head(p)
         magic = FIGURE_FORMATS.get(suffix)
-        return (
-            magic is not None and head.startswith(magic) and (suffix != ".svg" or b"<svg" in head)
-        )
+        if (
+            magic is None
+            or not head.startswith(magic)
+            or (suffix == ".svg" and b"<svg" not in head)
+        ):
+            return False
+        return FIGURE_MARK.encode() in head + _tail(p)  # its metadata: not any figure
     if kind == "robot":
         return _is_robot(p)
     if kind == "validation":
@@ -159,14 +184,7 @@ def _is_trajectory(p: Path, suffix: str) -> bool:
     first = head.split("\n", 1)[0].strip()
     if suffix == ".csv":
         return first == CSV_HEADER
-    if not head:  # a TUM file of no poses
-        return True
-    fields = first.split()
-    try:
-        [float(f) for f in fields]
-    except ValueError:
-        return False
-    return len(fields) == 8
+    return first == TUM_HEADER
 
 
 def _is_robot(p: Path) -> bool:
@@ -176,6 +194,8 @@ def _is_robot(p: Path) -> bool:
         data = tomllib.loads(p.read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return False
+    if not _head(p, len(ROBOT_HEADER)) == ROBOT_HEADER.encode():
+        return False  # a robot file of the user's own, written by hand
     drive = data.get("drive")  # a drive's robot file (odokit.io.drive_file)
     return all(k in data for k in ROBOT_KEYS) or (
         isinstance(drive, dict) and isinstance(drive.get("type"), str)

@@ -52,7 +52,7 @@ from typing import Any
 from odokit.core.drives import registry
 from odokit.core.drives.base import Drive, DriveNoise
 from odokit.errors import ImplausibleInputError, OdokitInputError
-from odokit.io.outputs import atomic_file, check_output
+from odokit.io.outputs import ROBOT_HEADER, atomic_file, check_output
 from odokit.io.robot_file import (
     PROVENANCE_TABLE,
     RobotFile,
@@ -280,7 +280,7 @@ def write_drive_robot(
             f"for a {drive.kind} drive, or None, got {type(noise).__name__}"
         )
     p = check_output(path, kind="robot", force=force, inputs=inputs, name="robot file")
-    lines = ["# odokit robot description" + (f": {comment}" if comment else "")]
+    lines = [ROBOT_HEADER + (f": {comment}" if comment else "")]
     lines += ["", "[drive]", f"type = {json.dumps(drive.kind)}", *_fields(drive)]
     if noise is not None:
         lines += ["", "[noise]", *_fields(noise)]

@@ -67,7 +67,7 @@ from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
 from odokit.errors import OdokitInputError
 from odokit.io._csv import open_regular
-from odokit.io.outputs import atomic_file, check_output
+from odokit.io.outputs import ROBOT_HEADER, atomic_file, check_output
 
 __all__ = [
     "RobotFile",
@@ -297,7 +297,7 @@ def write_robot(
         )
     p = check_output(path, kind="robot", force=force, inputs=inputs, name="robot file")
     lines = [
-        "# odokit robot description" + (f": {comment}" if comment else ""),
+        ROBOT_HEADER + (f": {comment}" if comment else ""),
         f"wheel_base = {robot.wheel_base!r}  # m",
         f"left_diameter = {robot.left_diameter!r}  # m",
         f"right_diameter = {robot.right_diameter!r}  # m",

@@ -30,7 +30,7 @@ import numpy as np
 from odokit.core.checks import FloatArray
 from odokit.errors import OutputError
 from odokit.io._format import expect_numbers, format_g17, uses_compiled, write_g17
-from odokit.io.outputs import CSV_HEADER, atomic_file, check_output
+from odokit.io.outputs import CSV_HEADER, TUM_HEADER, atomic_file, check_output
 
 __all__ = ["TrajectoryWriter", "format_rows"]
 
@@ -108,8 +108,9 @@ class TrajectoryWriter:
             # the text is ASCII, written as bytes
             self._ctx = atomic_file(self.path, "wb", force=self.force, kind="trajectory")
             self._fh = self._ctx.__enter__()
-            if self.kind == ".csv":
-                self._fh.write((CSV_HEADER + "\n").encode("ascii"))
+            if self.kind in (".csv", ".tum"):
+                header = CSV_HEADER if self.kind == ".csv" else TUM_HEADER
+                self._fh.write((header + "\n").encode("ascii"))
         return self._fh
 
     def expect_rows(self, rows: int) -> None:
