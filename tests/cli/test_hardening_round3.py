@@ -474,7 +474,9 @@ def test_umbmark_side_and_a_vanishing_distance_per_tick(
 def test_a_ground_truth_near_1e160_is_refused_before_the_clock_fit(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str]
 ) -> None:
-    """The clock's alignment ran before the runs' check ("Residuals are not finite")."""
+    """The clock's alignment ran before the runs' check ("Residuals are not finite"); the
+    reader's physics check of the ground truth now refuses it first, naming the file's row
+    (the header is row 1)."""
     rows = [
         f"{0.05 * i:.2f},{0.0095 * i if i < 100 else 1e160},0,{0.001 * i},{30 + i % 3},{31 + i % 2}"
         for i in range(200)
@@ -482,7 +484,25 @@ def test_a_ground_truth_near_1e160_is_refused_before_the_clock_fit(
     run = tmp_path / "run.csv"
     run.write_text("t,x,y,theta,ticks_left,ticks_right\n" + "\n".join(rows) + "\n")
     line = refused(capsys, *command, "--csv", str(run), "--robot", str(_robot(tmp_path)))
-    assert "positions within 1e+08 m of the origin, got 1e+160 m at row 100" in line
+    assert f"{run}: row 102: the ground truth moves at 2e+161 m/s, beyond 20 m/s" in line
+
+
+def test_the_library_still_bounds_a_ground_truth_given_as_arrays() -> None:
+    """Runs built in Python skip the reader: check_runs bounds their positions itself."""
+    from types import SimpleNamespace
+
+    from odokit.calibration.runs import check_runs
+    from odokit.errors import OdokitInputError
+
+    gt = np.zeros((5, 3))
+    gt[3, 0] = 1e160
+    run = SimpleNamespace(
+        t=np.arange(5) * 0.05, gt=gt, ticks_left=np.ones(4), ticks_right=np.ones(4)
+    )
+    with pytest.raises(
+        OdokitInputError, match=r"within 1e\+08 m of the origin, got 1e\+160 m at row 3"
+    ):
+        check_runs([run])
 
 
 def _set_copy(tmp_path: Path) -> Path:

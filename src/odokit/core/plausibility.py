@@ -51,9 +51,11 @@ __all__ = [
     "MotionState",
     "check_geometry",
     "check_motion",
+    "check_truth",
 ]
 
 MAX_WHEEL_DIAMETER = 5.0  # m: a mining truck's tyre is 4 m across
+TRUTH_AT_START = 1e-3  # m and rad: a ground truth relative to the start begins within this
 MAX_WHEEL_BASE = 20.0  # m
 INTERVALS = 10  # the sample interval is that of the log's first this many (module docstring)
 
@@ -272,3 +274,57 @@ def check_geometry(robot: DiffDrive) -> DiffDrive:
                 value,
             )
     return robot
+
+
+def check_truth(t: ArrayLike, gt: ArrayLike, limits: MotionLimits = MotionLimits()) -> None:
+    """Refuse a ground truth ``gt`` (N, 3: x, y m, heading rad, relative to the start pose)
+    that no wheeled robot gives at times ``t`` (N,): one not starting at the origin (to
+    :data:`TRUTH_AT_START`: given in the world frame?), samples further apart than
+    ``sample_interval`` (median of the first :data:`INTERVALS`: times in ms?), a speed beyond
+    ``wheel_speed`` (positions in mm?) or a turn rate beyond ``turn_rate`` (headings in
+    degrees?; the heading's steps wrapped to (-pi, pi], so a heading kept in (-pi, pi] is no
+    alarm). Raises :class:`~odokit.errors.ImplausibleInputError` naming the sample.
+
+    >>> check_truth([0.0, 0.05, 0.1], [[0, 0, 0], [0.01, 0, 0.05], [0.02, 0, 0.1]])
+    >>> check_truth([0.0, 0.05], [[0, 0, 0], [10.0, 0, 0]])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    odokit.errors.ImplausibleInputError: sample 1: the ground truth moves at 200 m/s, ...
+    """
+    tt, g = as_finite(t, "t"), as_finite(gt, "gt")
+    if tt.ndim != 1 or g.shape != (tt.size, 3) or tt.size < 2:
+        raise OdokitInputError(
+            f"Expected `t` (N,) and `gt` (N, 3), N >= 2, got {tt.shape}, {g.shape}"
+        )
+    start = np.abs(g[0])
+    if np.any(start > TRUTH_AT_START):
+        raise ImplausibleInputError(
+            f"sample 0: the ground truth starts at x, y, heading = {g[0, 0]:.4g} m, "
+            f"{g[0, 1]:.4g} m, {g[0, 2]:.4g} rad, not at the origin: give it relative to "
+            "the run's start pose (or read with the columns in the documented order)",
+            0, "truth_start", "not at the origin", float(start.max()),
+        )  # fmt: skip
+    dt = np.diff(tt)
+    median = float(np.median(dt[:INTERVALS]))
+    found: list[Finding] = []
+    if dt.size >= INTERVALS and median > limits.sample_interval:
+        detail = (
+            f"its samples are {median:.4g} s apart (median), more than "
+            f"{limits.sample_interval:g} s: times in ms, us or ns? (give them in seconds)"
+        )
+        found.append((INTERVALS, "sample_interval", detail, median))
+    speed = np.hypot(*np.diff(g[:, :2], axis=0).T) / dt
+    turn = np.abs(np.angle(np.exp(1j * np.diff(g[:, 2])))) / dt
+    for quantity, value, unit, why in (
+        ("wheel_speed", speed, "m/s", "positions in mm?"),
+        ("turn_rate", turn, "rad/s", "headings in degrees?"),
+    ):
+        bound = getattr(limits, quantity)
+        if np.any(value > bound):
+            k = int(np.argmax(value > bound))
+            what = "moves" if quantity == "wheel_speed" else "turns"
+            detail = f"the ground truth {what} at {value[k]:.4g} {unit}, beyond {bound:g} {unit}"
+            found.append((k + 1, quantity, f"{detail}: {why}", float(value[k])))
+    if found:
+        k, quantity, detail, value = min(found, key=lambda f: f[0])
+        raise ImplausibleInputError(f"sample {k}: {detail}", k, quantity, detail, value)

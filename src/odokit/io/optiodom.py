@@ -28,8 +28,9 @@ from typing import NamedTuple
 import numpy as np
 
 from odokit.core.checks import FloatArray, quoted
+from odokit.core.plausibility import check_truth
 from odokit.core.robot import DiffDrive
-from odokit.errors import DataFormatError, OdokitInputError
+from odokit.errors import DataFormatError, ImplausibleInputError, OdokitInputError
 from odokit.io._csv import BOM, CsvFile, decode, read_bytes
 
 __all__ = [
@@ -200,6 +201,14 @@ def _run(
     if np.any(np.diff(t) <= 0):
         k = int(np.flatnonzero(np.diff(t) <= 0)[0])
         raise DataFormatError(f"{path}: time does not increase at row {rows[k + 1]}")
+    try:
+        check_truth(t, data[:, 1:4])
+    except ImplausibleInputError as exc:
+        k = exc.index or 0
+        msg = str(exc).replace(f"sample {k}", f"row {rows[k]}", 1)
+        raise ImplausibleInputError(
+            f"{path}: {msg}", k, exc.quantity, exc.detail, exc.value
+        ) from None
     return OptiOdomRun(
         name, t, data[:, 1:4].copy(), data[1:, ticks_lr[0]].copy(), data[1:, ticks_lr[1]].copy()
     )
