@@ -559,3 +559,22 @@ def test_every_december_run_writes_a_file_with_provenance(early) -> None:  # typ
     assert sys_table["parameters"] == ["left_scale", "right_scale", "wheel_base"]
     assert 0.5e-3 < sd[2] < 1.0e-3 and 0.6 * sd[2] < between[2] < sd[2]
     assert all(0 < s < 1e-3 for s in sd[:2])
+
+
+def test_a_run_copied_under_another_name_and_mm_flags_are_refused(
+    short_runs, tmp_path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    """Seen by a new user: the same run copied under another file name passed the path
+    check and counted twice; --wheel-base 200 --left-diameter 84 (mm) were taken as metres."""
+    import shutil
+
+    a, b, c = short_runs["robot"]
+    copy = tmp_path / "copy.csv"
+    shutil.copy(a[0], copy)
+    argv = ["calibrate", "robot", "--csv", *a, "--csv", *b, "--csv", *c, str(copy)]
+    err = _one_line(capsys, [*argv, *GEOMETRY_FLAGS, "-o", str(tmp_path / "x.toml")])
+    assert "Expected each run once in `runs_by_set`" in err and "(copy) equal to" in err
+    mm = ["--wheel-base", "200", "--left-diameter", "0.084", "--right-diameter", "0.084",
+          "--ticks-per-rev", "2796.8"]  # fmt: skip
+    err = _one_line(capsys, ["calibrate", "robot", "--csv", *a, *mm, "--check"])
+    assert "--wheel-base 200 m is more than 20 m: given in mm? give metres (0.2)" in err

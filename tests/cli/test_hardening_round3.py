@@ -285,6 +285,7 @@ def test_the_library_bounds_chunk_rows_as_the_cli_does(tmp_path: Path) -> None:
     [
         ["--start-clock-sd", "1e160"],
         ["--start-clock-sd", "60.5"],
+        ["--start-clock-sd", "14.6"],  # the ms calibrate robot prints, given as s
         ["--gt-sigma", "1e200,1e200,1e200"],
         ["--gt-sigma", "1e-300,1e-300,1e-300", "--no-noise"],
         ["--gt-sigma", "5e-324,1e-3,1e-3"],
@@ -298,7 +299,7 @@ def test_validate_refuses_noise_settings_outside_their_physical_range(
 ) -> None:
     robot = _robot(tmp_path)
     line = refused(capsys, "validate", "--bundled", "square", "--robot", str(robot), *args)
-    assert "in 1e-06..1000" in line or "must be in 0..60 s" in line, line
+    assert "in 1e-06..1000" in line or "must be in 0..1 s" in line, line
 
 
 def test_validate_scores_at_the_ends_of_the_ranges(
@@ -308,7 +309,7 @@ def test_validate_scores_at_the_ends_of_the_ranges(
     robot = tmp_path / "ex" / "robot.toml"  # the bundled runs' robot: their clocks align
     for args in (
         ["--gt-sigma", "1e-6,1e-6,1e-6", "--no-noise"],
-        ["--gt-sigma", "1e3,1e3,1e3", "--start-clock-sd", "60"],
+        ["--gt-sigma", "1e3,1e3,1e3", "--start-clock-sd", "1"],
         ["--fix-every", "10", "--fix-sigma", "1e-6,1e-6,1e-6"],
     ):
         code, out, err = cli(
@@ -458,9 +459,11 @@ def test_umbmark_side_and_a_vanishing_distance_per_tick(
     from odokit import DiffDrive
 
     base = ["calibrate", "umbmark", "--bundled", "square", "--json"]
-    for args in (["--side", "5e-324"], ["--wheel-base", "1e300"], ["--side", "1e5"]):
+    for args in (["--side", "5e-324"], ["--side", "1e5"]):
         line = refused(capsys, *base, *args)
         assert "Expected `side` in" in line, line
+    line = refused(capsys, *base, "--wheel-base", "1e300")  # before the side: the flag's unit
+    assert "--wheel-base 1e+300 m is more than 20 m: given in mm?" in line
     line = refused(capsys, *base, "--ticks-per-rev", "5e-324")
     assert "left wheel's distance per tick" in line
     with pytest.raises(OdokitInputError, match="distance per tick"):

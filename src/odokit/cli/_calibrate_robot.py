@@ -37,9 +37,7 @@ __all__ = [
 ]
 
 NAME = "calibrate"
-# recording sets whose runs determine the geometry on their own, for a file with a
-# between-set term whose leave-one-set-out folds have one too (2 sets each)
-MIN_SETS = 3
+MIN_SETS = 3  # sets that determine the geometry alone: a between-set term in every fold too
 GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
 
 
@@ -229,8 +227,7 @@ def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: D
 
 
 def one_condition(note: str) -> str:
-    """Why runs that show no between-set variation (``note``: how) are refused, and what to
-    do (one line's end)."""
+    """Why runs showing no between-set variation (``note``) are refused, and what to do."""
     return (
         f"the runs cannot show how the geometry moves between days, floors and loads ({note}), "
         "so the covariance would assume the calibration's conditions repeat: record runs of "
@@ -253,8 +250,10 @@ def nominal_robot(args: argparse.Namespace, sources: RunSources) -> DiffDrive:
         missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
         if missing:
             raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return DiffDrive(*(float(v) for v in given.values()))
-    return DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
+        return _plausible(DiffDrive(*(float(v) for v in given.values())))
+    return _plausible(
+        DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
+    )
 
 
 def _systematic_line(res: RobotCalibration) -> str:
@@ -320,10 +319,27 @@ def load_runs(
         missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
         if missing:
             raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return groups, labels, DiffDrive(*(float(v) for v in given.values())), side
+        return groups, labels, _plausible(DiffDrive(*(float(v) for v in given.values()))), side
     meta = sets[0].robot
-    robot = DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
+    robot = _plausible(
+        DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
+    )
     return groups, labels, robot, side
+
+
+def _plausible(robot: DiffDrive) -> DiffDrive:
+    """The geometry flags' robot, bounded as a robot file's is (mm written for m)."""
+    from odokit.core.plausibility import MAX_WHEEL_BASE, MAX_WHEEL_DIAMETER, check_geometry
+    from odokit.errors import ImplausibleInputError
+
+    try:
+        return check_geometry(robot)
+    except ImplausibleInputError as exc:
+        bound = MAX_WHEEL_BASE if exc.quantity == "wheel_base" else MAX_WHEEL_DIAMETER
+        raise CliError(
+            f"--{exc.quantity.replace('_', '-')} {exc.value:g} m is more than {bound:g} m: "
+            f"given in mm? give metres ({exc.value / 1000:g})"
+        ) from None
 
 
 def fmt(v: object, digits: int = 4) -> str:

@@ -104,12 +104,21 @@ def _load(sources: RunSources, bar: Progress) -> tuple[list[OptiOdomRun], list[s
     return runs, kinds, groups
 
 
+# --start-clock-sd's bound: a residual clock error after alignment of a second is none at all,
+# and 14.6 (the ms that calibrate robot prints, given as s) read as believable scores
+MAX_START_CLOCK_SD = 1.0
+
+
 def _check(args: argparse.Namespace) -> None:
     if args.fix_every is not None and args.fix_every <= 0:
         raise CliError(f"--fix-every must be > 0 s, got {args.fix_every:g}")
-    if args.start_clock_sd is not None and not 0 <= args.start_clock_sd <= 60:
-        # odokit.studies.validation.MAX_CLOCK_SD: a minute is no alignment at all
-        raise CliError(f"--start-clock-sd must be in 0..60 s, got {args.start_clock_sd:g}")
+    if args.start_clock_sd is not None and not 0 <= args.start_clock_sd <= MAX_START_CLOCK_SD:
+        # the library takes up to a minute (MAX_CLOCK_SD); a residual after alignment is ms
+        raise CliError(
+            f"--start-clock-sd must be in 0..{MAX_START_CLOCK_SD:g} s (the residual start "
+            f"clock error after alignment, in s; calibrate robot prints it in ms), got "
+            f"{args.start_clock_sd:g}"
+        )
 
 
 def run(args: argparse.Namespace) -> int:
