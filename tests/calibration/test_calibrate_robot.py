@@ -578,3 +578,19 @@ def test_a_run_copied_under_another_name_and_mm_flags_are_refused(
           "--ticks-per-rev", "2796.8"]  # fmt: skip
     err = _one_line(capsys, ["calibrate", "robot", "--csv", *a, *mm, "--check"])
     assert "--wheel-base 200 m is more than 20 m: given in mm? give metres (0.2)" in err
+
+
+def test_plain_csv_runs_are_scored_by_what_they_hold(short_runs, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """validate --csv: a plain CSV run has no set kind, so its kind is what it holds (a new
+    user's per-kind table had one row, "run")."""
+    from odokit.cli import main
+
+    robot = tmp_path / "robot.toml"
+    robot.write_text(
+        "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\n"
+        "ticks_per_rev = 2796.8\n[noise]\nk_left = 0.008\nk_right = 0.012\n"
+    )
+    files = [f for s in short_runs["noise"] for f in s]
+    assert main(["validate", "--csv", *files, "--robot", str(robot), "--json"]) == 0
+    kinds = {k["kind"]: k["runs"] for k in json.loads(capsys.readouterr().out)["kinds"]}
+    assert kinds == {"line": 3, "turn": 6, "arc": 6}

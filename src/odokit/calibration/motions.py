@@ -36,7 +36,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit.calibration.runs import RunWithTruth, check_robot, check_runs, wheel_distances
+from odokit.calibration.runs import (
+    RunWithTruth,
+    check_robot,
+    check_runs,
+    run_kind,
+    wheel_distances,
+)
 from odokit.core.robot import DiffDrive
 
 __all__ = [
@@ -48,6 +54,7 @@ __all__ = [
     "Coverage",
     "MotionContent",
     "coverage",
+    "kind_of_run",
     "motion_content",
 ]
 
@@ -206,3 +213,10 @@ def coverage(runs: Sequence[RunWithTruth], robot: DiffDrive) -> Coverage:
     holding = {m: sum(m in c.holds() for c in contents) for m in MOTIONS}
     missing = tuple(m for m in MOTIONS if holding[m] < MIN_RUNS)
     return Coverage(holding, missing, contents)
+
+
+def kind_of_run(set_kind: str, run: RunWithTruth, robot: DiffDrive) -> str:
+    """:func:`~odokit.calibration.runs.run_kind`, and for a run of no set kind (``"run"``, a
+    plain CSV run) what it holds: ``line``, ``arc``, ``turn`` or ``mixed``
+    (:attr:`MotionContent.label`)."""
+    return motion_content(run, robot).label if set_kind == "run" else run_kind(set_kind, run)

@@ -88,7 +88,8 @@ def start_velocity(run: RunWithTruth) -> FloatArray:
 def run_kind(set_kind: str, run: RunWithTruth) -> str:
     """The kind of a run for per-kind tables and fits: the set's kind (``square``,
     ``circular``, ...), except that a run of an ``ivanjko`` set is a ``line`` or, when its
-    net GT heading change exceeds pi/2 (a turn on the spot), a ``turn``."""
+    net GT heading change exceeds pi/2 (a turn on the spot), a ``turn`` (a run of no set
+    kind, a plain CSV run: :func:`odokit.calibration.motions.kind_of_run`)."""
     if set_kind != "ivanjko":
         return set_kind
     return "turn" if abs(float(run.gt[-1, 2])) > 0.5 * math.pi else "line"

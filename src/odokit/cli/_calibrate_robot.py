@@ -115,7 +115,8 @@ def run_sets(
     for (set_kind, set_id), g in zip(labels, groups, strict=True):
         key = set_id if set_id not in sets else f"{set_id} ({len(sets)})"
         sets[key] = g
-        kinds[key] = [run_kind(set_kind, r) for r in g]
+        if set_kind != "run":  # a plain CSV run's kind: what it holds (the library's default)
+            kinds[key] = [run_kind(set_kind, r) for r in g]
     return sets, kinds
 
 
@@ -158,7 +159,7 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
         res = calibrate_robot(
             sets,
             nominal,
-            kinds=kinds,
+            kinds=kinds or None,
             days=days,
             window=args.window,
             align_clocks=args.align_clocks,

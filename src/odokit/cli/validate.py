@@ -20,6 +20,7 @@ from odokit.cli._options import (
 
 if TYPE_CHECKING:
     from odokit.calibration.validation import KindScore, Validation
+    from odokit.core.robot import DiffDrive
     from odokit.io.optiodom import OptiOdomRun, RunSources
 
 NAME = "validate"
@@ -87,9 +88,12 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
     add_gt_sigma(p)
 
 
-def _load(sources: RunSources, bar: Progress) -> tuple[list[OptiOdomRun], list[str], list[str]]:
-    """The runs, each run's kind and group (its set's id, or its --csv set's first file)."""
-    from odokit.calibration.runs import run_kind
+def _load(
+    sources: RunSources, bar: Progress, robot: DiffDrive
+) -> tuple[list[OptiOdomRun], list[str], list[str]]:
+    """The runs, each run's kind (a plain CSV run's by what it holds) and group (its set's
+    id, or its --csv set's first file)."""
+    from odokit.calibration.motions import kind_of_run
     from odokit.io.optiodom import read_run_groups
 
     runs: list[OptiOdomRun] = []
@@ -98,7 +102,7 @@ def _load(sources: RunSources, bar: Progress) -> tuple[list[OptiOdomRun], list[s
     bar.update(0, "reading the runs")
     for g in read_run_groups(sources):
         runs += g.runs
-        kinds += [run_kind(g.kind, r) for r in g.runs]
+        kinds += [kind_of_run(g.kind, r, robot) for r in g.runs]
         groups += [g.name] * len(g.runs)
         bar.update(1)
     return runs, kinds, groups
@@ -136,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.output, kind="validation", force=args.force, inputs=inputs)
     steps = len(sources.folders) + len(sources.csv_sets()) + 1
     with Progress(show_progress(args), steps, unit="step", desc=NAME) as bar:
-        runs, kinds, groups = _load(sources, bar)
+        runs, kinds, groups = _load(sources, bar, robot)
         bar.update(0, "scoring")
         res = validate(
             runs,
