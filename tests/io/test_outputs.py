@@ -227,7 +227,11 @@ def test_cli_force_refuses_unrelated_outputs(
     one_error(capsys, ["demo", "-o", str(folder), "--force"], msg)
     one_error(capsys, ["reproduce", "chong-kleeman-1997", "-o", str(folder), "--force"], msg)
     cal = ["calibrate", "umbmark", "--optiodom", "x", "--force", "--write-robot"]
-    one_error(capsys, [*cal, str(notes)], msg)
+    one_error(capsys, [*cal, str(notes)], "a robot file is TOML: give a name ending .toml")
+    mine = tmp_path / "mine.toml"
+    mine.write_text("# my own robot\nwheel_base = 0.2\n")
+    before = snapshot(tmp_path)
+    one_error(capsys, [*cal, str(mine)], msg)
     plot = ["plot", "path", str(log), "--robot", str(robot_file), "--force", "-o"]
     one_error(capsys, [*plot, str(notes)], "unknown figure format")
     fig = tmp_path / "holiday.png"
@@ -458,6 +462,8 @@ def test_bad_output_paths_are_one_line_before_the_work(
     log = make_log(tmp_path / "log.csv", n=20)
     afile = tmp_path / "afile"
     afile.write_text("x")
+    mine = tmp_path / "mine.toml"  # a robot file written by hand
+    mine.write_text("wheel_base = 0.2\nleft_diameter = 0.084\n")
     before = snapshot(tmp_path)
     dr = ["dead-reckon", str(log), "--robot", str(robot_file), "-o"]
     one_error(capsys, [*dr, str(tmp_path / "no" / "t.csv")], "does not exist")
@@ -469,10 +475,10 @@ def test_bad_output_paths_are_one_line_before_the_work(
     one_error(capsys, [*plot, str(tmp_path / "no" / "p.png")], "does not exist")
     cal_args = ["calibrate", "umbmark", "--optiodom", "x", "--write-robot"]
     one_error(capsys, [*cal_args, str(afile / "r.toml")], "is not a folder")
-    one_error(capsys, [*cal_args, str(log), "--force"], "is not an earlier odokit robot")
+    one_error(capsys, [*cal_args, str(log), "--force"], "a robot file is TOML")
     robot_args = ["calibrate", "robot", "--optiodom", "x", "-o"]
     one_error(capsys, [*robot_args, str(afile / "r.toml")], "is not a folder")
-    one_error(capsys, [*robot_args, str(log), "--force"], "is not an earlier odokit robot")
+    one_error(capsys, [*robot_args, str(mine), "--force"], "is not an earlier odokit robot")
     repro = ["reproduce", "chong-kleeman-1997", "-o"]
     one_error(capsys, [*repro, str(afile), "--force"], "is not an earlier odokit")
     one_error(capsys, [*repro, str(tmp_path / "no" / "r")], "does not exist")

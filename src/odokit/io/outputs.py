@@ -202,6 +202,21 @@ def _check_format(p: Path, kind: str, name: str) -> None:
         raise OutputError(
             f"{name} {p}: unknown figure format {suffix!r} (expected {', '.join(FIGURE_FORMATS)})"
         )
+    if kind in TEXT_FORMATS:
+        noun, fmt, want = TEXT_FORMATS[kind]
+        if suffix not in want:
+            raise OutputError(
+                f"{name} {p}: {noun} is {fmt}: give a name ending {' or '.join(want)} (a "
+                f"{suffix + ' name' if suffix else 'name with no ending'} would hide its format)"
+            )
+
+
+# the text outputs' formats, by the name's ending (a robot file written as x.json was TOML)
+TEXT_FORMATS = {
+    "robot": ("a robot file", "TOML", (".toml",)),
+    "validation": ("the per-run table", "CSV", (".csv",)),
+    "ros2-control": ("an export", "YAML", (".yaml", ".yml")),
+}
 
 
 def _same(a: Path, b: Path) -> bool:
