@@ -567,3 +567,14 @@ def test_validate_results_are_valid_json_whatever_the_clocks() -> None:
     out = _finite_or_none({"x": math.inf, "y": [1.0, math.nan], "z": (2.0, -math.inf)})
     assert out == {"x": None, "y": [1.0, None], "z": [2.0, None]}
     assert json.loads(json.dumps(out, allow_nan=False)) == out
+
+
+@pytest.mark.parametrize("every", ["1e9", "0.001"])
+def test_validate_fix_every_outside_the_runs_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], every: str
+) -> None:
+    """Seen by a new user: --fix-every 1e9 dropped the EKF columns without a word, 0.001
+    (below the 0.05 s samples) was silently a fix every sample."""
+    line = refused(capsys, "validate", "--bundled", "square", "--robot", str(_robot(tmp_path)),
+                   "--fix-every", every)  # fmt: skip
+    assert "Expected `fix_every` from the sample interval (0.05 s) to below the longest run" in line

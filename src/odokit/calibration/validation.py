@@ -197,6 +197,20 @@ def _ekf_score(
     return np.asarray(nees(e, out.covs[first:] + ground_truth_cov(gt_sigma)))
 
 
+def _check_fix_every(fix_every: float | None, runs: Sequence[RunWithTruth]) -> None:
+    """``fix_every`` from the runs' sample interval to below the longest run: a shorter one
+    was the interval silently, a longer one left every run unfiltered without a word."""
+    if fix_every is None:
+        return
+    step = min(float(np.median(np.diff(r.t))) for r in runs)
+    longest = max(float(r.t[-1] - r.t[0]) for r in runs)
+    if not (isinstance(fix_every, int | float) and step * (1 - 1e-6) <= fix_every < longest):
+        raise OdokitInputError(
+            f"Expected `fix_every` from the sample interval ({step:.4g} s) to below the "
+            f"longest run ({longest:.4g} s), got {fix_every!r}"
+        )
+
+
 def _undetermined_se(clocks: Sequence[ClockFit]) -> float:
     """The start-clock uncertainty of a run whose offset its own data do not determine:
     the spread (rms about zero) of the offsets that were determined, or 0.1 s if none."""
@@ -309,6 +323,7 @@ def validate(
             f"Expected `start_clock_sd` in 0..{MAX_CLOCK_SD:g} s, got {start_clock_sd!r}"
         )
     fs = as_gt_sigma(fix_sigma, "fix_sigma", positive=True)
+    _check_fix_every(fix_every, runs)
     if clocks is None:
         clocks = [estimate_clock(run, robot) for run in runs]
     fallback = _undetermined_se(clocks)
