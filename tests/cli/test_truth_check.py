@@ -44,6 +44,8 @@ def test_a_plausible_truth_passes_wrapped_or_not() -> None:
     ],
 )
 def test_each_mistake_is_named(mistake: str, expect: str) -> None:
+    """Degrees are caught only where the rate read passes 50 rad/s with the steps wrapped: at
+    20 Hz a real 0.87-1.32 rad/s (this arc's 1.3, the bundled robot's fastest turns)."""
     t, gt = _run()
     if mistake == "world frame":
         gt = gt + np.array([3.0, -1.5, 1.0])
