@@ -240,7 +240,13 @@ def test_cli_noise_fit_refuses_lines_and_turns_without_arcs(tmp_path, capsys) ->
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "lack arcs" in err[0] and not out.exists()
         assert "--conservative cannot stand in" in err[0]
-    # the repeated-runs fit stays available, and refuses nothing it used to accept
+    # the repeated-runs fit refuses groups that are not repeats of one path (an ivanjko
+    # set's lines and turns of one sense: their wheel distances differ by 70 % and more)
+    err_line = "Expected `wheels` to repeat one path, got runs whose wheel distances differ by"
+    assert main([*argv, "--fit", "repeats"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err_line in err[0]
+    # the repeated-runs fit stays available on repeats
     assert (
         main(
             [

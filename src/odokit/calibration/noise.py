@@ -81,9 +81,31 @@ def group_from_runs(
         )
     b_ = as_positive_scalar(wheel_base, "wheel_base")
     logs = [as_wheel_log(dl, dr) for dl, dr in wheels]
+    _check_repeats(logs)
     a = np.array([dead_reckon(dl, dr, b_, 1.0, 0.0, engine="numpy").cov for dl, dr in logs])
     b = np.array([dead_reckon(dl, dr, b_, 0.0, 1.0, engine="numpy").cov for dl, dr in logs])
     return NoiseGroup(e, a, b)
+
+
+# a group's runs repeat one path: their wheels' total distances agree to this share of the
+# travel (the bundled squares' and circles' to 0.3 %; lines and turns mixed differ by 100 %+)
+REPEAT_TOLERANCE = 0.1
+
+
+def _check_repeats(logs: Sequence[tuple[FloatArray, FloatArray]]) -> None:
+    """Refuse a group whose runs do not repeat one path: the fit gives them one mean end
+    error (the path's systematic error), which runs of other paths do not share."""
+    if len(logs) < 2:
+        return
+    ends = np.array([[dl.sum(), dr.sum()] for dl, dr in logs])
+    travel = float(np.abs(ends).sum(axis=1).mean())
+    spread = float(np.abs(ends - ends.mean(axis=0)).max()) / travel if travel > 0 else 0.0
+    if spread > REPEAT_TOLERANCE:
+        raise OdokitInputError(
+            f"Expected `wheels` to repeat one path, got runs whose wheel distances differ by "
+            f"{100 * spread:.0f} % of their travel: a group is the repeats of one path (one "
+            "--csv, or one set's runs of one sense; lines and turns mixed are not)"
+        )
 
 
 def _deviance(v: FloatArray, groups: Sequence[NoiseGroup], floor: FloatArray) -> float:
