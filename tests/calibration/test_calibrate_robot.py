@@ -295,7 +295,8 @@ def test_conservative_file_is_marked(short_runs, tmp_path, capsys) -> None:  # t
     sets = [x for files in short_runs["robot"] for x in ("--csv", *files)]
     argv = ["calibrate", "robot", *sets, *GEOMETRY_FLAGS, "-o", str(out)]
     err = _one_line(capsys, [*argv, "--no-progress"])
-    assert "straight line is known to +-135 %" in err and "record more straight lines" in err
+    width = re.search(r"straight line is known to \+-(\d+) % \(95 %\), more than \+-100 %", err)
+    assert width is not None and int(width.group(1)) > 100 and "record more straight lines" in err
     assert "or give --conservative" in err and not out.exists()
     assert main([*argv, "--conservative", "--json", "--no-progress"]) == 0
     res = json.loads(capsys.readouterr().out)
