@@ -146,7 +146,7 @@ def test_export_refusals(tmp_path: Path, robot: Path, capsys: pytest.CaptureFixt
     code, stdout, err = _run(capsys, *base, "--robot", str(bare))
     assert code == 2 and stdout == "" and err.count("\n") == 1 and "no error model" in err
     code, _, err = _run(capsys, *base, "--robot", str(robot), "--speed", "0")
-    assert code == 2 and "`speed` > 0" in err and not out.exists()
+    assert code == 2 and "--speed must be in (0, 20] m/s" in err and not out.exists()
     mine = tmp_path / "mine.yaml"
     mine.write_text("my: config\n")
     code, _, err = _run(

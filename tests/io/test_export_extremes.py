@@ -24,7 +24,8 @@ def robot(tmp_path_factory: pytest.TempPathFactory) -> Path:
     ("speed", "rate", "message"),
     [
         ("1e-300", "1e300", r"`speed` / `rate` \(the distance per update, m\).*got speed 1e-300"),
-        ("1e300", "1e-300", r"`speed` / `rate` \(the distance per update, m\).*got speed 1e\+300"),
+        ("1e300", "1e-300", r"--speed must be in \(0, 20\] m/s .*got 1e\+300"),
+        ("500", "50", r"--speed must be in \(0, 20\] m/s \(the robot file's \[limits\]"),
         ("1e-320", "50", r"`speed` 1e-320 m/s and `rate` 50 Hz to give variances > 0"),
     ],
 )

@@ -97,6 +97,11 @@ def run(args: argparse.Namespace) -> int:
     check_joint_name(args.left_joint, "--left-joint")
     check_joint_name(args.right_joint, "--right-joint")
     rf = read_robot(args.robot)
+    if not 0 < args.speed <= rf.limits.wheel_speed:  # 500 m/s wrote believable covariances
+        raise CliError(
+            f"--speed must be in (0, {rf.limits.wheel_speed:g}] m/s (the robot file's [limits] "
+            f"wheel_speed, else the bound for wheeled robots), got {args.speed:g}"
+        )
     nominal = None if args.nominal is None else read_robot(args.nominal).robot
     params = diff_drive_parameters(
         rf.robot,
