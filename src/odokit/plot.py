@@ -51,8 +51,9 @@ def save_figure(fig: Any, file: Any, *, format: str = "png", dpi: float = FIGURE
     :func:`odokit.io.outputs.atomic_file`) in ``format`` (``png``, ``pdf``, ``svg``, ...).
     The figure is not closed: the caller owns it."""
     fig.tight_layout()
-    key = "Software" if format == "png" else "Creator"  # what --force recognises
-    fig.savefig(file, format=format, dpi=dpi, metadata={key: FIGURE_MARK})
+    key = {"png": "Software", "pdf": "Creator", "svg": "Creator", "eps": "Creator", "ps": "Creator"}
+    meta = {key[format]: FIGURE_MARK} if format in key else None  # what --force recognises
+    fig.savefig(file, format=format, dpi=dpi, metadata=meta)
 
 
 def ellipse_points(mean: ArrayLike, cov: ArrayLike, n: int = 200) -> np.ndarray:

@@ -240,12 +240,17 @@ def test_cli_noise_fit_refuses_lines_and_turns_without_arcs(tmp_path, capsys) ->
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "lack arcs" in err[0] and not out.exists()
         assert "--conservative cannot stand in" in err[0]
-    # the repeated-runs fit refuses groups that are not repeats of one path (an ivanjko
-    # set's lines and turns of one sense: their wheel distances differ by 70 % and more)
-    err_line = "Expected `wheels` to repeat one path, got runs whose wheel distances differ by"
-    assert main([*argv, "--fit", "repeats"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err_line in err[0]
+    # the repeated-runs fit groups an ivanjko set's lines and turns apart (each a path's
+    # repeats); a group of both is refused: their wheel distances differ by 70 % and more
+    assert main([*argv, "--fit", "repeats", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["runs"] == 24
+    from odokit.calibration.noise import group_from_runs
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    st = read_set(bundled_set_dirs("ivanjko")[0])
+    mixed = [r for r in st.runs if r.sense == "cw"]
+    with pytest.raises(OdokitInputError, match="Expected `wheels` to repeat one path"):
+        group_from_runs(np.zeros((len(mixed), 3)), [r.wheel_distances(ROBOT) for r in mixed], 0.2)
     # the repeated-runs fit stays available on repeats
     assert (
         main(

@@ -9,6 +9,7 @@ import math
 import os
 import re
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -578,3 +579,14 @@ def test_validate_fix_every_outside_the_runs_is_refused(
     line = refused(capsys, "validate", "--bundled", "square", "--robot", str(_robot(tmp_path)),
                    "--fix-every", every)  # fmt: skip
     assert "Expected `fix_every` from the sample interval (0.05 s) to below the longest run" in line
+
+
+def test_validate_takes_fix_every_as_any_real_number() -> None:
+    """numpy scalars were refused as out of range; a bool is not a number of seconds."""
+    from odokit.calibration.validation import _check_fix_every
+
+    run = SimpleNamespace(t=np.arange(400) * 0.05)
+    for ok in (np.int64(10), np.float32(10.0), 10, 0.05):
+        _check_fix_every(ok, [run])  # type: ignore[list-item]
+    with pytest.raises(OdokitInputError, match="`fix_every`"):
+        _check_fix_every(True, [run])  # type: ignore[arg-type, list-item]

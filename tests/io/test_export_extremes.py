@@ -53,3 +53,16 @@ def test_plausible_speed_and_rate_write_finite_numbers(
     assert code == 0, err
     text = out.read_text()
     assert "nan" not in text.lower() and "inf" not in text.lower()
+
+
+def test_the_speed_bound_holds_for_every_drive(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--speed 500` on an Ackermann drive's file wrote covariances 1000 times too large."""
+    from odokit.cli import main
+
+    assert main(["example-data", "--drive", "ackermann", str(tmp_path / "c")]) == 0
+    capsys.readouterr()
+    args = ["export", "ros2-control", "--robot", str(tmp_path / "c" / "robot.toml")]
+    line = refused(capsys, *args, "-o", str(tmp_path / "a.yaml"), "--speed", "500")
+    assert "--speed must be in (0, 20] m/s" in line

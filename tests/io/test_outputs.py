@@ -498,3 +498,45 @@ def test_reproduce_replaces_its_earlier_folder(
     assert main([*argv, "--seed", "3", "--force"]) == 0
     assert sorted(snapshot(out)) == sorted(first) and snapshot(out) != first
     assert sorted(os.listdir(tmp_path)) == ["rep"]  # no staging area left
+
+
+def test_a_figure_merely_titled_odokit_is_not_odokits(tmp_path: Path) -> None:
+    """The mark is the metadata entry odokit writes (PNG Software, PDF Creator), not the word
+    anywhere: a user's figure titled "odokit run 3" is theirs."""
+    import matplotlib.pyplot as plt
+
+    for fmt in ("png", "pdf", "svg"):
+        p = tmp_path / f"mine.{fmt}"
+        fig = plt.figure(figsize=(1, 1))
+        fig.savefig(p, format=fmt, metadata={"Title": "odokit run 3"})
+        plt.close(fig)
+        assert not is_output_of_kind(p, "figure"), fmt
+
+
+def test_save_figure_writes_formats_without_metadata_too(tmp_path: Path) -> None:
+    """matplotlib refuses metadata for jpg, tif, webp: save_figure passes it where taken."""
+    import matplotlib.pyplot as plt
+
+    from odokit.plot import save_figure
+
+    fig = plt.figure(figsize=(1, 1))
+    save_figure(fig, tmp_path / "f.jpg", format="jpg")
+    plt.close(fig)
+    assert (tmp_path / "f.jpg").read_bytes()[:2] == b"\xff\xd8"
+
+
+def test_the_nav2_and_robot_localization_exports_are_replaced_with_force(
+    tmp_path: Path, robot_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The second `export nav2-amcl ... --force` said the file "appeared while odokit was
+    writing it"; a .json name wrote YAML."""
+    from odokit.cli import main
+
+    for target in ("nav2-amcl", "robot-localization"):
+        out = tmp_path / f"{target}.yaml"
+        argv = ["export", target, "--robot", str(robot_file), "-o", str(out)]
+        assert main(argv) == 0 and main([*argv, "--force"]) == 0, capsys.readouterr().err
+        one_error(capsys, [*argv[:-1], str(tmp_path / "x.json")], "an export is YAML")
+    other = tmp_path / "robot-localization.yaml"
+    argv = ["export", "nav2-amcl", "--robot", str(robot_file), "-o", str(other), "--force"]
+    one_error(capsys, argv, "is not an earlier `odokit export nav2-amcl`")

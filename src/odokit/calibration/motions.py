@@ -217,6 +217,6 @@ def coverage(runs: Sequence[RunWithTruth], robot: DiffDrive) -> Coverage:
 
 def kind_of_run(set_kind: str, run: RunWithTruth, robot: DiffDrive) -> str:
     """:func:`~odokit.calibration.runs.run_kind`, and for a run of no set kind (``"run"``, a
-    plain CSV run) what it holds: ``line``, ``arc``, ``turn`` or ``mixed``
-    (:attr:`MotionContent.label`)."""
+    plain CSV run) what it holds: ``line``, ``arc``, ``turn``, ``mixed`` or ``none`` (a run
+    holding no motion odokit tells apart: :attr:`MotionContent.label`)."""
     return motion_content(run, robot).label if set_kind == "run" else run_kind(set_kind, run)

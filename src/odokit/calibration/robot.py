@@ -33,7 +33,6 @@ a parameter with no bound: :attr:`Identifiability.fatal`) raises
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -51,7 +50,7 @@ from odokit.calibration.error_fit import (
 )
 from odokit.calibration.error_fit.identifiability import Identifiability, judge
 from odokit.calibration.motions import coverage, motion_content
-from odokit.calibration.runs import RunWithTruth, check_robot, check_runs
+from odokit.calibration.runs import RunWithTruth, check_distinct, check_robot, check_runs
 from odokit.calibration.trajectory import (
     GEOMETRY_PARAMETERS,
     TrajectoryCalibration,
@@ -205,7 +204,14 @@ def _check_sets(
     empty = [n for n, s in zip(names, sets, strict=True) if not s]
     if empty:
         raise OdokitInputError(f"Expected every set to hold runs, got none in {empty[0]!r}")
-    _each_run_once(names, sets)
+    check_distinct(
+        [
+            (f"runs_by_set[{n!r}][{i}]", r)
+            for n, s in zip(names, sets, strict=True)
+            for i, r in enumerate(s)
+        ],
+        "runs_by_set",
+    )
     if kinds is None:
         return names, sets, None
     if not isinstance(kinds, Mapping) or set(map(str, kinds)) != set(names):
@@ -219,24 +225,6 @@ def _check_sets(
             )
         labels.append([str(x) for x in k])
     return names, sets, labels
-
-
-def _each_run_once(names: Sequence[str], sets: Sequence[Sequence[RunWithTruth]]) -> None:
-    """Refuse a run given twice, under another name too (the same samples twice would fake a
-    between-set spread of zero, or weigh twice)."""
-    seen: dict[bytes, str] = {}
-    for n, s in zip(names, sets, strict=True):
-        for i, r in enumerate(s):
-            parts = (r.t, r.gt, r.ticks_left, r.ticks_right)
-            key = hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in parts))
-            name = getattr(r, "name", None)
-            where = f"runs_by_set[{n!r}][{i}]" + (f" ({name})" if isinstance(name, str) else "")
-            if key.digest() in seen:
-                raise OdokitInputError(
-                    f"Expected each run once in `runs_by_set`, got {where} equal to "
-                    f"{seen[key.digest()]} (the same run twice fakes a between-set spread of 0)"
-                )
-            seen[key.digest()] = where
 
 
 def _fit(

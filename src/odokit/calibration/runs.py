@@ -9,6 +9,7 @@ each sample (the cycle ending at ``t[1:]``).
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Sequence
 from typing import Protocol
@@ -25,6 +26,7 @@ __all__ = [
     "START_VELOCITY_SAMPLES",
     "RunWithTruth",
     "as_gt_sigma",
+    "check_distinct",
     "check_gt_position",
     "check_robot",
     "check_runs",
@@ -93,6 +95,24 @@ def run_kind(set_kind: str, run: RunWithTruth) -> str:
     if set_kind != "ivanjko":
         return set_kind
     return "turn" if abs(float(run.gt[-1, 2])) > 0.5 * math.pi else "line"
+
+
+def check_distinct(runs: Sequence[tuple[str, RunWithTruth]], name: str = "runs") -> None:
+    """Refuse a run given twice among ``runs`` (``(where, run)`` pairs), under another name
+    too: its samples equal (the same run twice fakes a between-set spread of 0, or weighs
+    twice)."""
+    seen: dict[bytes, str] = {}
+    for where, r in runs:
+        parts = (r.t, r.gt, r.ticks_left, r.ticks_right)
+        key = hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in parts)).digest()
+        label = getattr(r, "name", None)
+        here = where + (f" ({label})" if isinstance(label, str) else "")
+        if key in seen:
+            raise OdokitInputError(
+                f"Expected each run once in `{name}`, got {here} equal to {seen[key]} (the "
+                "same run twice fakes a between-set spread of 0)"
+            )
+        seen[key] = here
 
 
 def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:

@@ -38,6 +38,7 @@ Run kinds: :func:`odokit.calibration.runs.run_kind`.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -204,7 +205,8 @@ def _check_fix_every(fix_every: float | None, runs: Sequence[RunWithTruth]) -> N
         return
     step = min(float(np.median(np.diff(r.t))) for r in runs)
     longest = max(float(r.t[-1] - r.t[0]) for r in runs)
-    if not (isinstance(fix_every, int | float) and step * (1 - 1e-6) <= fix_every < longest):
+    ok = isinstance(fix_every, numbers.Real) and not isinstance(fix_every, bool)
+    if not (ok and step * (1 - 1e-6) <= float(fix_every) < longest):
         raise OdokitInputError(
             f"Expected `fix_every` from the sample interval ({step:.4g} s) to below the "
             f"longest run ({longest:.4g} s), got {fix_every!r}"

@@ -1,6 +1,6 @@
 """``odokit calibrate robot``: the whole calibration in one command (its options, its run,
-its table), and what the other methods of ``odokit calibrate`` share with it: the runs read
-from the run sources (:func:`load_runs`) and the geometry rows of the tables.
+its table), and what the other methods of ``odokit calibrate`` share with it: the geometry
+rows of the tables (the runs and their nominal robot: :mod:`odokit.cli._run_inputs`).
 
 The flow itself is the library's, :func:`odokit.calibration.robot.calibrate_robot`; this
 module parses, calls and prints.
@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 from odokit.cli._inputs import Progress
 from odokit.cli._options import CliError, num, show_progress
+from odokit.cli._run_inputs import load_runs, nominal_robot
 
 if TYPE_CHECKING:
     from odokit.calibration.robot import RobotCalibration
@@ -24,12 +25,10 @@ if TYPE_CHECKING:
     from odokit.io.optiodom import RunSources
 
 __all__ = [
-    "GEOMETRY",
     "add_robot_options",
     "check_robot_options",
     "fmt",
     "geometry_rows",
-    "load_runs",
     "one_condition",
     "robot_table",
     "run_robot",
@@ -38,7 +37,6 @@ __all__ = [
 
 NAME = "calibrate"
 MIN_SETS = 3  # sets that determine the geometry alone: a between-set term in every fold too
-GEOMETRY = ("wheel_base", "left_diameter", "right_diameter", "ticks_per_rev")
 
 
 def add_robot_options(p: argparse.ArgumentParser) -> None:
@@ -238,25 +236,6 @@ def one_condition(note: str) -> str:
     )
 
 
-def nominal_robot(args: argparse.Namespace, sources: RunSources) -> DiffDrive:
-    from odokit.core.robot import DiffDrive
-
-    meta = None
-    if sources.folders:
-        from odokit.io.optiodom import read_set
-
-        meta = read_set(sources.folders[0]).robot()
-    given = {k: getattr(args, k) for k in GEOMETRY}
-    if meta is None:
-        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
-        if missing:
-            raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return _plausible(DiffDrive(*(float(v) for v in given.values())))
-    return _plausible(
-        DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
-    )
-
-
 def _systematic_line(res: RobotCalibration) -> str:
     """The [systematic] table in one line: each parameter's sd (total, between sets)."""
     u = res.systematic
@@ -295,52 +274,6 @@ def write_calibrated(args: argparse.Namespace, res: object, sources: RunSources)
         args.output, res.robot, res.noise, force=args.force, comment=comment, inputs=inputs,
         systematic=res.systematic, calibration=table,
     )  # fmt: skip
-
-
-def load_runs(
-    args: argparse.Namespace, sources: RunSources, bar: Progress
-) -> tuple[list[list[Run]], list[tuple[str, str]], DiffDrive, float | None]:
-    """The runs (one group per OptiOdom folder or --csv: a recording set, or the repeats of
-    one path for the noise fit), each group's (kind, set id), the nominal robot and the
-    UMBmark side (flag, else metadata)."""
-    from odokit.core.robot import DiffDrive
-    from odokit.io.optiodom import read_run_groups
-
-    bar.update(0, "reading the runs")
-    read = []
-    for g in read_run_groups(sources):
-        read.append(g)
-        bar.update(1)
-    sets = [g for g in read if g.robot is not None]
-    groups = [list(g.runs) for g in read]
-    labels = [(g.kind, g.name) for g in read]
-    side = next((x for x in [args.side, *(g.side for g in sets)] if x is not None), None)
-    given = {k: getattr(args, k) for k in GEOMETRY}
-    if not sets:
-        missing = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is None]
-        if missing:
-            raise CliError(f"plain CSV runs need {', '.join(missing)}")
-        return groups, labels, _plausible(DiffDrive(*(float(v) for v in given.values()))), side
-    meta = sets[0].robot
-    robot = _plausible(
-        DiffDrive(*(v if v is not None else getattr(meta, k) for k, v in given.items()))
-    )
-    return groups, labels, robot, side
-
-
-def _plausible(robot: DiffDrive) -> DiffDrive:
-    """The geometry flags' robot, bounded as a robot file's is (mm written for m)."""
-    from odokit.core.plausibility import MAX_WHEEL_BASE, MAX_WHEEL_DIAMETER, check_geometry
-    from odokit.errors import ImplausibleInputError
-
-    try:
-        return check_geometry(robot)
-    except ImplausibleInputError as exc:
-        bound = MAX_WHEEL_BASE if exc.quantity == "wheel_base" else MAX_WHEEL_DIAMETER
-        raise CliError(
-            f"--{exc.quantity.replace('_', '-')} {exc.value:g} m is more than {bound:g} m: "
-            f"given in mm? give metres ({exc.value / 1000:g})"
-        ) from None
 
 
 def fmt(v: object, digits: int = 4) -> str:

@@ -33,7 +33,7 @@ def run_nav(args: argparse.Namespace) -> int:
             source=source,
         )
         report = ""
-    out = write_export_yaml(args.output, text, force=args.force)
+    out = write_export_yaml(args.output, text, force=args.force, inputs=(args.robot,))
     if args.json:
         print(json.dumps({"output": str(out), **res}, allow_nan=False, default=str))
     else:

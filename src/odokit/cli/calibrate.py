@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 from typing import TYPE_CHECKING
 
@@ -12,7 +13,6 @@ from odokit.cli._calibrate_robot import (
     check_robot_options,
     fmt,
     geometry_rows,
-    load_runs,
     run_robot,
     undetermined,
 )
@@ -28,6 +28,7 @@ from odokit.cli._options import (
     num,
     show_progress,
 )
+from odokit.cli._run_inputs import load_runs
 
 if TYPE_CHECKING:
     from odokit.core.robot import DiffDrive
@@ -222,7 +223,7 @@ def _fit(
     side: float | None,
 ) -> dict[str, object]:
     from odokit.calibration.noise import fit_noise, group_from_runs
-    from odokit.calibration.runs import GROUND_TRUTH_SIGMA
+    from odokit.calibration.runs import GROUND_TRUTH_SIGMA, run_kind
     from odokit.calibration.trajectory import calibrate_trajectory
     from odokit.calibration.umbmark import endpoint_errors, umbmark
 
@@ -236,9 +237,10 @@ def _fit(
     if args.fit == "runs":
         return _fit_runs(args, groups, labels, robot)
     ng = []
-    for g in groups:
-        for sense in ("cw", "ccw"):
-            rs = [r for r in g if r.sense == sense]
+    for (set_kind, _), g in zip(labels, groups, strict=True):
+        kinds = [run_kind(set_kind, r) for r in g]  # an ivanjko set's lines, turns apart
+        for sense, kind in itertools.product(("cw", "ccw"), dict.fromkeys(kinds)):
+            rs = [r for r, k in zip(g, kinds, strict=True) if r.sense == sense and k == kind]
             if rs:
                 ng.append(
                     group_from_runs(

@@ -76,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         return run_nav(args)
     from dataclasses import asdict
 
+    from odokit.core.plausibility import DEFAULT_LIMITS
     from odokit.io.drive_file import read_drive_robot
     from odokit.io.robot_file import read_robot
     from odokit.io.ros2_control import (
@@ -87,6 +88,12 @@ def run(args: argparse.Namespace) -> int:
     )
 
     df = read_drive_robot(args.robot)
+    limits = df.differential.limits if df.differential is not None else DEFAULT_LIMITS
+    if not 0 < args.speed <= limits.wheel_speed:  # 500 m/s wrote believable covariances
+        raise CliError(
+            f"--speed must be in (0, {limits.wheel_speed:g}] m/s (the robot file's [limits] "
+            f"wheel_speed, else the bound for wheeled robots), got {args.speed:g}"
+        )
     if df.differential is None:  # another drive: its exporter (odokit.io.drive_exports)
         return _export_drive(args, df)
     if args.controller_name is None:
@@ -97,11 +104,6 @@ def run(args: argparse.Namespace) -> int:
     check_joint_name(args.left_joint, "--left-joint")
     check_joint_name(args.right_joint, "--right-joint")
     rf = read_robot(args.robot)
-    if not 0 < args.speed <= rf.limits.wheel_speed:  # 500 m/s wrote believable covariances
-        raise CliError(
-            f"--speed must be in (0, {rf.limits.wheel_speed:g}] m/s (the robot file's [limits] "
-            f"wheel_speed, else the bound for wheeled robots), got {args.speed:g}"
-        )
     nominal = None if args.nominal is None else read_robot(args.nominal).robot
     params = diff_drive_parameters(
         rf.robot,

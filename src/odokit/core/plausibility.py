@@ -55,7 +55,8 @@ __all__ = [
 ]
 
 MAX_WHEEL_DIAMETER = 5.0  # m: a mining truck's tyre is 4 m across
-TRUTH_AT_START = 1e-3  # m and rad: a ground truth relative to the start begins within this
+TRUTH_AT_START = 0.01  # m and rad: a ground truth relative to the start begins within this
+# (zeroed on an averaged start pose it may be off by a few mm; a world frame is off by metres)
 MAX_WHEEL_BASE = 20.0  # m
 INTERVALS = 10  # the sample interval is that of the log's first this many (module docstring)
 

@@ -38,8 +38,18 @@ CSV_HEADER = "t,x,y,theta,cov_xx,cov_xy,cov_xt,cov_yy,cov_yt,cov_tt"
 TUM_HEADER = "# odokit trajectory: timestamp tx ty tz qx qy qz qw"
 # the first line of every robot file odokit writes (then ": how")
 ROBOT_HEADER = "# odokit robot description"
-# what odokit writes into its figures' metadata (PNG Software, PDF/SVG/PS Creator)
+# what odokit writes into its figures' metadata (PNG Software, PDF/SVG/PS Creator), and the
+# bytes by which each format carries it (a user's figure titled "odokit run 3" is not odokit's)
 FIGURE_MARK = "odokit"
+FIGURE_MARKS = {
+    ".png": b"tEXtSoftware\x00" + FIGURE_MARK.encode(),
+    ".pdf": b"/Creator (" + FIGURE_MARK.encode() + b")",
+    ".svg": b"<dc:creator>\n     <cc:Agent>\n      <dc:title>"
+    + FIGURE_MARK.encode()
+    + b"</dc:title>",
+    ".eps": b"%%Creator: " + FIGURE_MARK.encode() + b"\n",
+    ".ps": b"%%Creator: " + FIGURE_MARK.encode() + b"\n",
+}
 TRAJECTORY_FORMATS = (".csv", ".npz", ".tum")
 # figure formats odokit writes and can recognise again by their first bytes
 FIGURE_FORMATS = {
@@ -72,6 +82,8 @@ VALIDATION_HEADER = (
 )
 # the first line of ``odokit export ros2-control``'s YAML
 ROS2_CONTROL_HEADER = "# odokit export ros2-control"
+# the first lines of ``odokit export nav2-amcl`` and ``robot-localization`` (kind export-yaml)
+EXPORT_HEADERS = ("# odokit export nav2-amcl", "# odokit export robot-localization")
 KINDS = (
     "trajectory",
     "robot",
@@ -81,6 +93,7 @@ KINDS = (
     "rosbag",
     "validation",
     "ros2-control",
+    "export-yaml",
     "example-data",
 )
 FOLDER_KINDS = ("report", "reproduce", "rosbag", "example-data")
@@ -92,6 +105,8 @@ MANIFEST = "odokit-manifest.json"
 def described(kind: str) -> str:
     if kind == "ros2-control":
         return "export (ros2-control YAML)"
+    if kind == "export-yaml":
+        return "export (nav2-amcl or robot-localization YAML)"
     return f"{kind} folder" if kind in ("report", "reproduce", "example-data") else f"{kind} output"
 
 
@@ -103,7 +118,7 @@ def is_empty_dir(p: Path) -> bool:
         return False
 
 
-def _tail(p: Path, n: int = 4096) -> bytes:
+def _tail(p: Path, n: int = 1 << 16) -> bytes:
     """The last ``n`` bytes (a PDF's document information sits at its end)."""
     try:
         with p.open("rb") as fh:
@@ -156,7 +171,7 @@ def is_output_of_kind(path: str | os.PathLike[str], kind: str) -> bool:
             or (suffix == ".svg" and b"<svg" not in head)
         ):
             return False
-        return FIGURE_MARK.encode() in head + _tail(p)  # its metadata: not any figure
+        return FIGURE_MARKS[suffix] in head + _tail(p)  # its metadata: not any figure
     if kind == "robot":
         return _is_robot(p)
     if kind == "validation":
@@ -164,6 +179,8 @@ def is_output_of_kind(path: str | os.PathLike[str], kind: str) -> bool:
         return suffix == ".csv" and first == VALIDATION_HEADER
     if kind == "ros2-control":
         return _head(p, len(ROS2_CONTROL_HEADER)) == ROS2_CONTROL_HEADER.encode()
+    if kind == "export-yaml":
+        return any(_head(p).startswith(h.encode()) for h in EXPORT_HEADERS)
     return _is_trajectory(p, suffix)
 
 

@@ -57,7 +57,7 @@ from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.online import OdometryEstimator
 from odokit.core.robot import DiffDrive
 from odokit.errors import OdokitInputError, OutputError
-from odokit.io.outputs import atomic_file
+from odokit.io.outputs import atomic_file, check_output
 
 __all__ = [
     "MOTIONS",
@@ -252,16 +252,14 @@ def amcl_yaml(
     return "\n".join(lines) + "\n"
 
 
-def write_export_yaml(path: str | Path, text: str, *, force: bool = False) -> Path:
+def write_export_yaml(
+    path: str | Path, text: str, *, force: bool = False, inputs: tuple[str | Path, ...] = ()
+) -> Path:
     """Write an export's YAML ``text`` to ``path`` atomically; an existing file is replaced
     only with ``force`` and only if its first line is the same kind of odokit export."""
-    p = Path(os.fspath(path))
+    p = check_output(path, kind="export-yaml", force=force, inputs=inputs)
     header = text.split("\n", 1)[0].split(" of ", 1)[0]
-    if not p.parent.is_dir():
-        raise OutputError(f"--output {p}: folder {p.parent} does not exist")
     if os.path.lexists(p):
-        if not force:
-            raise OutputError(f"{p} exists; pass --force to overwrite it")
         try:
             first = p.read_text().split("\n", 1)[0] if p.is_file() and not p.is_symlink() else ""
         except (OSError, UnicodeDecodeError):
@@ -271,6 +269,6 @@ def write_export_yaml(path: str | Path, text: str, *, force: bool = False) -> Pa
                 f"{p} exists and is not an earlier `{header[2:]}`; odokit replaces only "
                 "those (with --force): remove it yourself or choose another output"
             )
-    with atomic_file(p) as fh:
+    with atomic_file(p, force=force, kind="export-yaml") as fh:
         fh.write(text)
     return p

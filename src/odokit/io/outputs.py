@@ -216,6 +216,7 @@ TEXT_FORMATS = {
     "robot": ("a robot file", "TOML", (".toml",)),
     "validation": ("the per-run table", "CSV", (".csv",)),
     "ros2-control": ("an export", "YAML", (".yaml", ".yml")),
+    "export-yaml": ("an export", "YAML", (".yaml", ".yml")),
 }
 
 

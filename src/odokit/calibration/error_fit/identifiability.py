@@ -61,7 +61,7 @@ from odokit.calibration.error_fit._likelihood import SCALE, Data, stack
 from odokit.calibration.error_fit._optimize import information, start_values
 from odokit.calibration.error_fit._select import model_of
 from odokit.calibration.motions import Coverage, coverage
-from odokit.calibration.runs import RunWithTruth, check_robot, check_runs
+from odokit.calibration.runs import RunWithTruth, check_distinct, check_robot, check_runs
 from odokit.calibration.trajectory import TrajectoryCalibration
 from odokit.core.checks import FloatArray
 from odokit.core.dead_reckoning import dead_reckon
@@ -316,6 +316,7 @@ def check_runs_suffice(
     typical values (:data:`PRIOR`, the GT noise from its scatter at rest) of the wheel noise,
     ``turn_along`` and the GT noise (module docstring)."""
     checked = check_runs(runs)
+    check_distinct([(f"runs[{i}]", r) for i, r in enumerate(checked)])
     rb = check_robot(robot)
     cover = coverage(checked, rb)
     if not cover.covered:
