@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike
 
 from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import wrap_angle
 from odokit.errors import ImplausibleInputError, OdokitInputError
 
 __all__ = [
@@ -306,16 +307,12 @@ def check_truth(t: ArrayLike, gt: ArrayLike, limits: MotionLimits = MotionLimits
             0, "truth_start", "not at the origin", float(start.max()),
         )  # fmt: skip
     dt = np.diff(tt)
-    median = float(np.median(dt[:INTERVALS]))
-    found: list[Finding] = []
-    if dt.size >= INTERVALS and median > limits.sample_interval:
-        detail = (
-            f"its samples are {median:.4g} s apart (median), more than "
-            f"{limits.sample_interval:g} s: times in ms, us or ns? (give them in seconds)"
-        )
-        found.append((INTERVALS, "sample_interval", detail, median))
+    found = [  # the log's interval check, its index moved from dt to the samples
+        (k + 1, q, f"{detail}: times in ms, us or ns? (give them in seconds)", v)
+        for k, q, detail, v in _interval(dt, limits, ())[0]
+    ]
     speed = np.hypot(*np.diff(g[:, :2], axis=0).T) / dt
-    turn = np.abs(np.angle(np.exp(1j * np.diff(g[:, 2])))) / dt
+    turn = np.abs(wrap_angle(np.diff(g[:, 2]))) / dt
     for quantity, value, unit, why in (
         ("wheel_speed", speed, "m/s", "positions in mm?"),
         ("turn_rate", turn, "rad/s", "headings in degrees?"),

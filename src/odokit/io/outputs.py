@@ -192,6 +192,15 @@ def _check_not_input(p: Path, inp: Path, name: str) -> None:
             raise OutputError(f"{name} {p} lies inside the input {shown}; choose another output")
 
 
+# the text outputs' formats, by the name's ending (a robot file written as x.json was TOML)
+TEXT_FORMATS = {
+    "robot": ("a robot file", "TOML", (".toml",)),
+    "validation": ("the per-run table", "CSV", (".csv",)),
+    "ros2-control": ("an export", "YAML", (".yaml", ".yml")),
+    "export-yaml": ("an export", "YAML", (".yaml", ".yml")),
+}
+
+
 def _check_format(p: Path, kind: str, name: str) -> None:
     suffix = p.suffix.lower()
     if kind == "trajectory" and suffix not in TRAJECTORY_FORMATS:
@@ -209,15 +218,6 @@ def _check_format(p: Path, kind: str, name: str) -> None:
                 f"{name} {p}: {noun} is {fmt}: give a name ending {' or '.join(want)} (a "
                 f"{suffix + ' name' if suffix else 'name with no ending'} would hide its format)"
             )
-
-
-# the text outputs' formats, by the name's ending (a robot file written as x.json was TOML)
-TEXT_FORMATS = {
-    "robot": ("a robot file", "TOML", (".toml",)),
-    "validation": ("the per-run table", "CSV", (".csv",)),
-    "ros2-control": ("an export", "YAML", (".yaml", ".yml")),
-    "export-yaml": ("an export", "YAML", (".yaml", ".yml")),
-}
 
 
 def _same(a: Path, b: Path) -> bool:
