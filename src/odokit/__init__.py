@@ -24,6 +24,7 @@ from odokit.errors import OdokitError as OdokitError
 from odokit.errors import OdokitInputError as OdokitInputError
 from odokit.errors import OutputError as OutputError
 from odokit.errors import SimulationError as SimulationError
+from odokit.errors import TooFewSetsError as TooFewSetsError
 from odokit.errors import UndeterminedError as UndeterminedError
 
 # not ``from typing import TYPE_CHECKING``: importing typing (with re, contextlib, ...) is
@@ -98,6 +99,7 @@ _ERRORS = [
     "OdokitInputError",
     "OutputError",
     "SimulationError",
+    "TooFewSetsError",
     "UndeterminedError",
 ]
 __all__ = sorted([*_LAZY, *_ERRORS, "__version__"])

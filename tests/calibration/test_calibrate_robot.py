@@ -356,7 +356,7 @@ def test_one_recording_set_is_refused_unless_same_conditions(short_runs, tmp_pat
     """Runs of one recording set (one --csv) cannot show how the geometry moves between days:
     refused at once, --check says so too; --same-conditions writes the file without a
     between-set term, marked. Each run its own set (15 --csv) but none determining the
-    geometry alone: refused after the fit, naming the count."""
+    geometry alone: refused after the between-set step, naming the count."""
     from odokit.cli import main
     from odokit.io.robot_file import read_calibration, read_robot
 
@@ -384,6 +384,31 @@ def test_one_recording_set_is_refused_unless_same_conditions(short_runs, tmp_pat
     err = _one_line(capsys, ["calibrate", "noise", "--csv", *files, *GEOMETRY_FLAGS,
                              "--same-conditions"])  # fmt: skip
     assert "--same-conditions applies to calibrate robot" in err
+
+
+def test_the_library_refuses_too_few_sets_before_the_error_model(short_runs) -> None:  # type: ignore[no-untyped-def]
+    """calibrate_robot refuses one recording set at once, and sets none of which determines
+    the geometry right after step 3 (the between-set term), before the error model is
+    fitted; same_conditions=True calibrates them."""
+    from odokit.calibration.robot import MIN_SETS, calibrate_robot
+    from odokit.errors import TooFewSetsError
+    from odokit.io.optiodom import read_run_csv
+
+    files = [f for s in short_runs["noise"] for f in s]
+    runs = [read_run_csv(f) for f in files]
+    steps: list[str] = []
+    with pytest.raises(TooFewSetsError, match=r"at least 3 recording sets.*got 1 recording set"):
+        calibrate_robot({"one": runs}, ROBOT, align_clocks=False, progress=steps.append)
+    assert steps == [] and MIN_SETS == 3
+    singles = {str(i): [r] for i, r in enumerate(runs)}
+    with pytest.raises(TooFewSetsError) as info:
+        calibrate_robot(singles, ROBOT, align_clocks=False, progress=steps.append)
+    assert info.value.fatal and "0 of 15 recording sets determine the geometry" in info.value.note
+    assert steps == ["trajectory calibration", "between-set uncertainty"]
+    res = calibrate_robot(
+        {"one": runs}, ROBOT, align_clocks=False, same_conditions=True, cross_validate=False
+    )
+    assert res.systematic is None and res.systematic_sets == 0
 
 
 def test_two_sets_are_refused_and_a_set_given_twice_too(short_runs, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

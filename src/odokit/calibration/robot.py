@@ -9,7 +9,9 @@ decision whether the runs determine it, and its leave-one-set-out cross-validati
 2. the geometry by trajectory calibration on every run (2 s windows,
    :func:`~odokit.calibration.trajectory.calibrate_trajectory`);
 3. the systematic parameters' uncertainty (:func:`~.between_sets.fit_between_sets`,
-   one set per recording set; none with fewer than 2 sets that determine the geometry);
+   one set per recording set; none with fewer than 2 sets that determine the geometry).
+   Fewer than :data:`MIN_SETS` such sets raise :class:`~odokit.errors.TooFewSetsError`
+   here (too few sets at all: before step 1) unless ``same_conditions``;
 4. the error model by maximum likelihood with its forward selection and profile intervals
    (:func:`~odokit.calibration.error_fit.fit_error_model`), the relative ``Sigma_p`` in its
    likelihood (``calibration_cov``: model C, ``docs/research/between_sets/FINDINGS.md``);
@@ -59,14 +61,20 @@ from odokit.calibration.trajectory import (
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
-from odokit.errors import OdokitInputError, UndeterminedError
+from odokit.errors import OdokitInputError, TooFewSetsError, UndeterminedError
 
 __all__ = [
+    "MIN_SETS",
     "CrossValidation",
     "KindCV",
     "RobotCalibration",
     "calibrate_robot",
-]  # the first two: .cross_validation
+]  # CrossValidation, KindCV: .cross_validation
+
+# recording sets that must each determine the geometry for a robot that holds beyond the
+# calibration's conditions: with 2, each leave-one-set-out fold trains on one set and
+# scores a model without the between-set term (a 2-set file: CV 40 % inside, NEES 143)
+MIN_SETS = 3
 
 Progress = Callable[[str], None]
 Window = int | None
@@ -284,6 +292,17 @@ def _fold(
     return (_conservative_fit(fit) if conservative else fit), robot
 
 
+def _too_few(note: str) -> None:
+    """Refuse runs that cannot show the between-set variation (``same_conditions`` off)."""
+    raise TooFewSetsError(
+        f"Expected runs in `runs_by_set` from at least {MIN_SETS} recording sets that each "
+        f"determine the geometry on their own, got {note}: the covariance would assume the "
+        "calibration's day, floor and load repeat (give same_conditions=True for a "
+        "calibration that holds under its own conditions only)",
+        note,
+    )
+
+
 def _stand_in(reason: str) -> None:
     """Refuse a conservative model for what it cannot stand in for (``Identifiability.fatal``)."""
     if reason:
@@ -304,6 +323,7 @@ def calibrate_robot(
     window: int | None = 40,
     align_clocks: bool = True,
     conservative: bool = False,
+    same_conditions: bool = False,
     cross_validate: bool = True,
     progress: Progress | None = None,
 ) -> RobotCalibration:
@@ -327,6 +347,12 @@ def calibrate_robot(
         step 6 (when determined or conservative). ``conservative`` raises
         :class:`~odokit.errors.UndeterminedError` where upper ends cannot stand in
         (module docstring).
+    same_conditions : bool
+        Calibrate from fewer than :data:`MIN_SETS` recording sets that determine the
+        geometry, for a covariance that holds where the calibration's conditions repeat
+        (no between-set term, or one from 2 sets). Without it such runs raise
+        :class:`~odokit.errors.TooFewSetsError`: too few sets at once, too few that
+        determine the geometry right after step 3.
     progress : callable, optional
         Called with a short description before each step.
 
@@ -341,6 +367,8 @@ def calibrate_robot(
     say: Progress = progress or (lambda _: None)
     if conservative:  # before the work: what upper interval ends cannot stand in for
         _stand_in(coverage([r for s in sets for r in s], nominal).lack())
+    if len(sets) < MIN_SETS and not same_conditions:
+        _too_few(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
     if align_clocks:
         say("aligning the clocks")
         sets = [[align_run(r, estimate_clock(r, nominal)) for r in s] for s in sets]
@@ -354,6 +382,8 @@ def calibrate_robot(
     by_set = dict(zip(names, sets, strict=True))
     own = set_calibrations(by_set, nominal, window=window) if len(sets) > 1 else {}
     term = systematic_term(by_set, geometry.robot, own, window=window)
+    if term.sets < MIN_SETS and not same_conditions:
+        _too_few(f"a between-set term from only {term.sets} sets" if term.sets else term.note)
     systematic = term.uncertainty
     say("error model")
     fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)

@@ -36,7 +36,6 @@ __all__ = [
 ]
 
 NAME = "calibrate"
-MIN_SETS = 3  # sets that determine the geometry alone: a between-set term in every fold too
 
 
 def add_robot_options(p: argparse.ArgumentParser) -> None:
@@ -145,10 +144,6 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
     lack = coverage([r for s in sets.values() for r in s], nominal).lack()
     if lack:  # no fit supplies a kind of motion, nor do upper interval ends: refuse at once
         raise CliError(undetermined(args.output, lack, fatal=True))
-    if len(sets) < MIN_SETS and not args.same_conditions:  # refuse at once
-        why = one_condition(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
-        raise CliError(f"{NAME} robot: not writing {args.output}: {why}")
-
     days = [args.day] if args.bundled else []
     with (
         Progress(show_progress(args), 4 + len(sets), unit="step", desc=NAME) as bar,
@@ -162,15 +157,12 @@ def run_robot(args: argparse.Namespace, sources: RunSources) -> int:
             window=args.window,
             align_clocks=args.align_clocks,
             conservative=args.conservative,
+            same_conditions=args.same_conditions,
             progress=lambda step: bar.update(1, step),
         )
     if not res.determined and not args.conservative:
         ident = res.identifiability
         raise CliError(undetermined(args.output, ident.reason, fatal=ident.fatal))
-    if res.systematic_sets < MIN_SETS and not args.same_conditions:
-        n = res.systematic_sets
-        why = one_condition(f"a between-set term from only {n} sets" if n else res.systematic_note)
-        raise CliError(f"{NAME} robot: not writing {args.output}: {why}")
     write_calibrated(args, res, sources)
     if args.json:
         print(json.dumps(res.as_dict()))
@@ -196,11 +188,14 @@ def undetermined(path: str, reason: str, *, fatal: bool, method: str = "robot") 
 
 @contextlib.contextmanager
 def _not_writing(path: str) -> Iterator[None]:
-    """The library's refusal (``conservative`` where it cannot stand in) as the CLI's line."""
-    from odokit.errors import UndeterminedError
+    """The library's refusals as the CLI's line: too few recording sets (in the CLI's
+    words: its flags), ``conservative`` where it cannot stand in."""
+    from odokit.errors import TooFewSetsError, UndeterminedError
 
     try:
         yield
+    except TooFewSetsError as exc:
+        raise CliError(f"{NAME} robot: not writing {path}: {one_condition(exc.note)}") from None
     except UndeterminedError as exc:
         raise CliError(f"{NAME} robot: not writing {path}: {exc}") from None
 
@@ -208,6 +203,7 @@ def _not_writing(path: str) -> Iterator[None]:
 def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: DiffDrive) -> int:
     """``calibrate robot --check``: before any fit, will these runs suffice?"""
     from odokit.calibration.error_fit.identifiability import check_runs_suffice
+    from odokit.calibration.robot import MIN_SETS
 
     q = check_runs_suffice([r for s in sets.values() for r in s], nominal)
     if not q.determined:
@@ -227,6 +223,8 @@ def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: D
 
 def one_condition(note: str) -> str:
     """Why runs showing no between-set variation (``note``) are refused, and what to do."""
+    from odokit.calibration.robot import MIN_SETS
+
     return (
         f"the runs cannot show how the geometry moves between days, floors and loads ({note}), "
         "so the covariance would assume the calibration's conditions repeat: record runs of "
