@@ -14,6 +14,7 @@ from odokit.io.logs import LogColumns, iter_log_chunks
 
 ROBOT = DiffDrive(0.3, 0.1, 0.102, 1000.0)
 NOISE = WheelNoise(0.002, 0.003)
+OPTIODOM_ROBOT = DiffDrive(0.2, 0.084, 0.084, 2796.8)  # the bundled robot's nominal geometry
 GEOMETRY = "wheel_base = 0.3\nleft_diameter = 0.1\nright_diameter = 0.102\nticks_per_rev = 1000\n"
 
 

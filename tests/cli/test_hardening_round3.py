@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from input_helpers import NOISE, ROBOT, cli, read_all, refused
+from input_helpers import NOISE, OPTIODOM_ROBOT, ROBOT, cli, read_all, refused
 from odokit.core.counters import counter_increments
 from odokit.errors import CounterError, OdokitInputError
 from odokit.io.logs import LogColumns
@@ -576,7 +576,8 @@ def test_validate_fix_every_outside_the_runs_is_refused(
 ) -> None:
     """Seen by a new user: --fix-every 1e9 dropped the EKF columns without a word, 0.001
     (below the 0.05 s samples) was silently a fix every sample."""
-    line = refused(capsys, "validate", "--bundled", "square", "--robot", str(_robot(tmp_path)),
+    robot = write_robot(tmp_path / "r.toml", OPTIODOM_ROBOT, NOISE)  # the runs' wheels
+    line = refused(capsys, "validate", "--bundled", "square", "--robot", str(robot),
                    "--fix-every", every)  # fmt: skip
     assert "Expected `fix_every` from the sample interval (0.05 s) to below the longest run" in line
 

@@ -12,6 +12,7 @@ import pytest
 from input_helpers import (
     GEOMETRY,
     NOISE,
+    OPTIODOM_ROBOT,
     ROBOT,
     cli,
     read_all,
@@ -175,9 +176,8 @@ def test_calibrate_reads_a_robot_without_noise(
     geometry_only: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     d = str(bundled_set_dirs("square")[0])
-    code, _, err = cli(
-        capsys, "calibrate", "umbmark", "--optiodom", d, "--robot", str(geometry_only)
-    )
+    robot = write_robot(geometry_only.with_name("optiodom.toml"), OPTIODOM_ROBOT)
+    code, _, err = cli(capsys, "calibrate", "umbmark", "--optiodom", d, "--robot", str(robot))
     assert code == 0, err
 
 
@@ -185,10 +185,10 @@ def test_plot_umbmark_does_not_need_noise(
     tmp_path: Path, geometry_only: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     pytest.importorskip("matplotlib")
-    d = str(bundled_set_dirs("square")[0])
+    d, e = (str(p) for p in bundled_set_dirs("square")[:2])
     out = tmp_path / "u.png"
-    code, _, err = cli(
-        capsys, "plot", "umbmark", "--optiodom", d, d, "--robot", str(geometry_only), "-o", str(out)
-    )
+    robot = write_robot(geometry_only.with_name("optiodom.toml"), OPTIODOM_ROBOT)
+    code, _, err = cli(capsys, "plot", "umbmark", "--optiodom", d, e, "--robot", str(robot),
+                       "-o", str(out))  # fmt: skip
     assert code == 0, err
     assert out.stat().st_size > 1000

@@ -200,7 +200,7 @@ def _geometry(robot: DiffDrive) -> dict[str, float]:
 
 
 def _check_sets(
-    runs_by_set: object, kinds: object
+    runs_by_set: object, kinds: object, nominal: DiffDrive
 ) -> tuple[list[str], list[list[RunWithTruth]], list[list[str]] | None]:
     if not isinstance(runs_by_set, Mapping) or not runs_by_set:
         raise OdokitInputError(
@@ -208,7 +208,7 @@ def _check_sets(
             f"{type(runs_by_set).__name__ if runs_by_set else 'nothing'}"
         )
     names = [str(k) for k in runs_by_set]
-    sets = [check_runs(v, f"runs_by_set[{k!r}]") for k, v in runs_by_set.items()]
+    sets = [check_runs(v, f"runs_by_set[{k!r}]", nominal) for k, v in runs_by_set.items()]
     empty = [n for n, s in zip(names, sets, strict=True) if not s]
     if empty:
         raise OdokitInputError(f"Expected every set to hold runs, got none in {empty[0]!r}")
@@ -362,8 +362,8 @@ def calibrate_robot(
         Whether or not the runs determine the robot (``determined``; when not, the
         cross-validation is skipped unless ``conservative``).
     """
-    names, sets, labels = _check_sets(runs_by_set, kinds)
     nominal = check_robot(nominal, "nominal")
+    names, sets, labels = _check_sets(runs_by_set, kinds, nominal)
     say: Progress = progress or (lambda _: None)
     if conservative:  # before the work: what upper interval ends cannot stand in for
         _stand_in(coverage([r for s in sets for r in s], nominal).lack())

@@ -17,9 +17,10 @@ from typing import Protocol
 import numpy as np
 
 from odokit.core.checks import FloatArray, as_finite, quoted
+from odokit.core.plausibility import check_wheels_against_truth
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import GROUND_TRUTH_SIGMA
-from odokit.errors import OdokitInputError
+from odokit.errors import ImplausibleInputError, OdokitInputError
 
 __all__ = [
     "GROUND_TRUTH_SIGMA",
@@ -115,13 +116,17 @@ def check_distinct(runs: Sequence[tuple[str, RunWithTruth]], name: str = "runs")
         seen[key] = here
 
 
-def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:
+def check_runs(
+    runs: object, name: str = "runs", robot: DiffDrive | None = None
+) -> list[RunWithTruth]:
     """``runs`` as a list, each run checked against the protocol (module docstring):
     the four attributes present, finite, of shapes (N + 1,), (N + 1, 3), (N,), (N,) with
     N >= 1; the ground truth's positions within :data:`MAX_GT_POSITION` of the origin; and
     not a failed encoder (every tick zero while the ground truth moves more than
-    :data:`FAILED_ENCODER_MOTION`). Raises :class:`OdokitInputError` naming the run and the
-    attribute."""
+    :data:`FAILED_ENCODER_MOTION`). With ``robot``, its wheels agree with the ground truth
+    as any calibration needs (:func:`~odokit.core.plausibility.check_wheels_against_truth`:
+    not a wrong encoder resolution, headings in degrees, wheels swapped). Raises
+    :class:`OdokitInputError` naming the run and the attribute."""
     if isinstance(runs, str | bytes) or not isinstance(runs, Sequence):
         raise OdokitInputError(
             f"Expected `{name}` to be a sequence of runs with ground truth, got "
@@ -149,6 +154,8 @@ def check_runs(runs: object, name: str = "runs") -> list[RunWithTruth]:
                     f"got {arr.shape}"
                 )
         _check_motion(r, gt, where)
+        if robot is not None:
+            _check_agreement(r, robot, where)
     return list(runs)
 
 
@@ -175,6 +182,18 @@ def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
             f"Expected `{where}` to have encoder ticks: every tick count is zero while its "
             f"ground truth moves {moved:.3g} (m or rad), a failed encoder; leave the run out"
         )
+
+
+def _check_agreement(run: RunWithTruth, robot: DiffDrive, where: str) -> None:
+    dl, dr = wheel_distances(run, robot)
+    try:
+        check_wheels_against_truth(run.t, run.gt, dl, dr, robot.wheel_base)
+    except ImplausibleInputError as exc:
+        label = getattr(run, "name", None)
+        run_name = f"`{where}`" + (f" ({label})" if isinstance(label, str) else "")
+        raise ImplausibleInputError(
+            f"{run_name}: {exc}", None, exc.quantity, exc.detail, exc.value
+        ) from None
 
 
 def check_robot(robot: object, name: str = "robot") -> DiffDrive:

@@ -290,8 +290,8 @@ def calibrate_trajectory(
         parameter, absolute; ``curvature`` of the result), the covariances staying those
         of the geometry (its 3 x 3 block)
     """
-    runs = check_runs(runs)
     check_robot(robot)
+    runs = check_runs(runs, robot=robot)
     if not runs:
         raise OdokitInputError("trajectory calibration needs runs with ground truth, got none")
     kk = _checked_options(window, iterations, k)

@@ -138,8 +138,8 @@ def check_square(run: RunWithTruth, name: str = "run") -> None:
 
 def endpoint_errors(runs: Sequence[RunWithTruth], robot: DiffDrive) -> FloatArray:
     """``(true end) - (odometry end)`` of each run, shape (n, 3)."""
-    runs = check_runs(runs)
     check_robot(robot)
+    runs = check_runs(runs, robot=robot)
     out = np.empty((len(runs), 3))
     for i, run in enumerate(runs):
         dl, dr = wheel_distances(run, robot)
@@ -219,8 +219,8 @@ def umbmark(
 
     ``side`` defaults to a quarter of the mean odometry path length of the runs.
     """
-    runs = check_runs(runs)
     check_robot(robot)
+    runs = check_runs(runs, robot=robot)
     if not runs:
         raise OdokitInputError("UMBmark needs square runs, got none")
     if side is not None:

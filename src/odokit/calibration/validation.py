@@ -50,6 +50,7 @@ from odokit.calibration.lever_arm import lever_arm_gls, lever_columns
 from odokit.calibration.runs import (
     RunWithTruth,
     as_gt_sigma,
+    check_robot,
     check_runs,
     start_velocity,
     wheel_distances,
@@ -246,10 +247,13 @@ def _pool(kind: str, scores: Sequence[RunScore], ekf: Sequence[np.ndarray]) -> K
     )
 
 
-def _check(runs: Sequence[RunWithTruth], kinds: Sequence[str], groups: Sequence[str]) -> None:
+def _check(
+    runs: Sequence[RunWithTruth], robot: DiffDrive, kinds: Sequence[str], groups: Sequence[str]
+) -> None:
     if len(runs) == 0:
         raise OdokitInputError("Expected at least one run in `runs`, got none")
-    check_runs(runs)  # before the clocks' fits: a ground truth far beyond a floor, say
+    # before the clocks' fits: a ground truth far beyond a floor, or not these wheels'
+    check_runs(runs, robot=check_robot(robot))
     for name, v in (("kinds", kinds), ("groups", groups)):
         if len(v) != len(runs):
             raise OdokitInputError(
@@ -312,7 +316,7 @@ def validate(
         (``S Sigma_p S^T``, :mod:`odokit.core.systematic_uncertainty`) and, through the
         consider filter (Sigma_p never updated by a fix), to every EKF covariance.
     """
-    _check(runs, kinds, groups)
+    _check(runs, robot, kinds, groups)
     if clocks is not None and len(clocks) != len(runs):
         raise OdokitInputError(
             f"Expected `clocks` to have one entry per run ({len(runs)}), got {len(clocks)}"

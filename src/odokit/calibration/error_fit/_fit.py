@@ -210,10 +210,10 @@ def fit_error_model(
         Bad input, naming the argument; or a model whose fixed effects the runs do not
         identify (naming ``terms``).
     """
-    checked = check_runs(runs)
+    rb = check_robot(robot)
+    checked = check_runs(runs, robot=rb)
     if not checked:
         raise OdokitInputError("Expected `runs` to hold at least one run, got none")
-    rb = check_robot(robot)
     kind_l, group_l = _labels(kinds, len(checked), "kinds"), _labels(groups, len(checked), "groups")
     terms_t = _check_terms(terms)
     if not isinstance(select, bool):

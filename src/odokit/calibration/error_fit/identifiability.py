@@ -315,9 +315,9 @@ def check_runs_suffice(
     """Before any fit: will ``runs`` suffice? The kinds of motion, then the information at
     typical values (:data:`PRIOR`, the GT noise from its scatter at rest) of the wheel noise,
     ``turn_along`` and the GT noise (module docstring)."""
-    checked = check_runs(runs)
-    check_distinct([(f"runs[{i}]", r) for i, r in enumerate(checked)])
     rb = check_robot(robot)
+    checked = check_runs(runs, robot=rb)
+    check_distinct([(f"runs[{i}]", r) for i, r in enumerate(checked)])
     cover = coverage(checked, rb)
     if not cover.covered:
         return Identifiability(False, cover.lack(), cover, (), threshold, fatal=True)
