@@ -169,6 +169,21 @@ def test_messages_quote_a_few_dozen_characters_of_a_wide_header(
 
 
 # -------------------------- item 22: CR-only line ends, no header, overlong numbers
+def test_a_binary_file_is_not_called_a_text_with_old_line_ends(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A program or an image given as a log was called "old Mac CR line endings": a NUL in
+    the first 4096 bytes is not text; bytes that are not UTF-8 are named as such."""
+    log = tmp_path / "image.csv"
+    log.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x02\r\n")
+    line = _dead_reckon(tmp_path, capsys, log)
+    assert line.endswith("image.csv: not a text file (NUL bytes in its first 21 bytes): give "
+                         "a CSV file (a header line, then comma-separated numbers; or a gzip "
+                         "of one)")  # fmt: skip
+    log.write_bytes(b"\xd6\x8a\rq\x01\r\xbf\n")
+    assert "row 1 is not UTF-8 text (byte 0xbf)" in _dead_reckon(tmp_path, capsys, log)
+
+
 def test_cr_only_line_endings_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = tmp_path / "mac.csv"
     log.write_bytes(b"t,ticks_left,ticks_right\r0,1,1\r0.1,1,1\r")

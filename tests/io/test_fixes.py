@@ -66,5 +66,8 @@ def test_unreadable_file(tmp_path: Path) -> None:
         read_fixes(tmp_path / "none.csv")
     p = tmp_path / "bin.csv"
     p.write_bytes(b"\xff\xfe\x00t,x\n")
-    with pytest.raises(FixesFormatError, match="row 1 is not UTF-8 text"):
+    with pytest.raises(FixesFormatError, match="row 1 is not UTF-8 text but UTF-16"):
+        read_fixes(p)
+    p.write_bytes("t,x,y,theta\n1,0,0,0\n".encode("utf-16-le"))  # no byte order mark
+    with pytest.raises(FixesFormatError, match="row 1 is not UTF-8 text but UTF-16"):
         read_fixes(p)

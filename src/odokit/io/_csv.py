@@ -36,6 +36,7 @@ __all__ = ["Chunk", "CsvFile", "decode", "open_regular"]
 GZIP_MAGIC = b"\x1f\x8b"
 # the longest line read (bytes): longer is no CSV log's line (a 600 MB header, say)
 MAX_LINE = 1 << 20
+TEXT_PROBE = 4096  # bytes a file is looked at for NUL (binary) before it is read as text
 # the longest number read (characters): 17 significant digits and an exponent need 25
 MAX_NUMBER = 100
 BOM = "\ufeff"
@@ -143,13 +144,25 @@ class CsvFile:
         self._row = 2  # the next row's number
 
     def _read_header(self) -> list[str]:
+        head = self._read(TEXT_PROBE, 1)
+        self._fh.seek(0)
+        if head[:2] in (b"\xff\xfe", b"\xfe\xff") or head[1:40:2].count(0) >= 16:
+            raise DataFormatError(  # Excel's "Unicode text", Windows' PowerShell redirection
+                f"{self.path}: row 1 is not UTF-8 text but UTF-16 (a byte order mark or NUL "
+                "bytes between its characters); save the file as UTF-8"
+            )
+        if b"\0" in head:  # no text holds NUL: an image, an archive, a bag, a program
+            raise DataFormatError(
+                f"{self.path}: not a text file (NUL bytes in its first {len(head)} bytes): "
+                "give a CSV file (a header line, then comma-separated numbers; or a gzip of one)"
+            )
         raw = self._readline(1)
+        text = decode(self.path, raw).lstrip(BOM).strip()  # not text: refused here
         if b"\r" in raw.rstrip(b"\r\n"):
             raise DataFormatError(
                 f"{self.path}: lines end in a carriage return (CR) alone, an old Mac's line "
                 "ending; save the file with LF (or CRLF) line endings"
             )
-        text = decode(self.path, raw).lstrip(BOM).strip()
         if not text:
             raise DataFormatError(f"{self.path}: empty file (expected a header line)")
         header = [h.strip() for h in text.split(",")]
