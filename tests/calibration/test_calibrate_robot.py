@@ -325,7 +325,9 @@ def test_conservative_noise_file_has_the_selected_terms_upper_ends(
 ) -> None:  # type: ignore[no-untyped-def]
     """calibrate noise --write-robot --conservative on the same runs: the upper ends of the
     intervals of the terms the selection kept (a slip term included, with its unit), marked,
-    read back; refused without the flag."""
+    read back; refused without the flag. Without --same-conditions refused before any fit:
+    the noise fit estimates no between-set term (the file would assume the calibration's
+    day repeats); with it, the file's first line says so."""
     from odokit.cli import main
     from odokit.io.robot_file import read_robot
 
@@ -337,13 +339,18 @@ def test_conservative_noise_file_has_the_selected_terms_upper_ends(
     files = [f for s in short_runs["noise"] for f in s]
     argv = ["calibrate", "noise", "--csv", *files, "--robot", str(geometry),
             "--no-align-clocks", "--no-progress", "--write-robot", str(out)]  # fmt: skip
+    err = _one_line(capsys, [*argv, "--conservative"])
+    assert "calibrate noise: not writing" in err and "would assume the calibration's day" in err
+    assert "odokit calibrate robot -o FILE" in err and "--same-conditions" in err
+    argv.append("--same-conditions")
     err = _one_line(capsys, argv)
     assert "calibrate noise: not writing" in err and "or give --conservative" in err
     assert main([*argv, "--json", "--conservative"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["runs"] == 15 and res["k_left_ci"][0] <= res["k_left"] <= res["k_left_ci"][1]
     params = read_robot(out).noise.parameters()  # type: ignore[union-attr]
-    assert "--conservative" in out.read_text().splitlines()[0]
+    first = out.read_text().splitlines()[0]
+    assert "--conservative" in first and "--same-conditions: no between-set term" in first
     assert params["k_left"] == pytest.approx(res["k_left_ci"][1], rel=1e-12)
     slip = [k for k in ("along", "turn_along", "turn_heading") if k in res["terms"]]
     assert slip, res["terms"]

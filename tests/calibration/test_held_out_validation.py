@@ -236,7 +236,7 @@ def test_cli_noise_fit_refuses_lines_and_turns_without_arcs(tmp_path, capsys) ->
     out = tmp_path / "fitted.toml"
     argv = ["calibrate", "noise", "--bundled", "ivanjko", "--robot", geometry, "--no-progress"]
     for extra in ([], ["--conservative"]):
-        assert main([*argv, "--write-robot", str(out), *extra]) == 2
+        assert main([*argv, "--write-robot", str(out), "--same-conditions", *extra]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "lack arcs" in err[0] and not out.exists()
         assert "--conservative cannot stand in" in err[0]

@@ -137,7 +137,7 @@ def test_covariance_commands_refuse_a_robot_without_noise(
     line = refused(capsys, *args)
     assert f"{geometry_only}: the robot file has no [noise] table" in line
     assert f"odokit {command} cannot compute the covariance" in line
-    assert "odokit calibrate noise --optiodom DIR ... --write-robot FILE" in line
+    assert "odokit calibrate robot --optiodom DIR ... -o FILE" in line
     assert "--no-noise" in line
     assert not (tmp_path / "o.csv").exists() and not (tmp_path / "f.csv").exists()
 

@@ -57,10 +57,11 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--same-conditions",
         action="store_true",
-        help="robot: write the file even when the runs show no between-set variation (one "
-        "recording set, or fewer than 2 that determine the geometry on their own): its "
-        "covariance then holds only where the calibration's day, floor and load repeat, "
-        "and the file says so",
+        help="robot: write the file even when the runs show no between-set variation (fewer "
+        "than 3 recording sets that determine the geometry on their own); noise "
+        "--write-robot: needed (that fit estimates no between-set term). The covariance "
+        "then holds only where the calibration's day, floor and load repeat, and the file "
+        "says so",
     )
     p.add_argument(
         "--conservative",
@@ -75,8 +76,18 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
 def check_robot_options(args: argparse.Namespace) -> None:
     """The options of one method refused with another (one line, exit 2)."""
     if args.method != "robot":
-        if args.same_conditions:
-            raise CliError("--same-conditions applies to calibrate robot")
+        noise_file = args.method == "noise" and bool(args.write_robot)
+        if args.same_conditions and not noise_file:
+            raise CliError("--same-conditions applies to calibrate robot and noise --write-robot")
+        if noise_file and not args.same_conditions:  # before the work
+            raise CliError(
+                f"calibrate noise: not writing {args.write_robot}: its covariance would assume "
+                "the calibration's day, floor and load repeat (no between-set term: the June "
+                "turns on the spot were 57 % inside with such a file, mean NEES 6.9): "
+                "odokit calibrate robot -o FILE estimates the term from 3 or more recording "
+                "sets, or give --same-conditions for a file that holds under the "
+                "calibration's conditions only"
+            )
         for flag, given in (("-o", args.output), ("--check", args.check)):
             if given:
                 raise CliError(

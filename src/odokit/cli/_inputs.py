@@ -80,8 +80,8 @@ def _refusal(robot: str, command: str, flags: bool) -> OdokitInputError:
     alt = "give --k-left K --k-right K, or " if flags else ""
     return OdokitInputError(
         f"{robot}: the robot file has no [noise] table, so odokit {command} cannot compute "
-        "the covariance: fit the noise constants with `odokit calibrate noise --optiodom "
-        f"DIR ... --write-robot FILE` (or add [noise] with k_left, k_right in m^1/2); or "
+        "the covariance: calibrate the robot with `odokit calibrate robot --optiodom "
+        f"DIR ... -o FILE` (or add [noise] with k_left, k_right in m^1/2); or "
         f"{alt}pass --no-noise for a covariance without wheel noise"
     )
 

@@ -49,7 +49,7 @@ on the simulated Ackermann example:
 the steps one by one (for experts):
   odokit calibrate umbmark --bundled square --json
   odokit calibrate trajectory --bundled all --write-robot robot.toml
-  odokit calibrate noise --bundled all --robot robot.toml --write-robot robot-noise.toml
+  odokit calibrate noise --bundled all --robot robot.toml --write-robot noise.toml --same-conditions
 your own runs: --optiodom DIR [DIR ...] (OptiOdom set folders), or --csv FILE [FILE ...]
   once per recording set (plain CSV runs: a header with t,x,y,theta,ticks_left,ticks_right,
   ticks as increments, ground truth relative to the start; the geometry from --robot FILE
@@ -316,6 +316,10 @@ def _write_robot(
         comment = "noise constants by odokit calibrate noise"
         if args.conservative:
             comment += " --conservative (the upper ends of their 95 % intervals)"
+        comment += (
+            " --same-conditions: no between-set term, the covariance holds only where the "
+            "calibration's day, floor and load repeat"
+        )
         write_robot(args.write_robot, robot, noise, force=args.force, comment=comment)
         return
     new = robot.with_parameters(
