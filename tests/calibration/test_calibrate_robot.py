@@ -387,7 +387,7 @@ def test_one_recording_set_is_refused_unless_same_conditions(short_runs, tmp_pat
     singles = [x for f in files for x in ("--csv", f)]
     argv = ["calibrate", "robot", *singles, *GEOMETRY_FLAGS, "--no-progress"]
     err = _one_line(capsys, [*argv, "-o", str(tmp_path / "each.toml")])
-    assert "0 of 15 recording sets determine the geometry on their own, 2 needed" in err
+    assert "(0 of 15 recording sets determine the geometry on their own)" in err
     err = _one_line(capsys, ["calibrate", "noise", "--csv", *files, *GEOMETRY_FLAGS,
                              "--same-conditions"])  # fmt: skip
     assert "--same-conditions applies to calibrate robot" in err
@@ -404,7 +404,7 @@ def test_the_library_refuses_too_few_sets_before_the_error_model(short_runs) -> 
     files = [f for s in short_runs["noise"] for f in s]
     runs = [read_run_csv(f) for f in files]
     steps: list[str] = []
-    with pytest.raises(TooFewSetsError, match=r"at least 3 recording sets.*got 1 recording set"):
+    with pytest.raises(TooFewSetsError, match=r"at least 3 recording sets.*\(1 recording set\)"):
         calibrate_robot({"one": runs}, ROBOT, align_clocks=False, progress=steps.append)
     assert steps == [] and MIN_SETS == 3
     singles = {str(i): [r] for i, r in enumerate(runs)}

@@ -180,6 +180,10 @@ def test_a_binary_file_is_not_called_a_text_with_old_line_ends(
     assert line.endswith("image.csv: not a text file (NUL bytes in its first 21 bytes): give "
                          "a CSV file (a header line, then comma-separated numbers; or a gzip "
                          "of one)")  # fmt: skip
+    log.write_bytes(b"\x7fELF\x02\x01\x01\x00" + bytes(8) + b"\x03\x00>\x00\x01\x00\x00\x00" * 8)
+    assert "not a text file (NUL bytes in its first 80 bytes)" in _dead_reckon(
+        tmp_path, capsys, log
+    )
     log.write_bytes(b"\xd6\x8a\rq\x01\r\xbf\n")
     assert "row 1 is not UTF-8 text (byte 0xbf)" in _dead_reckon(tmp_path, capsys, log)
 

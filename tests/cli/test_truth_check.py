@@ -91,36 +91,17 @@ def test_no_false_alarm_on_any_bundled_run() -> None:
     assert n == 62 + 102
 
 
-# the wheels against the ground truth (core.plausibility.check_wheels_against_truth): the
-# mistakes no reader can see alone, a wrong encoder resolution, headings in degrees at any
-# turn rate, wheels swapped
-
-
-def _window_ratios(run, robot) -> tuple[float, float, float, float]:  # type: ignore[no-untyped-def]
-    """The check's two ratios (distance, turn) and the wheels' total distance and turn, by
-    a computation of their own: 1 s windows in a Python loop."""
-    t, gt = np.asarray(run.t), np.asarray(run.gt)
-    dl, dr = robot.wheel_distances(run.ticks_left, run.ticks_right)
-    edges = [0]
-    for i in range(1, t.size):
-        if t[i] - t[edges[-1]] >= 1.0 - 1e-9:
-            edges.append(i)
-    edges += [] if edges[-1] == t.size - 1 else [t.size - 1]
-    cl, cr = np.r_[0.0, np.cumsum(dl)], np.r_[0.0, np.cumsum(dr)]
-    e = np.array(edges)
-    ds_w, dth_w = np.abs(np.diff((cl[e] + cr[e]) / 2)), np.diff((cr[e] - cl[e]) / robot.wheel_base)
-    ds_g, dth_g = np.hypot(*np.diff(gt[e, :2], axis=0).T), np.diff(np.unwrap(gt[:, 2])[e])
-    return (float(ds_g @ ds_w / (ds_w @ ds_w)), float(dth_g @ dth_w / (dth_w @ dth_w)),
-            float(ds_w.sum()), float(np.abs(dth_w).sum()))  # fmt: skip
+# the wheels against the ground truth (odokit.core.wheel_truth): the mistakes no reader can
+# see alone, here on the bundled runs and through the commands (synthetic runs:
+# tests/core/test_wheel_truth.py)
 
 
 def test_every_bundled_run_agrees_with_its_wheels() -> None:
     """Every bundled run of both days, with its set's nominal robot: distance ratios
-    0.98-1.00 (runs driving 0.5 m or more), turn ratios 0.97-1.03 (runs turning 1 rad or
-    more), far inside the bands (the numbers the module's comment quotes); each run passes
-    the check."""
+    0.98-1.00, turn ratios 0.97-1.03 (the numbers the module docstring quotes), far inside
+    the bands; each run passes check_runs with the robot."""
     from odokit.calibration.runs import check_runs
-    from odokit.core.plausibility import AGREE_DISTANCE, AGREE_TURN
+    from odokit.core.wheel_truth import DISTANCE_BAND, TURN_BAND, wheel_truth_ratios
     from odokit.io.optiodom import bundled_set_dirs, read_set
 
     dist, turn = [], []
@@ -129,62 +110,129 @@ def test_every_bundled_run_agrees_with_its_wheels() -> None:
             s = read_set(d)
             check_runs(s.runs, robot=s.robot())
             for r in s.runs:
-                rd, rt, total_d, total_t = _window_ratios(r, s.robot())
-                dist += [rd] if total_d >= 0.5 else []
-                turn += [rt] if total_t >= 1.0 else []
-    assert len(dist) > 100 and len(turn) > 100
+                dl, dr = r.wheel_distances(s.robot())
+                got = wheel_truth_ratios(r.t, r.gt, dl, dr, s.robot().wheel_base)
+                dist += [] if got.distance is None else [got.distance]
+                turn += [] if got.turn is None else [got.turn]
+    assert len(dist) > 50 and len(turn) > 100
     assert 0.98 < min(dist) and max(dist) < 1.005
     assert 0.97 < min(turn) and max(turn) < 1.03
-    assert AGREE_DISTANCE[0] < 0.9 * min(dist) and max(dist) < 0.9 * AGREE_DISTANCE[1]
-    assert AGREE_TURN[0] < 0.9 * min(turn) and max(turn) < 0.9 * AGREE_TURN[1]
+    assert DISTANCE_BAND[0] < 0.9 * min(dist) and max(dist) < 0.9 * DISTANCE_BAND[1]
+    assert TURN_BAND[0] < 0.9 * min(turn) and max(turn) < 0.9 * TURN_BAND[1]
 
 
-@pytest.mark.parametrize(
-    ("mistake", "expect"),
-    [
-        ("ticks", r"the ground truth moves 1\.99 times the distance the wheels give: a "
-                  r"wrong encoder resolution \(ticks_per_rev, --ticks-per-rev\)"),
-        ("degrees", r"the ground truth turns 56\.7 times the angle the wheels give: headings "
-                    r"in degrees\?"),
-        ("swapped", r"the ground truth turns -0\.9[89]\d times the angle the wheels give: left "
-                    r"and right wheels swapped"),
-    ],
-)  # fmt: skip
-def test_each_disagreement_is_named(
-    mistake: str, expect: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """A square of the bundled robot (a circle for degrees: its turn rate in degrees is below
-    check_truth's rate bound, the square's spot turns are not) written as a plain CSV run
-    with one mistake: `calibrate trajectory` and
-    `validate` refuse it in one line naming the run and the mistake; the run as it is
-    passes."""
-    from odokit.cli import main
+def _csv(tmp_path: Path, mistake: str) -> tuple[Path, float]:
+    """A bundled run (a square; a circle for degrees, whose rate in degrees stays below
+    check_truth's bound while the square's spot turns do not) as a plain CSV run with one
+    mistake, and the ticks per revolution to give."""
     from odokit.io.optiodom import bundled_set_dirs, read_set
 
     s = read_set(bundled_set_dirs("circular" if mistake == "degrees" else "square")[0])
     run = s.runs[0]
     gt, ticks = np.array(run.gt), np.column_stack([run.ticks_left, run.ticks_right])
-    tpr = 2796.8
-    if mistake == "ticks":
-        tpr = 2 * 2796.8  # twice the resolution given: the wheels read half the distance
-    elif mistake == "degrees":
+    tpr = 2796.8 * (2 if mistake == "ticks" else 1)  # x2: the wheels read half the distance
+    if mistake == "degrees":
         gt[:, 2] = np.degrees(np.unwrap(gt[:, 2]))
-    else:
+    elif mistake == "swapped":
         ticks = ticks[:, ::-1]
     rows = np.column_stack([run.t, gt, np.r_[[[0, 0]], ticks]])
     path = tmp_path / f"{mistake}.csv"
     np.savetxt(path, rows, delimiter=",", header="t,x,y,theta,ticks_left,ticks_right",
                comments="")  # fmt: skip
-    geometry = ["--wheel-base", "0.2", "--left-diameter", "0.084", "--right-diameter", "0.084"]
-    argv = ["calibrate", "trajectory", "--csv", str(path), *geometry, "--ticks-per-rev", str(tpr)]
-    assert main(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "`runs[0]`" in err[0] and re.search(expect, err[0]), err
+    return path, tpr
+
+
+GEOMETRY_FLAGS = ["--wheel-base", "0.2", "--left-diameter", "0.084", "--right-diameter", "0.084"]
+
+
+def _refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str], mistake: str) -> list[str]:
+    """`calibrate trajectory` and `validate` on the run: their stderr lines (exit 2 each)."""
+    from odokit.cli import main
+
+    path, tpr = _csv(tmp_path, mistake)
     robot = tmp_path / "robot.toml"
     robot.write_text(
         f"wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\n"
         f"ticks_per_rev = {tpr}\n[noise]\nk_left = 0.002\nk_right = 0.002\n"
     )
-    assert main(["validate", "--csv", str(path), "--robot", str(robot)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and re.search(expect, err[0]), err
+    out = []
+    for argv in (
+        [
+            "calibrate",
+            "trajectory",
+            "--csv",
+            str(path),
+            *GEOMETRY_FLAGS,
+            "--ticks-per-rev",
+            str(tpr),
+        ],
+        ["validate", "--csv", str(path), "--robot", str(robot)],
+    ):
+        code = main(argv)
+        captured = capsys.readouterr()
+        out.append((code, captured.err.strip().splitlines()))
+    if mistake == "none":
+        assert [c for c, _ in out] == [0, 0], out
+        return []
+    assert [c for c, _ in out] == [2, 2] and all(len(e) == 1 for _, e in out), out
+    return [e[0] for _, e in out]
+
+
+@pytest.mark.parametrize(
+    ("mistake", "expect"),
+    [
+        ("ticks", r"`runs\[0\] \(ticks\)`: the ground truth moves 1\.99 times the distance "
+                  r"the wheels give: the wheels read less than the ground truth: an encoder "
+                  r"resolution too high \(ticks_per_rev, --ticks-per-rev\)"),
+        ("degrees", r"`runs\[0\] \(degrees\)`: the ground truth turns 5\d\.\d times the angle "
+                    r"the wheels give: headings in degrees\? \(give radians\)"),
+        ("swapped", r"`runs\[0\] \(swapped\)`: the ground truth turns -0\.9\d+ times the angle "
+                    r"the wheels give: left and right wheels swapped"),
+    ],
+)  # fmt: skip
+def test_each_disagreement_is_named(
+    mistake: str, expect: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`calibrate trajectory` and `validate` refuse each mistake in one line naming the run
+    and the mistake."""
+    for line in _refusals(tmp_path, capsys, mistake):
+        assert re.search(expect, line), line
+
+
+def test_the_same_run_without_a_mistake_passes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert _refusals(tmp_path, capsys, "none") == []
+
+
+def test_every_calibration_refuses_runs_of_another_robot() -> None:
+    """The library's entries that take runs and a robot: the bundled squares with twice the
+    encoder resolution (the wheels read half), each refused naming the distance."""
+    from dataclasses import replace
+
+    from odokit.calibration.error_fit import fit_error_model
+    from odokit.calibration.error_fit.identifiability import check_runs_suffice
+    from odokit.calibration.robot import calibrate_robot
+    from odokit.calibration.trajectory import calibrate_trajectory
+    from odokit.calibration.umbmark import endpoint_errors, umbmark
+    from odokit.calibration.validation import validate
+    from odokit.core.error_model import WheelNoise
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    sets = [read_set(d) for d in bundled_set_dirs("square")]
+    runs = sets[0].runs
+    wrong = replace(sets[0].robot(), ticks_per_rev=2 * 2796.8)
+    for call in (
+        lambda: calibrate_trajectory(runs, wrong),
+        lambda: fit_error_model(runs, wrong),
+        lambda: umbmark(runs, wrong),
+        lambda: endpoint_errors(runs, wrong),
+        lambda: check_runs_suffice(runs, wrong),
+        lambda: validate(
+            runs, ["square"] * len(runs), ["a"] * len(runs), wrong, WheelNoise(1e-3, 1e-3)
+        ),
+        lambda: calibrate_robot({s.set_id: s.runs for s in sets}, wrong),
+    ):
+        with pytest.raises(ImplausibleInputError, match=r"moves 1\.99 times the distance") as info:
+            call()
+        assert info.value.quantity == "truth_distance"

@@ -68,6 +68,8 @@ def test_unreadable_file(tmp_path: Path) -> None:
     p.write_bytes(b"\xff\xfe\x00t,x\n")
     with pytest.raises(FixesFormatError, match="row 1 is not UTF-8 text but UTF-16"):
         read_fixes(p)
-    p.write_bytes("t,x,y,theta\n1,0,0,0\n".encode("utf-16-le"))  # no byte order mark
-    with pytest.raises(FixesFormatError, match="row 1 is not UTF-8 text but UTF-16"):
-        read_fixes(p)
+    for codec in ("utf-16-le", "utf-16-be"):  # no byte order mark
+        for text in ("t,x,y,theta\n1,0,0,0\n", "t\n"):
+            p.write_bytes(text.encode(codec))
+            with pytest.raises(FixesFormatError, match="row 1 is not UTF-8 text but UTF-16"):
+                read_fixes(p)

@@ -47,7 +47,7 @@ def test_a_robot_file_without_noise_has_no_error_model(tmp_path: Path) -> None:
             r"`noise.k_left` must be a finite",
         ),
         (GEOMETRY + "[noise]\nk_left = '0.1'\nk_right = 0.001\n", r"`noise.k_left` must be a"),
-        (GEOMETRY + "[noise]\nk_left = 0.001\n", r"\[noise\] lacks k_right; fit the noise"),
+        (GEOMETRY + "[noise]\nk_left = 0.001\n", r"\[noise\] lacks k_right; calibrate the robot"),
         (GEOMETRY + "[noise]\n", r"\[noise\] lacks k_left, k_right"),
         (GEOMETRY + "[noise]\nk_left = -0.1\nk_right = 0.0\n", r"\[noise\]: Expected `k_left`"),
         (GEOMETRY + "noise = 3\n", r"`noise` must be a table"),

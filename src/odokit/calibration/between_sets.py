@@ -41,12 +41,10 @@ lines that implement them:
    with an estimated variance, the whole ``Sigma_p`` is multiplied by
    ``c_m = (t_{m-1}(0.975) / z(0.975))^2`` (1.33 at ``m = 10``, 1.20 at 15, -> 1).
 
-Why a random effect per set rather than per run: runs of one set share the day's floor,
-load and tyres (the December per-set wheel bases differ by more than their within-set
-errors), while within a set the geometry estimated from a few runs is consistent; a
-per-run effect would be unidentified from a run's own windows and confounded with the
-wheel noise. With few sets (``m < 5``) ``Sigma_b`` is poorly determined (its sd interval
-spans a factor of several) and the result says so (``intervals``).
+Why a random effect per set, not per run: a set's runs share the day's floor, load and tyres
+(December's per-set wheel bases differ by more than their errors), and a per-run effect is
+unidentified from a run's windows, confounded with the wheel noise. With few sets
+(``m < 5``) ``Sigma_b`` is poorly determined and the result says so (``intervals``).
 """
 
 from __future__ import annotations
@@ -64,7 +62,7 @@ from odokit.calibration.trajectory import TrajectoryCalibration, calibrate_traje
 from odokit.core.checks import FloatArray
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import UNCERTAIN_PARAMETERS, SystematicUncertainty
-from odokit.errors import OdokitInputError
+from odokit.errors import ImplausibleInputError, OdokitInputError
 
 __all__ = [
     "BetweenSets",
@@ -372,13 +370,15 @@ def set_calibrations(
 ) -> dict[str, TrajectoryCalibration]:
     """Each set's trajectory calibration on its runs alone, from ``nominal`` (derivation 1),
     once for a whole calibration and every fold of its cross-validation; a set whose runs
-    cannot be calibrated is absent (:func:`systematic_term` leaves it out)."""
+    cannot be calibrated is absent (:func:`systematic_term` leaves it out), runs not of this
+    robot (:class:`~odokit.errors.ImplausibleInputError`) are refused."""
     out = {}
     for name, runs in runs_by_set.items():
         try:
             out[name] = calibrate_trajectory(list(runs), nominal, window=window)
-        except OdokitInputError:
-            continue
+        except OdokitInputError as exc:
+            if isinstance(exc, ImplausibleInputError):
+                raise
     return out
 
 

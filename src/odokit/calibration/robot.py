@@ -296,7 +296,7 @@ def _too_few(note: str) -> None:
     """Refuse runs that cannot show the between-set variation (``same_conditions`` off)."""
     raise TooFewSetsError(
         f"Expected runs in `runs_by_set` from at least {MIN_SETS} recording sets that each "
-        f"determine the geometry on their own, got {note}: the covariance would assume the "
+        f"determine the geometry on their own ({note}): the covariance would assume the "
         "calibration's day, floor and load repeat (give same_conditions=True for a "
         "calibration that holds under its own conditions only)",
         note,
@@ -383,7 +383,8 @@ def calibrate_robot(
     own = set_calibrations(by_set, nominal, window=window) if len(sets) > 1 else {}
     term = systematic_term(by_set, geometry.robot, own, window=window)
     if term.sets < MIN_SETS and not same_conditions:
-        _too_few(f"a between-set term from only {term.sets} sets" if term.sets else term.note)
+        k = term.sets or sum(all(c.determined.values()) for c in own.values())
+        _too_few(f"{k} of {len(sets)} recording sets determine the geometry on their own")
     systematic = term.uncertainty
     say("error model")
     fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)

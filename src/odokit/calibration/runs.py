@@ -17,9 +17,9 @@ from typing import Protocol
 import numpy as np
 
 from odokit.core.checks import FloatArray, as_finite, quoted
-from odokit.core.plausibility import check_wheels_against_truth
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import GROUND_TRUTH_SIGMA
+from odokit.core.wheel_truth import check_wheels_against_truth
 from odokit.errors import ImplausibleInputError, OdokitInputError
 
 __all__ = [
@@ -106,8 +106,7 @@ def check_distinct(runs: Sequence[tuple[str, RunWithTruth]], name: str = "runs")
     for where, r in runs:
         parts = (r.t, r.gt, r.ticks_left, r.ticks_right)
         key = hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in parts)).digest()
-        label = getattr(r, "name", None)
-        here = where + (f" ({label})" if isinstance(label, str) else "")
+        here = _label(where, r)
         if key in seen:
             raise OdokitInputError(
                 f"Expected each run once in `{name}`, got {here} equal to {seen[key]} (the "
@@ -184,16 +183,22 @@ def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
         )
 
 
+def _label(where: str, run: RunWithTruth) -> str:
+    """A run named by its place in the arguments and, if it has one, its own name."""
+    name = getattr(run, "name", None)
+    return where + (f" ({name})" if isinstance(name, str) else "")
+
+
 def _check_agreement(run: RunWithTruth, robot: DiffDrive, where: str) -> None:
     dl, dr = wheel_distances(run, robot)
     try:
         check_wheels_against_truth(run.t, run.gt, dl, dr, robot.wheel_base)
     except ImplausibleInputError as exc:
-        label = getattr(run, "name", None)
-        run_name = f"`{where}`" + (f" ({label})" if isinstance(label, str) else "")
         raise ImplausibleInputError(
-            f"{run_name}: {exc}", None, exc.quantity, exc.detail, exc.value
+            f"`{_label(where, run)}`: {exc}", None, exc.quantity, exc.detail, exc.value
         ) from None
+    except OdokitInputError as exc:  # its times decrease
+        raise OdokitInputError(f"`{_label(where, run)}`: {exc}") from None
 
 
 def check_robot(robot: object, name: str = "robot") -> DiffDrive:

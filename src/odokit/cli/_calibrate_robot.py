@@ -80,12 +80,14 @@ def check_robot_options(args: argparse.Namespace) -> None:
         if args.same_conditions and not noise_file:
             raise CliError("--same-conditions applies to calibrate robot and noise --write-robot")
         if noise_file and not args.same_conditions:  # before the work
+            from odokit.calibration.robot import MIN_SETS
+
             raise CliError(
                 f"calibrate noise: not writing {args.write_robot}: its covariance would assume "
                 "the calibration's day, floor and load repeat (no between-set term: the June "
                 "turns on the spot were 57 % inside with such a file, mean NEES 6.9): "
-                "odokit calibrate robot -o FILE estimates the term from 3 or more recording "
-                "sets, or give --same-conditions for a file that holds under the "
+                f"odokit calibrate robot -o FILE estimates the term from {MIN_SETS} or more "
+                "recording sets, or give --same-conditions for a file that holds under the "
                 "calibration's conditions only"
             )
         for flag, given in (("-o", args.output), ("--check", args.check)):

@@ -25,8 +25,8 @@ The first sample of a log has no interval (no time before it) and is not checked
 read in chunks passes the :class:`MotionState` that each call returns to the next, so
 that the chunks are checked as one log. :func:`check_geometry` bounds a robot's geometry
 the same way (a wheel at most 5 m across, a wheel base at most 20 m), :func:`check_truth`
-a ground truth, and :func:`check_wheels_against_truth` the wheels against the ground truth
-of the same run (a wrong encoder resolution, headings in degrees, wheels swapped).
+a ground truth; :mod:`odokit.core.wheel_truth` the wheels against the ground truth of the
+same run (a wrong encoder resolution, headings in degrees, wheels swapped).
 
 The bundled real robot moves at 0.17 m/s at most, turns at 1.3 rad/s and accelerates at
 1.5 m/s^2 (``tests/test_log_options.py`` checks that no bundled run, example log or test
@@ -55,7 +55,6 @@ __all__ = [
     "check_geometry",
     "check_motion",
     "check_truth",
-    "check_wheels_against_truth",
 ]
 
 MAX_WHEEL_DIAMETER = 5.0  # m: a mining truck's tyre is 4 m across
@@ -329,75 +328,3 @@ def check_truth(t: ArrayLike, gt: ArrayLike, limits: MotionLimits = MotionLimits
     if found:
         k, quantity, detail, value = min(found, key=lambda f: f[0])
         raise ImplausibleInputError(f"sample {k}: {detail}", k, quantity, detail, value)
-
-
-# check_wheels_against_truth: the windows over which wheels and ground truth are compared
-# (s), the motion a run needs for each comparison (the wheels' total distance m, total
-# turn rad: a spot turn's marker moves sideways, a line's heading wanders), and the bands
-# of ratios accepted. Every bundled run of both days: distance 0.982-1.000, turn
-# 0.975-1.021 (tests/cli/test_truth_check.py). The distance band catches an encoder
-# resolution off by 2 (x2 decoding) or more; the turn band is wide below, for a skid-steer
-# calibrated as a differential drive (its effective wheel base 1.5-4 times the track's).
-AGREE_WINDOW = 1.0
-AGREE_MIN_DISTANCE = 0.5
-AGREE_MIN_TURN = 1.0
-AGREE_DISTANCE = (2 / 3, 1.5)
-AGREE_TURN = (0.2, 1.5)
-
-
-def check_wheels_against_truth(
-    t: ArrayLike, gt: ArrayLike, d_left: ArrayLike, d_right: ArrayLike, wheel_base: float
-) -> None:
-    """Refuse a run whose wheels and ground truth disagree by more than any calibration can
-    mend: over windows of :data:`AGREE_WINDOW` s, the ground truth's displacement against
-    the wheels' distance and its heading change against the wheels' turn, each a least
-    squares ratio (``sum(g w) / sum(w^2)``), outside :data:`AGREE_DISTANCE` (turn:
-    :data:`AGREE_TURN`) where the wheels travel at least :data:`AGREE_MIN_DISTANCE` m
-    (turn :data:`AGREE_MIN_TURN` rad). ``t``,
-    ``gt`` (N + 1,), (N + 1, 3); ``d_left``, ``d_right`` (N,) m under the robot's geometry.
-    Raises :class:`~odokit.errors.ImplausibleInputError` naming the likely mistake: a wrong
-    encoder resolution or wheel diameter (distance), headings in degrees (about 57), wheels
-    swapped or a clockwise heading (about -1).
-
-    >>> import numpy as np
-    >>> t = np.linspace(0.0, 10.0, 101); d = np.full(100, 0.01)
-    >>> gt = np.zeros((101, 3)); gt[:, 0] = np.linspace(0.0, 0.5, 101)  # half the wheels'
-    >>> check_wheels_against_truth(t, gt, d, d, 0.2)  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    odokit.errors.ImplausibleInputError: the ground truth moves 0.5 times the distance ...
-    """
-    tt, g = np.asarray(t, float), np.asarray(gt, float)
-    dl, dr = np.asarray(d_left, float), np.asarray(d_right, float)
-    starts = tt[0] + AGREE_WINDOW * np.arange(int((tt[-1] - tt[0]) // AGREE_WINDOW) + 1)
-    e = np.unique(np.r_[np.searchsorted(tt, starts), tt.size - 1])
-    cum = np.concatenate([[0.0], np.cumsum(dl), [0.0], np.cumsum(dr)]).reshape(2, -1)
-    dist_w = np.abs(np.diff(cum.sum(0)[e])) / 2
-    turn_w = np.diff((cum[1] - cum[0])[e]) / wheel_base
-    dist_g = np.hypot(*np.diff(g[e, :2], axis=0).T)
-    turn_g = np.diff(np.unwrap(g[:, 2])[e])  # unwrapped sample by sample, then windowed
-    for quantity, w, gg, least, (lo, hi) in (
-        ("truth_distance", dist_w, dist_g, AGREE_MIN_DISTANCE, AGREE_DISTANCE),
-        ("truth_turn", turn_w, turn_g, AGREE_MIN_TURN, AGREE_TURN),
-    ):
-        if np.sum(np.abs(w)) < least:
-            continue
-        r = float(np.sum(gg * w) / np.sum(w * w))
-        if lo <= r <= hi:
-            continue
-        if quantity == "truth_distance":
-            detail = f"the ground truth moves {r:.3g} times the distance the wheels give"
-            why = (
-                "a wrong encoder resolution (ticks_per_rev, --ticks-per-rev) or wheel "
-                "diameters not in m (--left-diameter, --right-diameter)?"
-            )
-        else:
-            detail = f"the ground truth turns {r:.3g} times the angle the wheels give"
-            why = (
-                "headings in degrees? (give radians)"
-                if 30 < r < 100
-                else "left and right wheels swapped, or a clockwise heading?"
-                if r < 0
-                else "a wrong encoder resolution (--ticks-per-rev) or wheel base (--wheel-base)?"
-            )
-        raise ImplausibleInputError(f"{detail}: {why}", None, quantity, detail, r)

@@ -115,6 +115,18 @@ def open_binary(path: Path) -> BinaryIO:
     return fh
 
 
+def _utf16_like(head: bytes) -> bool:
+    """ASCII text in UTF-16 without a byte order mark: NUL at every other byte (odd places:
+    little-endian, even: big-endian) and printable ASCII between (a program's zeros are not)."""
+    pairs = len(head) // 2
+    if pairs < 2:
+        return False
+    even, odd = head[0 : 2 * pairs : 2], head[1 : 2 * pairs : 2]
+    zeros, chars = (odd, even) if odd.count(0) >= even.count(0) else (even, odd)
+    text = sum(c in b"\t\n\r" or 32 <= c < 127 for c in chars)
+    return zeros.count(0) >= 0.9 * pairs and text >= 0.9 * pairs
+
+
 @dataclass(frozen=True)
 class Chunk:
     """Consecutive data rows: their text (rows joined by newlines) and their numbers in
@@ -146,7 +158,7 @@ class CsvFile:
     def _read_header(self) -> list[str]:
         head = self._read(TEXT_PROBE, 1)
         self._fh.seek(0)
-        if head[:2] in (b"\xff\xfe", b"\xfe\xff") or head[1:40:2].count(0) >= 16:
+        if head[:2] in (b"\xff\xfe", b"\xfe\xff") or _utf16_like(head):
             raise DataFormatError(  # Excel's "Unicode text", Windows' PowerShell redirection
                 f"{self.path}: row 1 is not UTF-8 text but UTF-16 (a byte order mark or NUL "
                 "bytes between its characters); save the file as UTF-8"

@@ -111,8 +111,8 @@ LIMIT_KEYS = {
     "sample_interval": "s",
 }
 HOW_TO_GET_NOISE = (
-    "fit the noise constants with `odokit calibrate noise --optiodom DIR ... "
-    "--write-robot FILE` (or add a [noise] table with k_left, k_right in m^1/2)"
+    "calibrate the robot with `odokit calibrate robot --optiodom DIR ... -o FILE` (or add "
+    "a [noise] table with k_left, k_right in m^1/2)"
 )
 
 

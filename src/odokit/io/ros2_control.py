@@ -157,9 +157,9 @@ def diff_drive_parameters(
     if noise is None or (wheels.k_left == 0.0 and wheels.k_right == 0.0):
         raise OdokitInputError(
             "`noise`: the robot has no error model (no [noise] table, or k_left = k_right "
-            "= 0), so the covariances would be zero: fit the noise constants with `odokit "
-            "calibrate noise --optiodom DIR ... --write-robot FILE` (or add [noise] with "
-            "k_left, k_right in m^1/2)"
+            "= 0), so the covariances would be zero: calibrate the robot with `odokit "
+            "calibrate robot --optiodom DIR ... -o FILE` (or add [noise] with k_left, k_right "
+            "in m^1/2)"
         )
     rl, rr = robot.left_diameter / 2, robot.right_diameter / 2
     ref = robot if nominal is None else nominal
