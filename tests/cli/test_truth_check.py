@@ -181,13 +181,13 @@ def _refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str], mistake: str) 
 @pytest.mark.parametrize(
     ("mistake", "expect"),
     [
-        ("ticks", r"`runs\[0\] \(ticks\)`: the ground truth moves 1\.99 times the distance "
-                  r"the wheels give: the wheels read less than the ground truth: an encoder "
+        ("ticks", r"`runs\[0\] \(/.*/ticks\.csv\)`: the ground truth moves 1\.99 times the "
+                  r"distance the wheels give: the wheels read less than the ground truth: an encoder "
                   r"resolution too high \(ticks_per_rev, --ticks-per-rev\)"),
-        ("degrees", r"`runs\[0\] \(degrees\)`: the ground truth turns 5\d\.\d times the angle "
-                    r"the wheels give: headings in degrees\? \(give radians\)"),
-        ("swapped", r"`runs\[0\] \(swapped\)`: the ground truth turns -0\.9\d+ times the angle "
-                    r"the wheels give: left and right wheels swapped"),
+        ("degrees", r"`runs\[0\] \(/.*/degrees\.csv\)`: the ground truth turns 5\d\.\d times "
+                    r"the angle the wheels give: headings in degrees\? \(give radians\)"),
+        ("swapped", r"`runs\[0\] \(/.*/swapped\.csv\)`: the ground truth turns -0\.9\d+ times "
+                    r"the angle the wheels give: left and right wheels swapped"),
     ],
 )  # fmt: skip
 def test_each_disagreement_is_named(

@@ -208,8 +208,9 @@ class Coverage:
 
 
 def coverage(runs: Sequence[RunWithTruth], robot: DiffDrive) -> Coverage:
-    """Which of :data:`MOTIONS` at least :data:`MIN_RUNS` of ``runs`` hold."""
-    contents = tuple(motion_content(r, robot) for r in check_runs(runs))
+    """Which of :data:`MOTIONS` at least :data:`MIN_RUNS` of ``runs`` hold (runs whose wheels
+    disagree with their ground truth refused first: what they hold is not what they show)."""
+    contents = tuple(motion_content(r, robot) for r in check_runs(runs, robot=robot))
     holding = {m: sum(m in c.holds() for c in contents) for m in MOTIONS}
     missing = tuple(m for m in MOTIONS if holding[m] < MIN_RUNS)
     return Coverage(holding, missing, contents)

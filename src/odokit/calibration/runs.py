@@ -184,8 +184,8 @@ def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
 
 
 def _label(where: str, run: RunWithTruth) -> str:
-    """A run named by its place in the arguments and, if it has one, its own name."""
-    name = getattr(run, "name", None)
+    """A run named by its place in the arguments and, if it has them, its file or name."""
+    name = getattr(run, "path", None) or getattr(run, "name", None)
     return where + (f" ({name})" if isinstance(name, str) else "")
 
 

@@ -254,7 +254,9 @@ def _fit(
 
 def _aligned(runs: list[Run], robot: DiffDrive) -> list[Run]:
     from odokit.calibration.clock import align_run, estimate_clock
+    from odokit.calibration.runs import check_runs
 
+    check_runs(runs, robot=robot)  # before the clocks: runs of another robot, named
     return [align_run(r, estimate_clock(r, robot)) for r in runs]  # type: ignore[misc]
 
 

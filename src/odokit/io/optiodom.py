@@ -58,6 +58,8 @@ class OptiOdomRun:
         Ground-truth pose ``[x, y, theta]`` relative to the start.
     ticks_left, ticks_right : ndarray, shape (N,)
         Tick increments of each sample (the cycle ending at ``t[1:]``).
+    path : str
+        The file it was read from ("" if none): what refusals name.
     """
 
     name: str
@@ -65,6 +67,7 @@ class OptiOdomRun:
     gt: FloatArray
     ticks_left: FloatArray
     ticks_right: FloatArray
+    path: str = ""
 
     def wheel_distances(self, robot: DiffDrive) -> tuple[FloatArray, FloatArray]:
         return robot.wheel_distances(self.ticks_left, self.ticks_right)
@@ -209,9 +212,8 @@ def _run(
         raise ImplausibleInputError(
             f"{path}: {msg}", k, exc.quantity, exc.detail, exc.value
         ) from None
-    return OptiOdomRun(
-        name, t, data[:, 1:4].copy(), data[1:, ticks_lr[0]].copy(), data[1:, ticks_lr[1]].copy()
-    )
+    left, right = data[1:, ticks_lr[0]].copy(), data[1:, ticks_lr[1]].copy()
+    return OptiOdomRun(name, t, data[:, 1:4].copy(), left, right, str(path))
 
 
 def read_set(directory: str | Path) -> OptiOdomSet:

@@ -92,6 +92,8 @@ class AlignedRun:
         Tick increments of the cycles ending at ``t[1:]``.
     clock : ClockFit
         The clock the GT was aligned with.
+    path : str
+        The run's file ("" if none).
     """
 
     name: str
@@ -100,6 +102,7 @@ class AlignedRun:
     ticks_left: FloatArray
     ticks_right: FloatArray
     clock: ClockFit
+    path: str = ""
 
 
 def _check_run(run: object, name: str = "run") -> tuple[FloatArray, ...]:
@@ -307,4 +310,5 @@ def align_run(run: RunWithTruth, clock: ClockFit) -> AlignedRun:
         tl[lo:hi].copy(),
         tr[lo:hi].copy(),
         clock,
+        str(getattr(run, "path", "") or ""),
     )
