@@ -182,8 +182,8 @@ def _refusals(tmp_path: Path, capsys: pytest.CaptureFixture[str], mistake: str) 
     ("mistake", "expect"),
     [
         ("ticks", r"`runs\[0\] \(/.*/ticks\.csv\)`: the ground truth moves 1\.99 times the "
-                  r"distance the wheels give: the wheels read less than the ground truth: an encoder "
-                  r"resolution too high \(ticks_per_rev, --ticks-per-rev\)"),
+                  r"distance the wheels give: the wheels read less than the ground truth: an "
+                  r"encoder resolution too high \(ticks_per_rev, --ticks-per-rev\)"),
         ("degrees", r"`runs\[0\] \(/.*/degrees\.csv\)`: the ground truth turns 5\d\.\d times "
                     r"the angle the wheels give: headings in degrees\? \(give radians\)"),
         ("swapped", r"`runs\[0\] \(/.*/swapped\.csv\)`: the ground truth turns -0\.9\d+ times "
