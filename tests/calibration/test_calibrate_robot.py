@@ -606,7 +606,7 @@ def test_a_run_copied_under_another_name_and_mm_flags_are_refused(
     shutil.copy(a[0], copy)
     argv = ["calibrate", "robot", "--csv", *a, "--csv", *b, "--csv", *c, str(copy)]
     err = _one_line(capsys, [*argv, *GEOMETRY_FLAGS, "-o", str(tmp_path / "x.toml")])
-    assert "Expected each run once in `runs_by_set`" in err and "(copy) equal to" in err
+    assert "Expected each run once in `runs_by_set`" in err and f"({copy}) equal to" in err
     mm = ["--wheel-base", "200", "--left-diameter", "0.084", "--right-diameter", "0.084",
           "--ticks-per-rev", "2796.8"]  # fmt: skip
     err = _one_line(capsys, ["calibrate", "robot", "--csv", *a, *mm, "--check"])
@@ -627,3 +627,41 @@ def test_plain_csv_runs_are_scored_by_what_they_hold(short_runs, tmp_path, capsy
     assert main(["validate", "--csv", *files, "--robot", str(robot), "--json"]) == 0
     kinds = {k["kind"]: k["runs"] for k in json.loads(capsys.readouterr().out)["kinds"]}
     assert kinds == {"line": 3, "turn": 6, "arc": 6}
+
+
+def test_the_share_inside_has_its_clopper_pearson_upper_bound() -> None:
+    """KindCV.inside_upper against the binomial's own tail (brentq on binom.cdf), and the
+    gate's verdict on the bundled December figures (6 of 8 lines pass, 8 of 16 would not)."""
+    from scipy.optimize import brentq
+    from scipy.stats import binom
+
+    from odokit.calibration.cross_validation import HONEST_SHARE, KindCV
+
+    for k, n in ((6, 8), (8, 16), (0, 6), (20, 22), (1, 2)):
+        want = brentq(lambda p, k=k, n=n: binom.cdf(k, n, p) - 0.025, 1e-12, 1 - 1e-12)
+        got = KindCV("x", n, k / n, 0.0, 3.0).inside_upper
+        assert got == pytest.approx(want, rel=1e-9)
+    assert KindCV("x", 16, 1.0, 0.0, 3.0).inside_upper == 1.0
+    assert KindCV("line", 8, 6 / 8, 0.0, 3.0).inside_upper > HONEST_SHARE
+    assert KindCV("turn", 16, 8 / 16, 0.0, 3.0).inside_upper < HONEST_SHARE
+
+
+def test_a_calibration_its_cross_validation_shows_overconfident_is_refused(
+    tmp_path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    """A new user's three December sets, one of each kind: every fold trains on sets that
+    lack a kind, and the file put 0 of 6 turns inside its 95 % regions when left out (exit
+    0 before). Refused in one line with the figures, offering --conservative; with it, the
+    conservative file is cross-validated and refused the same way (fatal)."""
+    from odokit.io.optiodom import bundled_set_dirs
+
+    dirs = [str(bundled_set_dirs(k)[0]) for k in ("circular", "ivanjko", "square")]
+    out = tmp_path / "k3.toml"
+    argv = ["calibrate", "robot", "--optiodom", *dirs, "-o", str(out), "--no-progress"]
+    err = _one_line(capsys, argv)
+    assert "honest on the recording sets it leaves out, got turn: 0 of 6 inside" in err
+    assert "(at most 46 % at 95 % confidence, below 85 %)" in err
+    assert err.endswith("(or give --conservative for a deliberately conservative file)")
+    err = _one_line(capsys, [*argv, "--conservative"])
+    assert "honest on the recording sets it leaves out" in err and "give --conservative" not in err
+    assert not out.exists()

@@ -4,7 +4,10 @@ predicted 95 % region (:func:`~odokit.calibration.error_fit.end_prediction`: rob
 GT noise, start clock, lever arm and its uncertainty, the fold's ``S Sigma_p S^T`` from the
 fit's ``calibration_cov``). Per kind of run: the share inside, its binomial standard error
 and the mean NEES (3 when honest). Step 6 of :mod:`odokit.calibration.robot`, which gives
-the fit of a fold.
+the fit of a fold, and refuses a calibration with a kind :meth:`CrossValidation.overconfident`:
+its share inside below :data:`HONEST_SHARE` beyond doubt (the Clopper-Pearson 95 % upper
+bound of the share under it: 8 of 16 turns, at most 75 %, are; 6 of 8 lines, up to 97 %,
+are not).
 """
 
 from __future__ import annotations
@@ -14,13 +17,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import beta
 
 from odokit.calibration.error_fit import ErrorModelFit, end_error, end_prediction
 from odokit.calibration.runs import RunWithTruth
 from odokit.core.robot import DiffDrive
 from odokit.core.stats import CHI2_3DOF_95
 
-__all__ = ["CrossValidation", "KindCV", "leave_one_set_out"]
+__all__ = ["HONEST_SHARE", "CrossValidation", "KindCV", "leave_one_set_out"]
+
+HONEST_SHARE = 0.85  # a kind's share inside the 95 % region that counts as honest (issue 20)
 
 KIND_ORDER = ("square", "circular", "line", "turn", "arc", "mixed")
 # a fold: the indices of the sets to fit on -> the fitted model and its geometry
@@ -37,6 +43,12 @@ class KindCV:
     inside: float
     inside_se: float
     nees_mean: float
+
+    @property
+    def inside_upper(self) -> float:
+        """The Clopper-Pearson 95 % upper bound of the share inside."""
+        k = round(self.inside * self.runs)
+        return 1.0 if k >= self.runs else float(beta.ppf(0.975, k + 1, self.runs - k))
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -55,6 +67,11 @@ class CrossValidation:
     pooled: KindCV
     folds: tuple[tuple[str, tuple[str, ...]], ...]  # (set left out, the terms selected)
     nees: tuple[tuple[str, str, float], ...]  # (set, kind, NEES) per run
+
+    def overconfident(self) -> tuple[KindCV, ...]:
+        """The kinds whose share inside is below :data:`HONEST_SHARE` beyond doubt (their
+        :attr:`KindCV.inside_upper` under it)."""
+        return tuple(k for k in self.kinds if k.inside_upper < HONEST_SHARE)
 
     def as_dict(self) -> dict[str, object]:
         return {

@@ -51,6 +51,7 @@ from odokit.calibration.error_fit import (
     fit_error_model,
 )
 from odokit.calibration.error_fit.identifiability import Identifiability, judge
+from odokit.calibration.gates import MIN_SETS, check_honest, check_stand_in, too_few_sets
 from odokit.calibration.motions import coverage, motion_content
 from odokit.calibration.runs import RunWithTruth, check_distinct, check_robot, check_runs
 from odokit.calibration.trajectory import (
@@ -61,7 +62,7 @@ from odokit.calibration.trajectory import (
 from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
 from odokit.core.robot import DiffDrive
 from odokit.core.systematic_uncertainty import SystematicUncertainty
-from odokit.errors import OdokitInputError, TooFewSetsError, UndeterminedError
+from odokit.errors import OdokitInputError
 
 __all__ = [
     "MIN_SETS",
@@ -69,12 +70,7 @@ __all__ = [
     "KindCV",
     "RobotCalibration",
     "calibrate_robot",
-]  # CrossValidation, KindCV: .cross_validation
-
-# recording sets that must each determine the geometry for a robot that holds beyond the
-# calibration's conditions: with 2, each leave-one-set-out fold trains on one set and
-# scores a model without the between-set term (a 2-set file: CV 40 % inside, NEES 143)
-MIN_SETS = 3
+]  # CrossValidation, KindCV: .cross_validation; MIN_SETS: .gates
 
 Progress = Callable[[str], None]
 Window = int | None
@@ -292,28 +288,6 @@ def _fold(
     return (_conservative_fit(fit) if conservative else fit), robot
 
 
-def _too_few(note: str) -> None:
-    """Refuse runs that cannot show the between-set variation (``same_conditions`` off)."""
-    raise TooFewSetsError(
-        f"Expected runs in `runs_by_set` from at least {MIN_SETS} recording sets that each "
-        f"determine the geometry on their own ({note}): the covariance would assume the "
-        "calibration's day, floor and load repeat (give same_conditions=True for a "
-        "calibration that holds under its own conditions only)",
-        note,
-    )
-
-
-def _stand_in(reason: str) -> None:
-    """Refuse a conservative model for what it cannot stand in for (``Identifiability.fatal``)."""
-    if reason:
-        why = (
-            "Expected runs in `runs_by_set` that a conservative model can stand in for: "
-            f"{reason} (upper interval ends widen what the runs measured, not what they "
-            "never showed)"
-        )
-        raise UndeterminedError(why, fatal=True)
-
-
 def calibrate_robot(
     runs_by_set: Mapping[str, Sequence[RunWithTruth]],
     nominal: DiffDrive,
@@ -366,9 +340,9 @@ def calibrate_robot(
     names, sets, labels = _check_sets(runs_by_set, kinds, nominal)
     say: Progress = progress or (lambda _: None)
     if conservative:  # before the work: what upper interval ends cannot stand in for
-        _stand_in(coverage([r for s in sets for r in s], nominal).lack())
+        check_stand_in(coverage([r for s in sets for r in s], nominal).lack())
     if len(sets) < MIN_SETS and not same_conditions:
-        _too_few(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
+        too_few_sets(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
     if align_clocks:
         say("aligning the clocks")
         sets = [[align_run(r, estimate_clock(r, nominal)) for r in s] for s in sets]
@@ -384,19 +358,20 @@ def calibrate_robot(
     term = systematic_term(by_set, geometry.robot, own, window=window)
     if term.sets < MIN_SETS and not same_conditions:
         k = term.sets or sum(all(c.determined.values()) for c in own.values())
-        _too_few(f"{k} of {len(sets)} recording sets determine the geometry on their own")
+        too_few_sets(f"{k} of {len(sets)} recording sets determine the geometry on their own")
     systematic = term.uncertainty
     say("error model")
     fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)
     say("identifiability")
     ident = judge(runs, geometry.robot, fit, geometry, nominal=nominal)
     if conservative and ident.fatal:
-        _stand_in(ident.reason)
+        check_stand_in(ident.reason)
     noise = conservative_noise(fit) if conservative else fit.noise
     cv = None
     if cross_validate and len(sets) > 1 and (ident.determined or conservative):
         fold = partial(_fold, names, sets, nominal, window, own, conservative)
         cv = leave_one_set_out(names, sets, labels, fold, say)
+        check_honest(cv, conservative)
     return RobotCalibration(
         tuple(names),
         tuple(len(s) for s in sets),

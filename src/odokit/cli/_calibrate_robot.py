@@ -210,7 +210,8 @@ def _not_writing(path: str) -> Iterator[None]:
     except TooFewSetsError as exc:
         raise CliError(f"{NAME} robot: not writing {path}: {one_condition(exc.note)}") from None
     except UndeterminedError as exc:
-        raise CliError(f"{NAME} robot: not writing {path}: {exc}") from None
+        more = "" if exc.fatal else " (or give --conservative for a deliberately conservative file)"
+        raise CliError(f"{NAME} robot: not writing {path}: {exc}{more}") from None
 
 
 def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: DiffDrive) -> int:

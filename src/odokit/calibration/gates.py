@@ -1,0 +1,63 @@
+"""What a robot calibration must show before it is written (the refusals of
+:func:`odokit.calibration.robot.calibrate_robot`, each an
+:class:`~odokit.errors.UndeterminedError`):
+
+* runs from at least :data:`MIN_SETS` recording sets that each determine the geometry
+  (:func:`too_few_sets`, a :class:`~odokit.errors.TooFewSetsError`), unless the caller
+  accepts a covariance that holds under the calibration's conditions only;
+* a leave-one-set-out validation honest on every kind of run (:func:`check_honest`:
+  no kind whose share inside the 95 % region is below
+  :data:`~odokit.calibration.cross_validation.HONEST_SHARE` beyond doubt);
+* for a conservative file (upper interval ends), runs it can stand in for
+  (:func:`check_stand_in`: not a kind of motion the runs lack, not a term with no bound).
+"""
+
+from __future__ import annotations
+
+from odokit.calibration.cross_validation import HONEST_SHARE, CrossValidation
+from odokit.errors import TooFewSetsError, UndeterminedError
+
+__all__ = ["MIN_SETS", "check_honest", "check_stand_in", "too_few_sets"]
+
+# recording sets that must each determine the geometry for a robot that holds beyond the
+# calibration's conditions: with 2, each leave-one-set-out fold trains on one set and
+# scores a model without the between-set term (a 2-set file: CV 40 % inside, NEES 143)
+MIN_SETS = 3
+
+
+def too_few_sets(note: str) -> None:
+    """Refuse runs that cannot show the between-set variation (``same_conditions`` off)."""
+    raise TooFewSetsError(
+        f"Expected runs in `runs_by_set` from at least {MIN_SETS} recording sets that each "
+        f"determine the geometry on their own ({note}): the covariance would assume the "
+        "calibration's day, floor and load repeat (give same_conditions=True for a "
+        "calibration that holds under its own conditions only)",
+        note,
+    )
+
+
+def check_honest(cv: CrossValidation, conservative: bool) -> None:
+    """Refuse a calibration its own cross-validation shows overconfident on a kind of run."""
+    bad = cv.overconfident()
+    if bad:
+        k = bad[0]
+        raise UndeterminedError(
+            "Expected a calibration honest on the recording sets it leaves out, got "
+            f"{k.kind}: {round(k.inside * k.runs)} of {k.runs} inside the 95 % region (at "
+            f"most {100 * k.inside_upper:.0f} % at 95 % confidence, below "
+            f"{100 * HONEST_SHARE:.0f} %): the "
+            "sets differ by more than the model carries; record every kind of motion in "
+            "every recording set",
+            fatal=conservative,
+        )
+
+
+def check_stand_in(reason: str) -> None:
+    """Refuse a conservative model for what it cannot stand in for (``Identifiability.fatal``)."""
+    if reason:
+        why = (
+            "Expected runs in `runs_by_set` that a conservative model can stand in for: "
+            f"{reason} (upper interval ends widen what the runs measured, not what they "
+            "never showed)"
+        )
+        raise UndeterminedError(why, fatal=True)
