@@ -387,7 +387,8 @@ def test_one_recording_set_is_refused_unless_same_conditions(short_runs, tmp_pat
     singles = [x for f in files for x in ("--csv", f)]
     argv = ["calibrate", "robot", *singles, *GEOMETRY_FLAGS, "--no-progress"]
     err = _one_line(capsys, [*argv, "-o", str(tmp_path / "each.toml")])
-    assert "(0 of 15 recording sets determine the geometry on their own)" in err
+    assert "(0 of 15 recording sets determine the geometry on their own; not: " in err
+    assert f"not: {files[0]}, {files[1]}, {files[2]} (+12 more))" in err
     err = _one_line(capsys, ["calibrate", "noise", "--csv", *files, *GEOMETRY_FLAGS,
                              "--same-conditions"])  # fmt: skip
     assert "--same-conditions applies to calibrate robot" in err

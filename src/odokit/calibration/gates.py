@@ -14,10 +14,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 from odokit.calibration.cross_validation import HONEST_SHARE, CrossValidation
+from odokit.calibration.trajectory import TrajectoryCalibration
 from odokit.errors import TooFewSetsError, UndeterminedError
 
-__all__ = ["MIN_SETS", "check_honest", "check_stand_in", "too_few_sets"]
+__all__ = ["MIN_SETS", "check_honest", "check_stand_in", "sets_note", "too_few_sets"]
 
 # recording sets that must each determine the geometry for a robot that holds beyond the
 # calibration's conditions: with 2, each leave-one-set-out fold trains on one set and
@@ -33,6 +36,20 @@ def too_few_sets(note: str) -> None:
         "calibration's day, floor and load repeat (give same_conditions=True for a "
         "calibration that holds under its own conditions only)",
         note,
+    )
+
+
+def sets_note(names: Sequence[str], own: Mapping[str, TrajectoryCalibration], used: int) -> str:
+    """How many of the sets ``names`` determine the geometry on their own (their own
+    calibrations ``own``; ``used``: how many the between-set term came from), and which not."""
+    alone = [n for n in names if n in own and all(own[n].determined.values())]
+    not_alone = [n for n in names if n not in alone]
+    shown = ", ".join(not_alone[:3]) + (
+        f" (+{len(not_alone) - 3} more)" if len(not_alone) > 3 else ""
+    )
+    return (
+        f"{used or len(alone)} of {len(names)} recording sets determine the geometry on their "
+        f"own; not: {shown or 'none'}"
     )
 
 

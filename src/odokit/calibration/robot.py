@@ -51,7 +51,13 @@ from odokit.calibration.error_fit import (
     fit_error_model,
 )
 from odokit.calibration.error_fit.identifiability import Identifiability, judge
-from odokit.calibration.gates import MIN_SETS, check_honest, check_stand_in, too_few_sets
+from odokit.calibration.gates import (
+    MIN_SETS,
+    check_honest,
+    check_stand_in,
+    sets_note,
+    too_few_sets,
+)
 from odokit.calibration.motions import coverage, motion_content
 from odokit.calibration.runs import RunWithTruth, check_distinct, check_robot, check_runs
 from odokit.calibration.trajectory import (
@@ -357,8 +363,7 @@ def calibrate_robot(
     own = set_calibrations(by_set, nominal, window=window) if len(sets) > 1 else {}
     term = systematic_term(by_set, geometry.robot, own, window=window)
     if term.sets < MIN_SETS and not same_conditions:
-        k = term.sets or sum(all(c.determined.values()) for c in own.values())
-        too_few_sets(f"{k} of {len(sets)} recording sets determine the geometry on their own")
+        too_few_sets(sets_note(names, own, term.sets))
     systematic = term.uncertainty
     say("error model")
     fit = _fit(runs, geometry.robot, [k for ks in labels for k in ks], groups, systematic)
