@@ -5,6 +5,7 @@ kept in (-pi, pi]."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -236,3 +237,41 @@ def test_every_calibration_refuses_runs_of_another_robot() -> None:
         with pytest.raises(ImplausibleInputError, match=r"moves 1\.99 times the distance") as info:
             call()
         assert info.value.quantity == "truth_distance"
+
+
+def test_a_lever_arm_beyond_any_robot_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A new user's finding: validate put a 5 m end error inside the 95 % region, its GLS
+    lever arm (2.6 m) absorbing the error. Turns on the spot whose marker sits 3 m from the
+    axle: refused naming the lever arm and --no-lever-arm; with it they are scored."""
+    from odokit.cli import main
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    s = read_set(bundled_set_dirs("ivanjko")[0])
+    files = []
+    for i, run in enumerate(r for r in s.runs if abs(r.gt[-1, 2]) > 1.5):
+        gt = np.array(run.gt)
+        c, sn = np.cos(gt[:, 2]), np.sin(gt[:, 2])
+        gt[:, 0] += 3.0 * (c - 1.0)  # a marker 3 m ahead of the axle centre
+        gt[:, 1] += 3.0 * sn
+        rows = np.column_stack(
+            [run.t, gt, np.r_[[[0, 0]], np.column_stack([run.ticks_left, run.ticks_right])]]
+        )
+        path = tmp_path / f"turn{i}.csv"
+        np.savetxt(path, rows, delimiter=",", header="t,x,y,theta,ticks_left,ticks_right",
+                   comments="")  # fmt: skip
+        files.append(str(path))
+    robot = tmp_path / "robot.toml"
+    robot.write_text(
+        "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\n"
+        "ticks_per_rev = 2796.8\n[noise]\nk_left = 0.002\nk_right = 0.002\n"
+    )
+    argv = ["validate", "--csv", *files, "--robot", str(robot), "--json"]
+    assert len(files) >= 3 and main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Expected the ground-truth marker within 2 m of the axle" in err[0]
+    assert "got a lever arm of 3" in err[0] and "(--no-lever-arm)" in err[0]
+    assert main([*argv, "--no-lever-arm"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["settings"]["lever_arm"] is None and len(out["runs"]) == len(files)

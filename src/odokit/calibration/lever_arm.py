@@ -11,7 +11,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["lever_arm_gls", "lever_columns"]
+from odokit.errors import OdokitInputError
+
+__all__ = ["MAX_LEVER_ARM", "lever_arm_gls", "lever_columns"]
+
+# m: a marker further than this from the axle centre is on no robot odokit scores (the
+# bundled robot's is a few cm); an estimate beyond it is the runs' own error absorbed
+MAX_LEVER_ARM = 2.0
 
 
 def lever_columns(heading: float) -> np.ndarray:
@@ -27,7 +33,9 @@ def lever_arm_gls(
     """GLS estimate of one marker lever arm from end errors, and its covariance (2, 2).
 
     Runs that end facing their start heading carry no information on it (their columns
-    vanish); with none that turned, the estimate is 0 with zero covariance.
+    vanish); with none that turned, the estimate is 0 with zero covariance. An estimate
+    beyond :data:`MAX_LEVER_ARM` raises :class:`~odokit.errors.OdokitInputError`: what it
+    absorbs is the runs' error, not a marker's offset.
     """
     a, b = np.zeros((2, 2)), np.zeros(2)
     for e, c, x in zip(errors, covs, columns, strict=True):
@@ -37,4 +45,12 @@ def lever_arm_gls(
     if np.linalg.cond(a) > 1e12:
         return np.zeros(2), np.zeros((2, 2))
     cov = np.linalg.inv(a)
-    return cov @ b, cov
+    lever = cov @ b
+    if np.hypot(*lever) > MAX_LEVER_ARM:
+        raise OdokitInputError(
+            f"Expected the ground-truth marker within {MAX_LEVER_ARM:g} m of the axle centre, "
+            f"got a lever arm of {np.hypot(*lever):.3g} m from the runs' end errors (those that "
+            "end turned): their ground truth does not follow their wheels (another run's, or "
+            "another unit?); score without it with lever_arm=False (--no-lever-arm)"
+        )
+    return lever, cov

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import TYPE_CHECKING
 
 from odokit.cli._inputs import Progress, add_run_sources, robot_and_noise
@@ -85,6 +86,13 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
         help="the start clock's uncertainty after alignment, 0..60 s (default each run's own "
         "alignment standard error; `calibrate noise` reports the fitted residual, tau)",
     )
+    p.add_argument(
+        "--lever-arm",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="estimate the ground-truth marker's offset from the axle centre from the runs "
+        "that end turned, remove it and add its uncertainty (default; at most 2 m)",
+    )
     add_gt_sigma(p)
 
 
@@ -152,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
             fix_every=args.fix_every,
             start_clock_sd=args.start_clock_sd,
             fix_sigma=args.fix_sigma or FIX_SIGMA,
+            lever_arm=args.lever_arm,
             systematic=args.systematic,  # the robot file's [systematic] (robot_and_noise)
         )
         bar.update(1)
@@ -165,8 +174,8 @@ def _write_csv(path: str, res: Validation, force: bool) -> None:
     from odokit.io.outputs import VALIDATION_HEADER, atomic_file
 
     def cell(v: object) -> str:
-        if v is None:
-            return ""
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            return ""  # an undetermined clock's standard error: no number, as in --json
         if isinstance(v, bool):
             return str(int(v))
         return f"{v:.6g}" if isinstance(v, float) else str(v)
