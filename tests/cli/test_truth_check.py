@@ -275,3 +275,18 @@ def test_a_lever_arm_beyond_any_robot_is_refused(
     assert main([*argv, "--no-lever-arm"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["settings"]["lever_arm"] is None and len(out["runs"]) == len(files)
+
+
+def test_a_run_too_short_for_its_clock_is_named_by_its_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The clock's refusal said "Expected `run` to be long enough" without saying which."""
+    from odokit.cli import main
+
+    path, _ = _csv(tmp_path, "none")
+    short = tmp_path / "short.csv"
+    short.write_text("".join(path.read_text().splitlines(keepends=True)[:12]))
+    geometry = [*GEOMETRY_FLAGS, "--ticks-per-rev", "2796.8"]
+    assert main(["calibrate", "trajectory", "--csv", str(path), str(short), *geometry]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"`runs[1] ({short})`: Expected `run` to be long enough" in err[0]

@@ -43,7 +43,7 @@ from functools import partial
 import numpy as np
 
 from odokit.calibration.between_sets import relative_cov, set_calibrations, systematic_term
-from odokit.calibration.clock import align_run, estimate_clock
+from odokit.calibration.clock import align_run, estimate_clocks
 from odokit.calibration.cross_validation import CrossValidation, KindCV, leave_one_set_out
 from odokit.calibration.error_fit import (
     ROBOT_TERMS,
@@ -351,7 +351,13 @@ def calibrate_robot(
         too_few_sets(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
     if align_clocks:
         say("aligning the clocks")
-        sets = [[align_run(r, estimate_clock(r, nominal)) for r in s] for s in sets]
+        sets = [
+            [
+                align_run(r, c)
+                for r, c in zip(s, estimate_clocks(s, nominal, f"runs_by_set[{n!r}]"), strict=True)
+            ]
+            for n, s in zip(names, sets, strict=True)
+        ]
     if labels is None:
         labels = [[motion_content(r, nominal).label for r in s] for s in sets]
     runs = [r for s in sets for r in s]

@@ -32,6 +32,7 @@ __all__ = [
     "check_robot",
     "check_runs",
     "run_kind",
+    "run_label",
     "start_velocity",
     "wheel_distances",
 ]
@@ -106,7 +107,7 @@ def check_distinct(runs: Sequence[tuple[str, RunWithTruth]], name: str = "runs")
     for where, r in runs:
         parts = (r.t, r.gt, r.ticks_left, r.ticks_right)
         key = hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in parts)).digest()
-        here = _label(where, r)
+        here = run_label(where, r)
         if key in seen:
             raise OdokitInputError(
                 f"Expected each run once in `{name}`, got {here} equal to {seen[key]} (the "
@@ -183,7 +184,7 @@ def _check_motion(run: RunWithTruth, gt: FloatArray, where: str) -> None:
         )
 
 
-def _label(where: str, run: RunWithTruth) -> str:
+def run_label(where: str, run: object) -> str:
     """A run named by its place in the arguments and, if it has them, its file or name."""
     name = getattr(run, "path", None) or getattr(run, "name", None)
     return where + (f" ({name})" if isinstance(name, str) else "")
@@ -195,10 +196,10 @@ def _check_agreement(run: RunWithTruth, robot: DiffDrive, where: str) -> None:
         check_wheels_against_truth(run.t, run.gt, dl, dr, robot.wheel_base)
     except ImplausibleInputError as exc:
         raise ImplausibleInputError(
-            f"`{_label(where, run)}`: {exc}", None, exc.quantity, exc.detail, exc.value
+            f"`{run_label(where, run)}`: {exc}", None, exc.quantity, exc.detail, exc.value
         ) from None
     except OdokitInputError as exc:  # its times decrease
-        raise OdokitInputError(f"`{_label(where, run)}`: {exc}") from None
+        raise OdokitInputError(f"`{run_label(where, run)}`: {exc}") from None
 
 
 def check_robot(robot: object, name: str = "robot") -> DiffDrive:

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from odokit.calibration.clock import ClockFit, align_run, estimate_clock
+from odokit.calibration.clock import ClockFit, align_run, estimate_clocks
 from odokit.calibration.lever_arm import lever_arm_gls, lever_columns
 from odokit.calibration.runs import (
     RunWithTruth,
@@ -331,7 +331,7 @@ def validate(
     fs = as_gt_sigma(fix_sigma, "fix_sigma", positive=True)
     _check_fix_every(fix_every, runs)
     if clocks is None:
-        clocks = [estimate_clock(run, robot) for run in runs]
+        clocks = estimate_clocks(runs, robot)
     fallback = _undetermined_se(clocks)
     aligned, errors, covs = [], [], []
     for run, clock in zip(runs, clocks, strict=True):

@@ -253,11 +253,12 @@ def _fit(
 
 
 def _aligned(runs: list[Run], robot: DiffDrive) -> list[Run]:
-    from odokit.calibration.clock import align_run, estimate_clock
+    from odokit.calibration.clock import align_run, estimate_clocks
     from odokit.calibration.runs import check_runs
 
     check_runs(runs, robot=robot)  # before the clocks: runs of another robot, named
-    return [align_run(r, estimate_clock(r, robot)) for r in runs]  # type: ignore[misc]
+    clocks = estimate_clocks(runs, robot)
+    return [align_run(r, c) for r, c in zip(runs, clocks, strict=True)]  # type: ignore[misc]
 
 
 def _fit_runs(

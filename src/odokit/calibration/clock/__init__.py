@@ -80,6 +80,12 @@ fitted on the bundled December runs, are up to 20 ms over a 20 s run).
 
 from __future__ import annotations
 
-from odokit.calibration.clock._align import AlignedRun, ClockFit, align_run, estimate_clock
+from odokit.calibration.clock._align import (
+    AlignedRun,
+    ClockFit,
+    align_run,
+    estimate_clock,
+    estimate_clocks,
+)
 
-__all__ = ["AlignedRun", "ClockFit", "align_run", "estimate_clock"]
+__all__ = ["AlignedRun", "ClockFit", "align_run", "estimate_clock", "estimate_clocks"]

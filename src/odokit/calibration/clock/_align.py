@@ -4,6 +4,7 @@ standard errors in :mod:`odokit.calibration.clock`)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -11,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from odokit.calibration.clock._fit import Channels, fit_channels, grid_offset, sandwich_se
-from odokit.calibration.runs import RunWithTruth, check_gt_position, check_robot
+from odokit.calibration.runs import RunWithTruth, check_gt_position, check_robot, run_label
 from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.core.relative import relative_pose
 from odokit.errors import OdokitInputError
@@ -312,3 +313,17 @@ def align_run(run: RunWithTruth, clock: ClockFit) -> AlignedRun:
         clock,
         str(getattr(run, "path", "") or ""),
     )
+
+
+def estimate_clocks(
+    runs: Sequence[RunWithTruth], robot: object, name: str = "runs"
+) -> list[ClockFit]:
+    """:func:`estimate_clock` of each of ``runs``, a refusal naming the run (its place in
+    ``name`` and its file)."""
+    out = []
+    for i, r in enumerate(runs):
+        try:
+            out.append(estimate_clock(r, robot))
+        except OdokitInputError as exc:
+            raise OdokitInputError(f"`{run_label(f'{name}[{i}]', r)}`: {exc}") from None
+    return out
