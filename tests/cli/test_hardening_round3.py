@@ -169,6 +169,16 @@ def test_messages_quote_a_few_dozen_characters_of_a_wide_header(
 
 
 # -------------------------- item 22: CR-only line ends, no header, overlong numbers
+def test_another_separator_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A new user's semicolon (or tab) file got "header lacks column(s) ticks_left"."""
+    log = tmp_path / "semi.csv"
+    for sep, name in ((";", "semicolons"), ("\t", "tabs")):
+        log.write_text(sep.join(["t", "ticks_left", "ticks_right"]) + "\n" + sep.join("011") + "\n")
+        line = _dead_reckon(tmp_path, capsys, log)
+        assert f"semi.csv: the header is one field separated by {name}" in line
+        assert "save it with commas" in line
+
+
 def test_a_binary_file_is_not_called_a_text_with_old_line_ends(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

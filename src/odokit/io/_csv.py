@@ -214,6 +214,16 @@ class CsvFile:
     def column_index(self, names: Sequence[str], what: str = "") -> list[int]:
         """The positions of the columns ``names``; an error naming the missing ones."""
         missing = [c for c in names if c not in self.header]
+        sep = next(
+            (s for s in (";", "\t", "|") if len(self.header) == 1 and s in self.header[0]), ""
+        )
+        if missing and sep:  # one field holding the names: another separator
+            shown = {";": "semicolons", "\t": "tabs", "|": "bars"}[sep]
+            raise DataFormatError(
+                f"{self.path}: the header is one field separated by {shown} "
+                f"({short(self.header[0])}): odokit reads comma-separated files; save it with "
+                "commas (a spreadsheet's 'CSV (comma delimited)')"
+            )
         if missing:
             raise DataFormatError(
                 f"{self.path}: header lacks column(s) {short(', '.join(missing))} "
