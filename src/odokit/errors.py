@@ -104,8 +104,9 @@ class TooFewSetsError(UndeterminedError):
     """Runs from too few recording sets (each determining the geometry on its own) to show
     how the systematic parameters move between days, floors and loads: a covariance from
     them would assume the calibration's conditions repeat. ``note`` says what the sets
-    showed (``"1 recording set"``, ``"a between-set term from only 2 sets"``); always
-    ``fatal`` (upper interval ends do not stand in for a day the runs never saw)."""
+    showed (``"1 recording set"``, ``"2 of 15 recording sets determine the geometry on
+    their own; not: ..."``); always ``fatal`` (upper interval ends do not stand in for a day
+    the runs never saw)."""
 
     def __init__(self, message: str, note: str) -> None:
         super().__init__(message, fatal=True)

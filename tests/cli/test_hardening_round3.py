@@ -172,7 +172,7 @@ def test_messages_quote_a_few_dozen_characters_of_a_wide_header(
 def test_another_separator_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A new user's semicolon (or tab) file got "header lacks column(s) ticks_left"."""
     log = tmp_path / "semi.csv"
-    for sep, name in ((";", "semicolons"), ("\t", "tabs")):
+    for sep, name in ((";", "semicolons"), ("\t", "tabs"), ("|", "bars")):
         log.write_text(sep.join(["t", "ticks_left", "ticks_right"]) + "\n" + sep.join("011") + "\n")
         line = _dead_reckon(tmp_path, capsys, log)
         assert f"semi.csv: the header is one field separated by {name}" in line
@@ -597,6 +597,27 @@ def test_validate_results_are_valid_json_whatever_the_clocks() -> None:
     out = _finite_or_none({"x": math.inf, "y": [1.0, math.nan], "z": (2.0, -math.inf)})
     assert out == {"x": None, "y": [1.0, None], "z": [2.0, None]}
     assert json.loads(json.dumps(out, allow_nan=False)) == out
+
+
+def test_the_scores_csv_holds_no_inf(tmp_path: Path) -> None:
+    """validate -o wrote `inf` for a clock no data determined; the cell is empty now (null in
+    --json), and only that one: the other numbers as they are."""
+    from dataclasses import replace
+
+    from odokit.calibration.validation import validate
+    from odokit.cli.validate import _write_csv
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    s = read_set(bundled_set_dirs("square")[0])
+    res = validate(s.runs[:2], ["square"] * 2, ["a"] * 2, s.robot(), NOISE)
+    res = replace(res, runs=(replace(res.runs[0], clock_offset_se=math.inf), res.runs[1]))
+    _write_csv(str(tmp_path / "scores.csv"), res, False)
+    header, first, second = (tmp_path / "scores.csv").read_text().splitlines()
+    col = header.split(",").index("clock_offset_se_s")
+    assert first.split(",")[col] == "" and float(second.split(",")[col]) > 0
+    assert "inf" not in first and float(first.split(",")[3]) == pytest.approx(
+        res.runs[0].nees, rel=1e-5
+    )
 
 
 @pytest.mark.parametrize("every", ["1e9", "0.001"])

@@ -290,3 +290,40 @@ def test_a_run_too_short_for_its_clock_is_named_by_its_file(
     assert main(["calibrate", "trajectory", "--csv", str(path), str(short), *geometry]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"`runs[1] ({short})`: Expected `run` to be long enough" in err[0]
+
+
+def test_runs_that_end_barely_turned_are_no_lever_arm_alarm(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """A review's finding: a line alone (ending 0.006 rad from its start heading) gave a GLS
+    lever arm of 5 m, the end error over the end heading, and was refused; such an estimate
+    is poorly determined and only a well-determined one (beyond 2 m by 2 sd) is refused. Each
+    December line of two sets, scored alone, passes."""
+    from odokit.calibration.lever_arm import lever_arm_gls, lever_columns
+    from odokit.cli import main
+    from odokit.io.optiodom import bundled_set_dirs
+
+    robot = tmp_path / "robot.toml"
+    robot.write_text(
+        "wheel_base = 0.2019\nleft_diameter = 0.08389\nright_diameter = 0.08380\n"
+        "ticks_per_rev = 2796.8\n[noise]\nk_left = 0.0006\nk_right = 0.0016\n"
+    )
+    from odokit.io.optiodom import read_set
+
+    lines = 0
+    for d in bundled_set_dirs("ivanjko")[:2]:
+        for run in read_set(d).runs:
+            f = tmp_path / f"{run.name}.csv"
+            ticks = np.column_stack([run.ticks_left, run.ticks_right])
+            rows = np.column_stack([run.t, run.gt, np.r_[[[0, 0]], ticks]])
+            np.savetxt(f, rows, delimiter=",", header="t,x,y,theta,ticks_left,ticks_right",
+                       comments="")  # fmt: skip
+            argv = ["validate", "--csv", str(f), "--robot", str(robot), "--json"]
+            assert main(argv) == 0, capsys.readouterr().err
+            out = json.loads(capsys.readouterr().out)
+            lines += out["runs"][0]["kind"] == "line"
+    assert lines >= 6
+    # the GLS itself: 3 mm of end error on a run ending 1 mrad turned is a 3 m "lever arm"
+    e, c = np.array([0.0, 0.003, 0.0]), np.diag([1e-4, 1e-4, 1e-4])
+    lever, cov = lever_arm_gls([e], [c], [lever_columns(1e-3)])
+    assert np.hypot(*lever) == pytest.approx(3.0, rel=1e-3) and np.sqrt(cov[0, 0]) > 5

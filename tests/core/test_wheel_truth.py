@@ -58,14 +58,16 @@ def square(dt: float = 0.05, speed: float = 0.15, rate: float = 0.9, laps: int =
 
 
 def loop_ratios(t, gt, dl, dr):  # type: ignore[no-untyped-def]
-    """The module's ratios by a computation of their own: windows in a Python loop."""
+    """The module's four ratios by a computation of their own: windows in a Python loop."""
     starts = [0]
     for i in range(1, t.size):
         if int((t[i] - t[0]) // WINDOW) != int((t[starts[-1]] - t[0]) // WINDOW):
             starts.append(i)
     edges = starts + ([t.size - 1] if starts[-1] != t.size - 1 else [])
     th = np.unwrap(gt[:, 2])
-    num_d = den_d = tot_d = num_t = den_t = tot_t = 0.0
+    mad = np.median(np.abs(np.diff(th, 2) - np.median(np.diff(th, 2))))
+    least = max(0.1, 6 * np.sqrt(2) * mad / 0.6745 / np.sqrt(6))  # the truth's turn counts
+    num_d = den_d = tot_d = num_t = den_t = tot_t = num_r = den_r = tot_r = 0.0
     for a, b in itertools.pairwise(edges):
         sd = abs(dl[a:b].sum() + dr[a:b].sum()) / 2
         st = (dr[a:b].sum() - dl[a:b].sum()) / B
@@ -74,7 +76,15 @@ def loop_ratios(t, gt, dl, dr):  # type: ignore[no-untyped-def]
             num_d, den_d, tot_d = num_d + gd * sd, den_d + sd * sd, tot_d + sd
         if abs(st) >= 0.1:
             num_t, den_t, tot_t = num_t + (th[b] - th[a]) * st, den_t + st * st, tot_t + abs(st)
-    return (num_d / den_d if tot_d >= 0.5 else None, num_t / den_t if tot_t >= 1.0 else None)
+        gg = th[b] - th[a]
+        if abs(gg) >= least:
+            num_r, den_r, tot_r = num_r + gg * st, den_r + gg * gg, tot_r + abs(gg)
+    return (
+        num_d / den_d if tot_d >= 0.5 else None,
+        num_t / den_t if tot_t >= 1.0 else None,
+        num_t / den_t if tot_t >= 1.0 else None,  # degrees: the radian heading's own
+        num_r / den_r if tot_r >= 1.0 else None,
+    )
 
 
 @pytest.mark.parametrize("dt", [0.05, 0.013, 0.5])
@@ -84,6 +94,8 @@ def test_the_ratios_equal_a_loop_of_their_own(dt: float) -> None:
     want = loop_ratios(t, gt, dl, dr)
     assert got.distance == pytest.approx(want[0], rel=1e-12)
     assert got.turn == pytest.approx(want[1], rel=1e-12)
+    assert got.turn_degrees == pytest.approx(want[2], rel=1e-12)  # a radian heading: the same
+    assert got.turn_reverse == pytest.approx(want[3], rel=1e-12)
     assert got.turn == pytest.approx(0.97, abs=0.01) and got.distance == pytest.approx(1, abs=0.02)
 
 
@@ -185,6 +197,20 @@ def test_a_straight_runs_heading_in_degrees_is_named() -> None:
     with pytest.raises(ImplausibleInputError, match="turns where the wheels do not") as info:
         check_wheels_against_truth(t, gt, dl, dr, B)
     assert "headings in degrees?" in str(info.value) and abs(info.value.value) < 0.1
+
+
+@pytest.mark.parametrize(("seconds", "sd"), [(60, 0.07), (60, 0.1), (300, 0.04)])
+def test_a_noisy_radian_heading_is_no_degrees_alarm(seconds: int, sd: float) -> None:
+    """A review's finding: white heading noise of 0.07 rad on a straight run reached the
+    0.1 rad a window needed to count as the ground truth turning, and 14 of 20 seeds were
+    refused as degrees; the threshold now scales with the heading's own noise (from its
+    second differences). 10 seeds each, none refused."""
+    dt, n = 0.05, int(seconds / 0.05)
+    for seed in range(10):
+        v, w = np.full(n, 0.15), np.zeros(n)
+        t, gt, dl, dr = drive(v, w, dt, gt_sd=sd, seed=seed)
+        gt[:, :2] = np.column_stack([np.arange(n + 1) * dt * 0.15, np.zeros(n + 1)])  # 1 mm
+        check_wheels_against_truth(t, gt, dl, dr, B)
 
 
 def test_cumulative_counts_and_x4_decoding_are_named() -> None:

@@ -34,8 +34,11 @@ def lever_arm_gls(
 
     Runs that end facing their start heading carry no information on it (their columns
     vanish); with none that turned, the estimate is 0 with zero covariance. An estimate
-    beyond :data:`MAX_LEVER_ARM` raises :class:`~odokit.errors.OdokitInputError`: what it
-    absorbs is the runs' error, not a marker's offset.
+    beyond :data:`MAX_LEVER_ARM` by more than 2 of its standard deviations (along it)
+    raises :class:`~odokit.errors.OdokitInputError`: what it absorbs is the runs' error,
+    not a marker's offset. A far estimate that is poorly determined (runs that end barely
+    turned: the estimate is about the end error over the end heading) is no alarm: its
+    covariance carries it.
     """
     a, b = np.zeros((2, 2)), np.zeros(2)
     for e, c, x in zip(errors, covs, columns, strict=True):
@@ -46,11 +49,13 @@ def lever_arm_gls(
         return np.zeros(2), np.zeros((2, 2))
     cov = np.linalg.inv(a)
     lever = cov @ b
-    if np.hypot(*lever) > MAX_LEVER_ARM:
+    size = float(np.hypot(*lever))
+    sd = math.sqrt(float(lever @ cov @ lever)) / size if size > 0 else 0.0
+    if size - 2.0 * sd > MAX_LEVER_ARM:
         raise OdokitInputError(
             f"Expected the ground-truth marker within {MAX_LEVER_ARM:g} m of the axle centre, "
-            f"got a lever arm of {np.hypot(*lever):.3g} m from the runs' end errors (those that "
-            "end turned): their ground truth does not follow their wheels (another run's, or "
+            f"got a lever arm of {size:.3g} +- {sd:.2g} m from the end errors of the runs that "
+            "end turned: their ground truth does not follow their wheels (another run's, or "
             "another unit?); score without it with lever_arm=False (--no-lever-arm)"
         )
     return lever, cov

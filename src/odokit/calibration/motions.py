@@ -54,6 +54,7 @@ __all__ = [
     "Coverage",
     "MotionContent",
     "coverage",
+    "covered_by",
     "kind_of_run",
     "motion_content",
 ]
@@ -211,9 +212,14 @@ def coverage(runs: Sequence[RunWithTruth], robot: DiffDrive) -> Coverage:
     """Which of :data:`MOTIONS` at least :data:`MIN_RUNS` of ``runs`` hold (runs whose wheels
     disagree with their ground truth refused first: what they hold is not what they show)."""
     contents = tuple(motion_content(r, robot) for r in check_runs(runs, robot=robot))
+    return covered_by(contents)
+
+
+def covered_by(contents: Sequence[MotionContent]) -> Coverage:
+    """The :class:`Coverage` of runs holding ``contents``."""
     holding = {m: sum(m in c.holds() for c in contents) for m in MOTIONS}
     missing = tuple(m for m in MOTIONS if holding[m] < MIN_RUNS)
-    return Coverage(holding, missing, contents)
+    return Coverage(holding, missing, tuple(contents))
 
 
 def kind_of_run(set_kind: str, run: RunWithTruth, robot: DiffDrive) -> str:

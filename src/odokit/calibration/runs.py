@@ -124,7 +124,7 @@ def check_runs(
     N >= 1; the ground truth's positions within :data:`MAX_GT_POSITION` of the origin; and
     not a failed encoder (every tick zero while the ground truth moves more than
     :data:`FAILED_ENCODER_MOTION`). With ``robot``, its wheels agree with the ground truth
-    as any calibration needs (:func:`~odokit.core.plausibility.check_wheels_against_truth`:
+    as any calibration needs (:func:`~odokit.core.wheel_truth.check_wheels_against_truth`:
     not a wrong encoder resolution, headings in degrees, wheels swapped). Raises
     :class:`OdokitInputError` naming the run and the attribute."""
     if isinstance(runs, str | bytes) or not isinstance(runs, Sequence):

@@ -225,6 +225,14 @@ def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: D
     if len(sets) < MIN_SETS and not args.same_conditions:
         why = one_condition(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
         raise CliError(f"calibrate robot --check: these runs will not suffice: {why}")
+    if not args.same_conditions:
+        from odokit.calibration.gates import check_folds
+        from odokit.errors import UndeterminedError
+
+        try:
+            check_folds(list(sets), list(sets.values()), nominal)
+        except UndeterminedError as exc:
+            raise CliError(f"calibrate robot --check: these runs will not suffice: {exc}") from None
     held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
     w = q.widest
     print(

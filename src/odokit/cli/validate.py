@@ -174,18 +174,21 @@ def _write_csv(path: str, res: Validation, force: bool) -> None:
     from odokit.io.outputs import VALIDATION_HEADER, atomic_file
 
     def cell(v: object) -> str:
-        if v is None or (isinstance(v, float) and not math.isfinite(v)):
-            return ""  # an undetermined clock's standard error: no number, as in --json
+        if v is None:
+            return ""
         if isinstance(v, bool):
             return str(int(v))
         return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+    def se(v: float) -> str:  # an undetermined clock's standard error: no number, as in --json
+        return cell(v) if math.isfinite(v) else ""
 
     with atomic_file(path, "w", newline="", force=force, kind="validation") as f:
         f.write(VALIDATION_HEADER + "\n")
         for r in res.runs:
             row = (
                 r.name, r.group, r.kind, r.nees, r.inside, r.position_error, r.heading_error,
-                r.clock_offset, r.clock_offset_se, r.clock_rate, r.ekf_nees_mean,
+                r.clock_offset, se(r.clock_offset_se), r.clock_rate, r.ekf_nees_mean,
                 r.ekf_inside, r.ekf_samples,
             )  # fmt: skip
             f.write(",".join(cell(v) for v in row) + "\n")

@@ -22,9 +22,12 @@ windows of :data:`WINDOW` s (window ``j`` holds the samples with
   steps of more than pi;
 * **turn the other way round**: the wheels' turn against the ground truth's,
   ``sum(g w) / sum(g^2)``, over the windows where the *ground truth* turns at least
-  :data:`MIN_TURN_STEP` rad (:data:`MIN_TURN` in all): a ground truth that turns where the
-  wheels do not (a straight run's heading in degrees: its wander times 57) gives near 0,
-  where the forward ratio, on wheels that hardly turn, has nothing to compare.
+  :data:`MIN_TURN_STEP` rad and :data:`NOISE_STEPS` times the noise of a window's heading
+  change (``sqrt 2`` times the heading's own, ``MAD(second differences) / 0.6745 / sqrt 6``
+  for white noise on a heading that moves smoothly), :data:`MIN_TURN` in all: a ground truth
+  that turns where the wheels do not (a straight run's heading in degrees: its wander times
+  57) gives near 0, where the forward ratio, on wheels that hardly turn, has nothing to
+  compare; a noisy heading's windows are not taken for turns.
 
 :func:`check_wheels_against_truth` refuses a ratio outside :data:`DISTANCE_BAND` or
 :data:`TURN_BAND` (wide below: a skid-steer calibrated as a differential drive turns 1.5-5
@@ -64,6 +67,7 @@ MIN_TURN = 1.0  # rad the counted windows turn in all
 DISTANCE_BAND = (2 / 3, 1.5)
 TURN_BAND = (0.1, 1.5)
 DEGREES = (10.0, 100.0)  # a turn ratio, heading unwrapped as degrees: 180/pi over the slip
+NOISE_STEPS = 6.0  # a window's ground-truth turn counts as one beyond this many noise sds
 
 
 @dataclass(frozen=True)
@@ -118,13 +122,17 @@ def wheel_truth_ratios(
     dist_g = np.hypot(*np.diff(g[e, :2], axis=0).T)
     moving = (dist_w >= MIN_STEP) & (np.abs(turn_w) <= MAX_STEP_TURN)
     turning = np.abs(turn_w) >= MIN_TURN_STEP
-    rad = np.diff(np.unwrap(g[:, 2])[e])  # unwrapped sample by sample, then windowed
+    heading = np.unwrap(g[:, 2])  # unwrapped sample by sample, then windowed
+    rad = np.diff(heading[e])
     deg = np.diff(np.unwrap(g[:, 2], period=360.0)[e])
+    second = np.diff(heading, 2)
+    noise = float(np.median(np.abs(second - np.median(second)))) / 0.6745 / 6**0.5 if n > 2 else 0.0
+    truth_turning = np.abs(rad) >= max(MIN_TURN_STEP, NOISE_STEPS * 2**0.5 * noise)
     return WheelTruthRatios(
         _ratio(dist_g, dist_w, moving, MIN_DISTANCE),
         _ratio(rad, turn_w, turning, MIN_TURN),
         _ratio(deg, turn_w, turning, MIN_TURN),
-        _ratio(turn_w, rad, np.abs(rad) >= MIN_TURN_STEP, MIN_TURN),
+        _ratio(turn_w, rad, truth_turning, MIN_TURN),
     )
 
 

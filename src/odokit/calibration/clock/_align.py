@@ -319,7 +319,8 @@ def estimate_clocks(
     runs: Sequence[RunWithTruth], robot: object, name: str = "runs"
 ) -> list[ClockFit]:
     """:func:`estimate_clock` of each of ``runs``, a refusal naming the run (its place in
-    ``name`` and its file)."""
+    ``name`` and its file); a bad ``robot`` is refused as such, once."""
+    check_robot(robot)
     out = []
     for i, r in enumerate(runs):
         try:
