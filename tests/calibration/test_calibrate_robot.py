@@ -647,49 +647,43 @@ def test_the_share_inside_has_its_clopper_pearson_upper_bound() -> None:
     assert KindCV("turn", 16, 8 / 16, 0.0, 3.0).inside_upper < HONEST_SHARE
 
 
-def test_a_kind_held_by_one_set_only_is_refused_before_any_fit(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    """A new user's three December sets, one of each kind: each fold of the cross-validation
-    trains on sets that lack a kind (the file put 0 of 6 turns inside when left out, exit 0,
-    before). Refused before any fit, by --check too, naming the set and what to record;
-    --conservative cannot stand in."""
-    from odokit.calibration.robot import calibrate_robot
+def test_a_kind_held_by_one_set_only_is_noted_not_refused(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Three December sets, one of each kind: the fold leaving out the circles trains without
+    arcs, and the turns left out were 0 of 6 inside. A gate refused such
+    files for a day; they were honest on runs they never saw (10 of 10 other December
+    turns, 28 of 28 June turns): the file is written and the table says what its scores
+    cannot (a note per fold, and the kind overconfident when left out)."""
     from odokit.cli import main
-    from odokit.io.optiodom import bundled_set_dirs, read_set
+    from odokit.io.optiodom import bundled_set_dirs
+    from odokit.io.robot_file import read_calibration
 
     dirs = [str(bundled_set_dirs(k)[0]) for k in ("circular", "ivanjko", "square")]
     out = tmp_path / "k3.toml"
-    argv = ["calibrate", "robot", "--optiodom", *dirs, "--no-progress"]
-    for extra in (["-o", str(out)], ["-o", str(out), "--conservative"], ["--check"]):
-        err = _one_line(capsys, [*argv, *extra])
-        assert "Expected each kind of motion in the runs of more than one recording set" in err
-        assert f"without {Path(dirs[0]).name!r}, the runs lack arcs" in err
-        assert "record each kind of motion in at least 2 recording sets" in err
-        assert "give --conservative" not in err and not out.exists()
-    sets = [read_set(d) for d in dirs]
-    steps: list[str] = []
-    with pytest.raises(UndeterminedError, match="more than one recording set") as info:
-        calibrate_robot({s.set_id: s.runs for s in sets}, sets[0].robot(), progress=steps.append)
-    assert info.value.fatal and steps == []
-    assert main([*argv, "--check", "--same-conditions"]) == 0  # no folds to judge
-    capsys.readouterr()
+    assert main(["calibrate", "robot", "--optiodom", *dirs, "-o", str(out), "--no-progress"]) == 0
+    table = capsys.readouterr().out
+    notes = [ln for ln in table.splitlines() if ln.startswith("note: ")]
+    assert len(notes) == 2, table  # the fold without arcs, the turns when left out
+    assert (
+        f"note: the fold leaving out {Path(dirs[0]).name!r} trains on runs that lack arcs" in table
+    )
+    assert (
+        "note: turn: 0 of 6 inside when left out (the upper end of its 95 % interval 46 %" in table
+    )
+    cal = read_calibration(out)
+    assert cal is not None and len(cal["cross_validation"]["notes"]) == 2
 
 
-def test_a_cross_validation_overconfident_on_a_kind_is_refused() -> None:
-    """calibration.gates.check_honest on the figures: 0 of 6 turns (the upper end of the
-    share's 95 % interval 46 %) refused, offering --conservative unless it was given; the
-    bundled December figures (lines 6 of 8, up to 97 %) pass."""
+def test_the_overconfident_notes_follow_the_clopper_pearson_bound() -> None:
+    """calibration.gates.overconfident_notes on the figures: 0 of 6 turns (up to 46 %) and 3
+    of 8 (up to 76 %) noted; the bundled December figures (lines 6 of 8, up to 97 %) not."""
     from odokit.calibration.cross_validation import CrossValidation, KindCV
-    from odokit.calibration.gates import check_honest
+    from odokit.calibration.gates import overconfident_notes
 
     def cv(*kinds: KindCV) -> CrossValidation:
         return CrossValidation(kinds, kinds[0], (), ())
 
-    bad = cv(KindCV("square", 6, 1.0, 0.0, 1.0), KindCV("turn", 6, 0.0, 0.0, 30.0))
-    for conservative in (False, True):
-        with pytest.raises(UndeterminedError, match=r"got turn: 0 of 6 inside") as info:
-            check_honest(bad, conservative)
-        assert "(the upper end of its 95 % interval 46 %, below 85 %)" in str(info.value)
-        assert info.value.fatal is conservative
-    check_honest(
-        cv(KindCV("line", 8, 0.75, 0.15, 4.19), KindCV("turn", 16, 15 / 16, 0.06, 3.48)), False
-    )
+    notes = overconfident_notes(cv(KindCV("square", 6, 1.0, 0.0, 1.0),
+                                   KindCV("turn", 8, 3 / 8, 0.17, 9.0)))  # fmt: skip
+    assert len(notes) == 1 and notes[0].startswith("turn: 3 of 8 inside when left out")
+    assert "(the upper end of its 95 % interval 76 %, below 85 %)" in notes[0]
+    assert overconfident_notes(cv(KindCV("line", 8, 0.75, 0.15, 4.19))) == ()

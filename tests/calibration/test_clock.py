@@ -286,11 +286,21 @@ def _bad_runs() -> list[tuple[object, str]]:
         (Run(run.t, run.gt, run.ticks_left[:-1], run.ticks_right), "run.ticks_left"),
         (Run(t_bad, run.gt, run.ticks_left, run.ticks_right), "increase"),
         (Run(run.t, run.gt * np.nan, run.ticks_left, run.ticks_right), "finite"),
-        (Run(run.t[:12], run.gt[:12], run.ticks_left[:11], run.ticks_right[:11]), "long"),
     ]
 
 
-@pytest.mark.parametrize("case", range(7))
+def test_a_run_too_short_for_the_offset_search_has_an_unknown_clock() -> None:
+    """12 rows (a 4 s turn at 5 Hz has 20): refused before, "long enough for the offset
+    search"; undetermined now, as a run that does not move (offset 0, infinite se)."""
+    run, _ = synthetic_run(11, 0.0, 0.0, duration=8.0)
+    fit = estimate_clock(
+        Run(run.t[:12], run.gt[:12], run.ticks_left[:11], run.ticks_right[:11]), ROBOT
+    )
+    assert (fit.offset, fit.rate, fit.offset_se, fit.rate_se) == (0.0, 0.0, math.inf, math.inf)
+    assert math.isfinite(estimate_clock(run, ROBOT).offset_se)
+
+
+@pytest.mark.parametrize("case", range(6))
 def test_bad_runs_are_refused(case: int) -> None:
     run, match = _bad_runs()[case]
     with pytest.raises(OdokitInputError, match=match):
@@ -326,3 +336,19 @@ def test_align_run_refuses_a_bad_clock() -> None:
         align_run(run, ClockFit(math.inf, 0.0, 1.0, 1.0, 1.0, 0.0, 1))
     with pytest.raises(OdokitInputError, match="two encoder rows"):
         align_run(run, ClockFit(100.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1))
+
+
+def test_epoch_times_give_the_same_clock() -> None:
+    """A new user's finding: the same run with its times as epoch seconds (1.6e9) moved the
+    offset from 11.8 to -1.9 ms; the fit now runs on times from the first sample."""
+    from dataclasses import replace
+
+    from odokit.calibration.clock import estimate_clock
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    s = read_set(bundled_set_dirs("circular")[0])
+    run = s.runs[2]  # 103 s: the rate is fitted too
+    a = estimate_clock(run, s.robot())
+    b = estimate_clock(replace(run, t=run.t + 1.6e9), s.robot())
+    assert a.rate_se > 0 and abs(a.offset - b.offset) < 1e-5 and abs(a.rate - b.rate) < 1e-6
+    assert b.offset_se == pytest.approx(a.offset_se, rel=1e-3)

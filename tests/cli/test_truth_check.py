@@ -277,19 +277,33 @@ def test_a_lever_arm_beyond_any_robot_is_refused(
     assert out["settings"]["lever_arm"] is None and len(out["runs"]) == len(files)
 
 
-def test_a_run_too_short_for_its_clock_is_named_by_its_file(
+def test_a_run_too_short_for_its_clock_has_an_unknown_clock(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """The clock's refusal said "Expected `run` to be long enough" without saying which."""
+    """A new user's finding: a 4 s spot turn logged at 5 Hz (20 rows) was refused, "Expected
+    `run` to be long enough for the offset search", with no file named and no way out. Its
+    clock is unknown now (offset 0, infinite standard error, as for a run that does not
+    move): calibrated and scored, validate saying how many clocks are unknown."""
+    from odokit.calibration.clock import estimate_clock
     from odokit.cli import main
+    from odokit.core.robot import DiffDrive
+    from odokit.io.optiodom import read_run_csv
 
     path, _ = _csv(tmp_path, "none")
     short = tmp_path / "short.csv"
     short.write_text("".join(path.read_text().splitlines(keepends=True)[:12]))
+    clock = estimate_clock(read_run_csv(short), DiffDrive(0.2, 0.084, 0.084, 2796.8))
+    assert clock.offset == 0.0 and clock.offset_se == float("inf")
     geometry = [*GEOMETRY_FLAGS, "--ticks-per-rev", "2796.8"]
-    assert main(["calibrate", "trajectory", "--csv", str(path), str(short), *geometry]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"`runs[1] ({short})`: Expected `run` to be long enough" in err[0]
+    assert main(["calibrate", "trajectory", "--csv", str(path), str(short), *geometry]) == 0
+    robot = tmp_path / "robot.toml"
+    robot.write_text(
+        "wheel_base = 0.2\nleft_diameter = 0.084\nright_diameter = 0.084\n"
+        "ticks_per_rev = 2796.8\n[noise]\nk_left = 0.002\nk_right = 0.002\n"
+    )
+    capsys.readouterr()
+    assert main(["validate", "--csv", str(path), str(short), "--robot", str(robot)]) == 0
+    assert "(removed); 1 run too short or still: unknown" in capsys.readouterr().out
 
 
 def test_runs_that_end_barely_turned_are_no_lever_arm_alarm(
@@ -327,3 +341,54 @@ def test_runs_that_end_barely_turned_are_no_lever_arm_alarm(
     e, c = np.array([0.0, 0.003, 0.0]), np.diag([1e-4, 1e-4, 1e-4])
     lever, cov = lever_arm_gls([e], [c], [lever_columns(1e-3)])
     assert np.hypot(*lever) == pytest.approx(3.0, rel=1e-3) and np.sqrt(cov[0, 0]) > 5
+
+
+def test_a_geometry_the_runs_do_not_determine_is_not_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A new user's finding: from a nominal wheel base half the robot's, `calibrate
+    trajectory --write-robot` wrote wheel base 0.125 m whose table said "not determined:
+    all three" (exit 0). Refused now, naming them; from the right nominal, written."""
+    from odokit.cli import main
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    files = []
+    for run in read_set(bundled_set_dirs("square")[0]).runs:
+        f = tmp_path / f"{run.name}.csv"
+        ticks = np.column_stack([run.ticks_left, run.ticks_right])
+        np.savetxt(f, np.column_stack([run.t, run.gt, np.r_[[[0, 0]], ticks]]), delimiter=",",
+                   header="t,x,y,theta,ticks_left,ticks_right", comments="")  # fmt: skip
+        files.append(str(f))
+    flags = ["--left-diameter", "0.084", "--right-diameter", "0.084", "--ticks-per-rev", "2796.8"]
+    out = tmp_path / "geometry.toml"
+    argv = ["calibrate", "trajectory", "--csv", *files, *flags, "--write-robot", str(out)]
+    assert main([*argv, "--wheel-base", "0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not writing" in err[0] and not out.exists()
+    assert "the runs do not determine left_diameter, right_diameter, wheel_base" in err[0]
+    assert main([*argv, "--wheel-base", "0.2"]) == 0 and out.exists()
+
+
+def test_a_heading_kept_in_pi_gives_the_same_umbmark_and_kinds() -> None:
+    """A new user's finding: UMBmark refused squares whose heading is kept in (-pi, pi]
+    ("a total turn of 0.061 rad"), and the end errors, the senses and the ivanjko kinds read
+    the last heading as the total turn. The same results now as with the heading unwrapped."""
+    from dataclasses import replace
+
+    from odokit.calibration.runs import run_kind
+    from odokit.calibration.umbmark import endpoint_errors, umbmark
+    from odokit.io.optiodom import bundled_set_dirs, read_set
+
+    s = read_set(bundled_set_dirs("square")[0])
+    wrapped = [replace(r, gt=np.column_stack([r.gt[:, :2], np.angle(np.exp(1j * r.gt[:, 2]))]))
+               for r in s.runs]  # fmt: skip
+    assert any(abs(r.gt[-1, 2]) < 0.2 for r in wrapped)  # a square ends near 0 when wrapped
+    a, b = umbmark(s.runs, s.robot()).as_dict(), umbmark(wrapped, s.robot()).as_dict()
+    assert json.dumps(a) == json.dumps(b) and a["alpha"] != 0
+    assert endpoint_errors(wrapped, s.robot()) == pytest.approx(endpoint_errors(s.runs, s.robot()))
+    assert [r.sense for r in wrapped] == [r.sense for r in s.runs]
+    t = read_set(bundled_set_dirs("ivanjko")[0])
+    kinds = [run_kind("ivanjko", r) for r in t.runs]
+    spun = [replace(r, gt=np.column_stack([r.gt[:, :2], np.angle(np.exp(1j * r.gt[:, 2]))]))
+            for r in t.runs]  # fmt: skip
+    assert [run_kind("ivanjko", r) for r in spun] == kinds and "turn" in kinds

@@ -4,10 +4,10 @@ predicted 95 % region (:func:`~odokit.calibration.error_fit.end_prediction`: rob
 GT noise, start clock, lever arm and its uncertainty, the fold's ``S Sigma_p S^T`` from the
 fit's ``calibration_cov``). Per kind of run: the share inside, its binomial standard error
 and the mean NEES (3 when honest). Step 6 of :mod:`odokit.calibration.robot`, which gives
-the fit of a fold, and refuses a calibration with a kind :meth:`CrossValidation.overconfident`:
-its share inside below :data:`HONEST_SHARE` beyond doubt (the Clopper-Pearson 95 % upper
-bound of the share under it: 8 of 16 turns, at most 75 %, are; 6 of 8 lines, up to 97 %,
-are not).
+the fit of a fold, and notes a kind :meth:`CrossValidation.overconfident`: its share inside
+below :data:`HONEST_SHARE` beyond doubt (the upper end of the Clopper-Pearson 95 % interval
+of the share under it: 8 of 16 turns, up to 75 %, are; 6 of 8 lines, up to 97 %, are not;
+:mod:`odokit.calibration.gates`).
 """
 
 from __future__ import annotations
@@ -67,6 +67,7 @@ class CrossValidation:
     pooled: KindCV
     folds: tuple[tuple[str, tuple[str, ...]], ...]  # (set left out, the terms selected)
     nees: tuple[tuple[str, str, float], ...]  # (set, kind, NEES) per run
+    notes: tuple[str, ...] = ()  # what the scores cannot say (odokit.calibration.gates)
 
     def overconfident(self) -> tuple[KindCV, ...]:
         """The kinds whose share inside is below :data:`HONEST_SHARE` beyond doubt (their
@@ -79,6 +80,7 @@ class CrossValidation:
             "folds": len(self.folds),
             **{k.kind: k.as_dict() for k in self.kinds},
             "all": self.pooled.as_dict(),
+            "notes": list(self.notes),
         }
 
 

@@ -1,18 +1,23 @@
 """What a robot calibration must show before it is written (the refusals of
 :func:`odokit.calibration.robot.calibrate_robot`, each an
-:class:`~odokit.errors.UndeterminedError`):
+:class:`~odokit.errors.UndeterminedError`), and what its cross-validation notes:
 
 * runs from at least :data:`MIN_SETS` recording sets that each determine the geometry
   (:func:`too_few_sets`, a :class:`~odokit.errors.TooFewSetsError`), unless the caller
   accepts a covariance that holds under the calibration's conditions only;
-* every kind of motion in more than one recording set (:func:`check_folds`, before any
-  fit): the set left out in a fold of the cross-validation must leave the others holding
-  it, or that fold trains without it and how it moves between sets is unknown;
-* a leave-one-set-out validation honest on every kind of run (:func:`check_honest`:
-  no kind whose share inside the 95 % region is below
-  :data:`~odokit.calibration.cross_validation.HONEST_SHARE` beyond doubt);
 * for a conservative file (upper interval ends), runs it can stand in for
   (:func:`check_stand_in`: not a kind of motion the runs lack, not a term with no bound).
+
+Notes, not refusals (:attr:`~odokit.calibration.cross_validation.CrossValidation.notes`):
+a fold that trains without a kind of motion (:func:`fold_notes`: the set left out held the
+only runs of it), and a kind the leave-one-set-out shows overconfident beyond doubt
+(:func:`overconfident_notes`: the upper end of the Clopper-Pearson 95 % interval of its
+share inside below :data:`~odokit.calibration.cross_validation.HONEST_SHARE`). Both were
+refusals for a day; on the bundled runs they refused files that were honest on runs they
+never saw: two sets of each kind (turns 3 of 8 inside when left out) put 8 of 8 other
+December turns and 28 of 28 June turns inside; three sets of one kind each, 10 of 10 and
+28 of 28. With few sets of a kind, a fold trains on fewer still and judges more harshly
+than the file deserves.
 """
 
 from __future__ import annotations
@@ -28,9 +33,9 @@ from odokit.errors import TooFewSetsError, UndeterminedError
 
 __all__ = [
     "MIN_SETS",
-    "check_folds",
-    "check_honest",
     "check_stand_in",
+    "fold_notes",
+    "overconfident_notes",
     "sets_note",
     "too_few_sets",
 ]
@@ -66,36 +71,35 @@ def sets_note(names: Sequence[str], own: Mapping[str, TrajectoryCalibration], us
     )
 
 
-def check_folds(
+def fold_notes(
     names: Sequence[str], sets: Sequence[Sequence[RunWithTruth]], robot: DiffDrive
-) -> None:
-    """Refuse sets one of which holds the only runs of a kind of motion (module docstring)."""
+) -> tuple[str, ...]:
+    """The folds of the cross-validation that train without a kind of motion (module
+    docstring): one note for each set whose leaving out leaves the others lacking one."""
     contents = [[motion_content(r, robot) for r in s] for s in sets]
+    notes = []
     for i, name in enumerate(names):
         lack = covered_by([c for j, cs in enumerate(contents) if j != i for c in cs]).lack()
         if lack:
-            raise UndeterminedError(
-                "Expected each kind of motion in the runs of more than one recording set (the "
-                f"set a fold of the cross-validation leaves out), got: without {name!r}, "
-                f"{lack}; record each kind of motion in at least 2 recording sets",
-                fatal=True,
+            what = lack.removeprefix("the runs ")
+            notes.append(
+                f"the fold leaving out {name!r} trains on runs that {what}: its runs' scores "
+                "say little of the file (record each kind of motion in at least 2 recording "
+                "sets)"
             )
+    return tuple(notes)
 
 
-def check_honest(cv: CrossValidation, conservative: bool) -> None:
-    """Refuse a calibration its own cross-validation shows overconfident on a kind of run."""
-    bad = cv.overconfident()
-    if bad:
-        k = bad[0]
-        raise UndeterminedError(
-            "Expected a calibration honest on the recording sets it leaves out, got "
-            f"{k.kind}: {round(k.inside * k.runs)} of {k.runs} inside the 95 % region (the "
-            f"upper end of its 95 % interval {100 * k.inside_upper:.0f} %, below "
-            f"{100 * HONEST_SHARE:.0f} %): the "
-            "sets differ by more than the model carries; record every kind of motion in "
-            "every recording set",
-            fatal=conservative,
-        )
+def overconfident_notes(cv: CrossValidation) -> tuple[str, ...]:
+    """A note for each kind the cross-validation shows overconfident beyond doubt."""
+    return tuple(
+        f"{k.kind}: {round(k.inside * k.runs)} of {k.runs} inside when left out (the upper "
+        f"end of its 95 % interval {100 * k.inside_upper:.0f} %, below "
+        f"{100 * HONEST_SHARE:.0f} %): with few sets of a kind the folds train on fewer still "
+        "and judge harshly, but check the file on runs of another set "
+        "(odokit validate)"
+        for k in cv.overconfident()
+    )
 
 
 def check_stand_in(reason: str) -> None:

@@ -53,9 +53,9 @@ from odokit.calibration.error_fit import (
 from odokit.calibration.error_fit.identifiability import Identifiability, judge
 from odokit.calibration.gates import (
     MIN_SETS,
-    check_folds,
-    check_honest,
     check_stand_in,
+    fold_notes,
+    overconfident_notes,
     sets_note,
     too_few_sets,
 )
@@ -350,8 +350,6 @@ def calibrate_robot(
         check_stand_in(coverage([r for s in sets for r in s], nominal).lack())
     if len(sets) < MIN_SETS and not same_conditions:
         too_few_sets(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
-    if cross_validate and len(sets) > 1 and not same_conditions:
-        check_folds(names, sets, nominal)
     if align_clocks:
         say("aligning the clocks")
         sets = [
@@ -385,8 +383,7 @@ def calibrate_robot(
     if cross_validate and len(sets) > 1 and (ident.determined or conservative):
         fold = partial(_fold, names, sets, nominal, window, own, conservative)
         cv = leave_one_set_out(names, sets, labels, fold, say)
-        if not same_conditions:  # with it, folds of other conditions: reported, not a gate
-            check_honest(cv, conservative)
+        cv = replace(cv, notes=fold_notes(names, sets, nominal) + overconfident_notes(cv))
     return RobotCalibration(
         tuple(names),
         tuple(len(s) for s in sets),

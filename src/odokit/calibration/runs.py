@@ -96,7 +96,8 @@ def run_kind(set_kind: str, run: RunWithTruth) -> str:
     kind, a plain CSV run: :func:`odokit.calibration.motions.kind_of_run`)."""
     if set_kind != "ivanjko":
         return set_kind
-    return "turn" if abs(float(run.gt[-1, 2])) > 0.5 * math.pi else "line"
+    turned = float(np.unwrap(np.asarray(run.gt, float)[:, 2])[-1])  # kept in (-pi, pi] or not
+    return "turn" if abs(turned) > 0.5 * math.pi else "line"
 
 
 def check_distinct(runs: Sequence[tuple[str, RunWithTruth]], name: str = "runs") -> None:

@@ -42,6 +42,7 @@ from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import integrate
 from odokit.core.robot import DiffDrive
+from odokit.core.stats import wrap_angle
 from odokit.core.systematic import sensitivities
 from odokit.errors import OdokitInputError
 
@@ -111,7 +112,8 @@ def square_moves(side: float, wheel_base: float, sense: str, n: int = 20) -> Flo
 
 def check_square(run: RunWithTruth, name: str = "run") -> None:
     """Refuse a run whose ground truth is not a UMBmark square (the constants above)."""
-    g = np.asarray(run.gt, dtype=float)
+    g = np.array(run.gt, dtype=float)
+    g[:, 2] = np.unwrap(g[:, 2])  # a heading kept in (-pi, pi] turns 2 pi all the same
     turn = float(g[-1, 2] - g[0, 2])
     sense = 1.0 if turn > 0 else -1.0
     ds = np.hypot(*np.diff(g[:, :2], axis=0).T)
@@ -144,6 +146,7 @@ def endpoint_errors(runs: Sequence[RunWithTruth], robot: DiffDrive) -> FloatArra
     for i, run in enumerate(runs):
         dl, dr = wheel_distances(run, robot)
         out[i] = run.gt[-1] - integrate(dl, dr, robot.wheel_base)[-1]
+        out[i, 2] = wrap_angle(out[i, 2])  # the end heading's error, whatever its turns
     return out
 
 
@@ -227,8 +230,9 @@ def umbmark(
         side = as_positive_scalar(side, "side")
     for i, r in enumerate(runs):
         check_square(r, f"runs[{i}]")
-    cw = [r for r in runs if r.gt[-1, 2] <= 0]  # clockwise: the total turn is negative
-    ccw = [r for r in runs if r.gt[-1, 2] > 0]
+    turns = [float(np.unwrap(np.asarray(r.gt, float)[:, 2])[-1]) for r in runs]
+    cw = [r for r, a in zip(runs, turns, strict=True) if a <= 0]  # clockwise: negative turn
+    ccw = [r for r, a in zip(runs, turns, strict=True) if a > 0]
     if side is None:
         lengths = []
         for r in runs:

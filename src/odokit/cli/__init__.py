@@ -62,7 +62,7 @@ class Parser(argparse.ArgumentParser):
     """An argument parser whose errors raise :class:`CliError` (one line, exit status 2)."""
 
     def error(self, message: str) -> NoReturn:
-        raise CliError(f"{self.prog}: {message}")
+        raise CliError(message if self.prog == "odokit" else f"{self.prog}: {message}")
 
 
 def command_module(name: str) -> ModuleType:

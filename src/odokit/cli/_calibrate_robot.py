@@ -225,14 +225,6 @@ def _check_mode(args: argparse.Namespace, sets: dict[str, list[Run]], nominal: D
     if len(sets) < MIN_SETS and not args.same_conditions:
         why = one_condition(f"{len(sets)} recording set{'s' if len(sets) > 1 else ''}")
         raise CliError(f"calibrate robot --check: these runs will not suffice: {why}")
-    if not args.same_conditions:
-        from odokit.calibration.gates import check_folds
-        from odokit.errors import UndeterminedError
-
-        try:
-            check_folds(list(sets), list(sets.values()), nominal)
-        except UndeterminedError as exc:
-            raise CliError(f"calibrate robot --check: these runs will not suffice: {exc}") from None
     held = ", ".join(f"{m} {n}" for m, n in q.coverage.runs_holding.items())
     w = q.widest
     print(
@@ -367,6 +359,7 @@ def robot_table(res: object, path: str) -> str:
         for score in (*cv.kinds, cv.pooled):
             share = f"{100 * score.inside:5.1f} % +- {100 * score.inside_se:3.1f}"
             lines.append(f"{score.kind:<10} {score.runs:>5}  {share}  {score.nees_mean:9.2f}")
+        lines += [f"note: {n}" for n in cv.notes]
     else:
         lines += ["", "leave-one-set-out: not run (one set only)"]
     lines += ["", f"wrote {path}" + (" (conservative)" if res.conservative else "")]

@@ -325,6 +325,14 @@ def _write_robot(
         )
         write_robot(args.write_robot, robot, noise, force=args.force, comment=comment)
         return
+    determined = res.get("determined")
+    loose = [k for k, ok in determined.items() if not ok] if isinstance(determined, dict) else []
+    if loose:  # a geometry the runs do not determine is no robot to write
+        raise CliError(
+            f"calibrate {args.method}: not writing {args.write_robot}: the runs do not "
+            f"determine {', '.join(loose)} (record runs that drive straight and turn both "
+            "ways; or a nominal geometry nearer the robot's)"
+        )
     new = robot.with_parameters(
         wheel_base=num(res["wheel_base"]),
         left_diameter=num(res["left_diameter"]),

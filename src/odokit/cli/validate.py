@@ -83,7 +83,7 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
         type=finite,
         default=None,
         metavar="S",
-        help="the start clock's uncertainty after alignment, 0..60 s (default each run's own "
+        help="the start clock's uncertainty after alignment, 0..1 s (default each run's own "
         "alignment standard error; `calibrate noise` reports the fitted residual, tau)",
     )
     p.add_argument(
@@ -214,9 +214,17 @@ def table(res: Validation) -> str:
         f"  {'RMS mm':>7}  {'RMS mrad':>7}  {'z rms x, y, th':<14}{ekf}",
     ]
     lines += [_row(k) for k in (*res.kinds, res.pooled)]
-    offs = [r.clock_offset for r in res.runs]
+    offs = [r.clock_offset for r in res.runs if math.isfinite(r.clock_offset_se)]
+    unknown = len(res.runs) - len(offs)
+    note = (
+        f"; {unknown} run{'s' if unknown > 1 else ''} too short or still: unknown"
+        if unknown
+        else ""
+    )
     lines.append(
         f"clock offsets GT - encoders: median {sorted(offs)[len(offs) // 2] * 1e3:.1f} ms, "
-        f"range {min(offs) * 1e3:.1f} to {max(offs) * 1e3:.1f} ms (removed)"
+        f"range {min(offs) * 1e3:.1f} to {max(offs) * 1e3:.1f} ms (removed){note}"
+        if offs
+        else "clock offsets GT - encoders: unknown (every run too short or still)"
     )
     return "\n".join(lines)

@@ -74,8 +74,9 @@ class OptiOdomRun:
 
     @property
     def sense(self) -> str:
-        """ "cw" or "ccw" from the sign of the ground truth's total turn."""
-        return "ccw" if self.gt[-1, 2] > 0 else "cw"
+        """ "cw" or "ccw" from the sign of the ground truth's total turn (its heading
+        unwrapped: one kept in (-pi, pi] turns as far)."""
+        return "ccw" if np.unwrap(self.gt[:, 2])[-1] > 0 else "cw"
 
 
 @dataclass(frozen=True)

@@ -222,8 +222,12 @@ def estimate_clock(
     Returns
     -------
     ClockFit
+        Offset 0 with an infinite standard error (undetermined) when the run is too short
+        for the offset search (fewer than ``3 + 2 lag`` windows within ``max_offset`` of its
+        ends) or no channel passes its checks.
     """
     t, gt, tl, tr = _check_run(run)
+    t = t - t[0]  # the offset is at the first sample: epoch times (1.6e9 s) moved it 14 ms
     bot = check_robot(robot)
     if rate is not None and not isinstance(rate, bool | np.bool_):
         raise OdokitInputError(f"Expected `rate` to be True, False or None, got {rate!r}")
@@ -236,14 +240,10 @@ def estimate_clock(
     dl, dr = bot.wheel_distances(tl, tr)
     g, q = _signals(gt, dl, dr, bot.wheel_base, lag)
     n_win = Channels(t, g, q, lag).windows(-max_offset, max_offset, 0.0).size
-    if n_win < 3 + 2 * lag:
-        raise OdokitInputError(
-            f"Expected `run` to be long enough for the offset search: {t.size} rows leave "
-            f"{n_win} windows of {lag} rows within +-{max_offset} s of its ends (need "
-            f"{3 + 2 * lag})"
-        )
     path = float(np.sum(np.abs(np.diff(q[1]))))
     active = [c for c, ok in enumerate((np.ptp(q[0]) >= min_turn, path >= min_distance)) if ok]
+    if n_win < 3 + 2 * lag:  # too short for the offset search (a 4 s turn at 5 Hz): unknown
+        active = []
     scales = np.full(2, np.nan)
     rms = np.sqrt(np.mean((g - (q[:, lag:] - q[:, :-lag])) ** 2, axis=1))  # offset 0, scale 1
     while active:
