@@ -105,7 +105,7 @@ def test_every_bundled_run_agrees_with_its_wheels() -> None:
     from odokit.core.wheel_truth import DISTANCE_BAND, TURN_BAND, wheel_truth_ratios
     from odokit.io.optiodom import bundled_set_dirs, read_set
 
-    dist, turn = [], []
+    dist, turn, arcs = [], [], []
     for day in ("2020-12", "2020-06"):
         for d in bundled_set_dirs(day=day):
             s = read_set(d)
@@ -115,9 +115,11 @@ def test_every_bundled_run_agrees_with_its_wheels() -> None:
                 got = wheel_truth_ratios(r.t, r.gt, dl, dr, s.robot().wheel_base)
                 dist += [] if got.distance is None else [got.distance]
                 turn += [] if got.turn is None else [got.turn]
+                arcs += [] if got.arc_distance is None else [got.arc_distance]
     assert len(dist) > 50 and len(turn) > 100
     assert 0.98 < min(dist) and max(dist) < 1.005
     assert 0.97 < min(turn) and max(turn) < 1.03
+    assert len(arcs) > 50 and 0.98 < min(arcs) and max(arcs) < 1.01
     assert DISTANCE_BAND[0] < 0.9 * min(dist) and max(dist) < 0.9 * DISTANCE_BAND[1]
     assert TURN_BAND[0] < 0.9 * min(turn) and max(turn) < 0.9 * TURN_BAND[1]
 
@@ -303,7 +305,7 @@ def test_a_run_too_short_for_its_clock_has_an_unknown_clock(
     )
     capsys.readouterr()
     assert main(["validate", "--csv", str(path), str(short), "--robot", str(robot)]) == 0
-    assert "(removed); 1 run too short or still: unknown" in capsys.readouterr().out
+    assert "(removed); 1 undetermined (too short, too still, or failing" in capsys.readouterr().out
 
 
 def test_runs_that_end_barely_turned_are_no_lever_arm_alarm(

@@ -222,6 +222,39 @@ def test_cumulative_counts_and_x4_decoding_are_named() -> None:
         check_wheels_against_truth(t, gt, dl / 4, dr / 4, B)
 
 
+@pytest.mark.parametrize(
+    ("case", "factor", "slip", "expect"),
+    [
+        ("resolution x0.5 on circles", 0.5, 1.0, r"moves 0\.49\d times the distance the wheels "
+         r"give on its arcs and turns 0\.5 times their angle: the wheels read more"),
+        ("resolution x4 too high on circles (their windows turn little)", 4.0, 1.0,
+         r"moves 3\.88 times the distance the wheels give: .*\(by 4"),
+        ("a skid-steer's circles", 1.0, 0.3, None),
+        ("a skid-steer's circles, resolution x0.5", 0.5, 0.3, None),
+    ],
+)  # fmt: skip
+def test_circles_alone_tell_a_wrong_resolution_from_a_skid(
+    case: str, factor: float, slip: float, expect: str | None
+) -> None:
+    """A new user's finding: on circles alone (no straight window) a resolution half the
+    robot's was no alarm (the turn ratio 0.5 is a skid-steer's too), and a full circle then
+    scored 100 % inside (two loops of the wheels to the truth's one). The arcs' distance
+    ratio repeating the turn ratio is one scale of the wheels': refused; a skid-steer drives
+    the same distance and turns less: not. (A skid-steer with a wrong resolution as well
+    looks like neither, and passes: ratios 0.5 and 0.15.)"""
+    dt = 0.05
+    v, w = np.full(1200, 0.17), np.full(1200, 0.34)  # 0.5 m radius, 60 s
+    t, gt, dl, dr = drive(v, w, dt, lever=(0.01, 0.005), slip=slip)
+    dl, dr = dl / factor, dr / factor
+    if expect is None:
+        r = check_wheels_against_truth(t, gt, dl, dr, B)
+        assert r.distance is None and r.arc_distance is not None
+        return
+    with pytest.raises(ImplausibleInputError, match=expect) as info:
+        check_wheels_against_truth(t, gt, dl, dr, B)
+    assert info.value.quantity == "truth_distance"
+
+
 def test_a_radian_heading_kept_in_pi_is_no_alarm() -> None:
     dt = 0.05
     t, gt, dl, dr = drive(*square(dt, laps=3), dt)

@@ -194,8 +194,8 @@ def _write_csv(path: str, res: Validation, force: bool) -> None:
             f.write(",".join(cell(v) for v in row) + "\n")
 
 
-def _row(k: KindScore) -> str:
-    ekf = ""
+def _row(k: KindScore, fixes: bool = False) -> str:
+    ekf = "  (no run lasts past its first fix)" if fixes else ""
     if k.ekf_nees_mean is not None and k.ekf_inside is not None:
         ekf = f"  {k.ekf_inside * 100:5.1f} %  {k.ekf_nees_mean:6.2f}"
     return (
@@ -213,11 +213,11 @@ def table(res: Validation) -> str:
         f"{'kind':<9} {'runs':>4}  {'inside 95 %':>13}  {'NEES':>6}  {'median':>6}"
         f"  {'RMS mm':>7}  {'RMS mrad':>7}  {'z rms x, y, th':<14}{ekf}",
     ]
-    lines += [_row(k) for k in (*res.kinds, res.pooled)]
+    lines += [_row(k, bool(ekf)) for k in (*res.kinds, res.pooled)]
     offs = [r.clock_offset for r in res.runs if math.isfinite(r.clock_offset_se)]
     unknown = len(res.runs) - len(offs)
     note = (
-        f"; {unknown} run{'s' if unknown > 1 else ''} too short or still: unknown"
+        f"; {unknown} undetermined (too short, too still, or failing their checks)"
         if unknown
         else ""
     )
@@ -225,6 +225,6 @@ def table(res: Validation) -> str:
         f"clock offsets GT - encoders: median {sorted(offs)[len(offs) // 2] * 1e3:.1f} ms, "
         f"range {min(offs) * 1e3:.1f} to {max(offs) * 1e3:.1f} ms (removed){note}"
         if offs
-        else "clock offsets GT - encoders: unknown (every run too short or still)"
+        else "clock offsets GT - encoders: undetermined (too short, too still, or failing checks)"
     )
     return "\n".join(lines)

@@ -29,6 +29,15 @@ windows of :data:`WINDOW` s (window ``j`` holds the samples with
   57) gives near 0, where the forward ratio, on wheels that hardly turn, has nothing to
   compare; a noisy heading's windows are not taken for turns.
 
+* **the arcs' distance**: as the distance, over the windows that travel :data:`MIN_STEP`
+  and turn more than :data:`MAX_STEP_TURN` (the ground truth's chord lengthened to its arc,
+  ``x / sin x`` of half its turn); where the run has too little straight motion (circles,
+  a new user's x0.5 resolution on them was no alarm), a ratio outside
+  :data:`DISTANCE_BAND` that the turn ratio repeats to :data:`UNIFORM` is one scale of the
+  wheels' (a skid-steer turns less but drives the same distance; a marker off the axle on
+  a tight circle lengthens the distance, not the turn). On spot turns alone a wrong
+  resolution and a skid-steer's slip look alike, and neither is refused.
+
 :func:`check_wheels_against_truth` refuses a ratio outside :data:`DISTANCE_BAND` or
 :data:`TURN_BAND` (wide below: a skid-steer calibrated as a differential drive turns 1.5-5
 times less than its track says), or a degrees ratio inside :data:`DEGREES` (a radian
@@ -68,18 +77,21 @@ DISTANCE_BAND = (2 / 3, 1.5)
 TURN_BAND = (0.1, 1.5)
 DEGREES = (10.0, 100.0)  # a turn ratio, heading unwrapped as degrees: 180/pi over the slip
 NOISE_STEPS = 6.0  # a window's ground-truth turn counts as one beyond this many noise sds
+UNIFORM = 0.25  # arcs' distance and turn ratios this close: one scale (the wheels')
 
 
 @dataclass(frozen=True)
 class WheelTruthRatios:
     """The ground truth against the wheels (module docstring): ``distance``, ``turn``,
-    ``turn_degrees`` (the heading read as degrees) and ``turn_reverse`` (the wheels' turn
-    against the ground truth's), each None where the run moves too little for it."""
+    ``turn_degrees`` (the heading read as degrees), ``turn_reverse`` (the wheels' turn
+    against the ground truth's) and ``arc_distance`` (the distance on the windows that turn),
+    each None where the run moves too little for it."""
 
     distance: float | None
     turn: float | None
     turn_degrees: float | None
     turn_reverse: float | None = None
+    arc_distance: float | None = None
 
 
 def _ratio(g: FloatArray, w: FloatArray, use: npt.NDArray[np.bool_], least: float) -> float | None:
@@ -128,11 +140,16 @@ def wheel_truth_ratios(
     second = np.diff(heading, 2)
     noise = float(np.median(np.abs(second - np.median(second)))) / 0.6745 / 6**0.5 if n > 2 else 0.0
     truth_turning = np.abs(rad) >= max(MIN_TURN_STEP, NOISE_STEPS * 2**0.5 * noise)
+    half = np.abs(rad) / 2  # the arc a window's chord subtends: its length chord * x / sin x
+    arcs = (dist_w >= MIN_STEP) & (np.abs(turn_w) > MAX_STEP_TURN) & (half > 1e-9) & (half < 1.5)
+    arc_g = dist_g.copy()
+    arc_g[arcs] *= half[arcs] / np.sin(half[arcs])
     return WheelTruthRatios(
         _ratio(dist_g, dist_w, moving, MIN_DISTANCE),
         _ratio(rad, turn_w, turning, MIN_TURN),
         _ratio(deg, turn_w, turning, MIN_TURN),
         _ratio(turn_w, rad, truth_turning, MIN_TURN),
+        _ratio(arc_g, dist_w, arcs, MIN_DISTANCE),
     )
 
 
@@ -190,6 +207,20 @@ def check_wheels_against_truth(
     if r.distance is not None and not DISTANCE_BAND[0] <= r.distance <= DISTANCE_BAND[1]:
         what = f"the ground truth moves {r.distance:.3g} times the distance the wheels give"
         found.append(("truth_distance", what, _distance_cause(r.distance), r.distance))
+    turned = r.turn if r.turn is not None else 1 / r.turn_reverse if r.turn_reverse else None
+    arc = r.arc_distance
+    if (  # a scale of both the arcs' distance and the turn: the wheels', not a skid's
+        r.distance is None
+        and arc is not None
+        and turned is not None
+        and not DISTANCE_BAND[0] <= arc <= DISTANCE_BAND[1]
+        and abs(arc / turned - 1) < UNIFORM
+    ):
+        what = (
+            f"the ground truth moves {arc:.3g} times the distance the wheels give on its arcs "
+            f"and turns {turned:.3g} times their angle"
+        )
+        found.append(("truth_distance", what, _distance_cause(arc), arc))
     lo, hi = DEGREES
     degrees = r.turn_degrees is not None and lo <= r.turn_degrees <= hi
     if r.turn is not None and (degrees or not TURN_BAND[0] <= r.turn <= TURN_BAND[1]):
