@@ -641,3 +641,14 @@ def test_validate_takes_fix_every_as_any_real_number() -> None:
         _check_fix_every(ok, [run])  # type: ignore[list-item]
     with pytest.raises(OdokitInputError, match="`fix_every`"):
         _check_fix_every(True, [run])  # type: ignore[arg-type, list-item]
+
+
+def test_day_without_bundled_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A new user's finding: --day with --csv or --optiodom was ignored without a word."""
+    from odokit.io.optiodom import bundled_set_dirs
+
+    robot = _robot(tmp_path)
+    d = str(bundled_set_dirs("square")[0])
+    for cmd in (["validate", "--robot", str(robot)], ["calibrate", "umbmark"]):
+        line = refused(capsys, *cmd, "--optiodom", d, "--day", "2020-06")
+        assert line.endswith("--day 2020-06 applies to --bundled (its runs' recording day)")

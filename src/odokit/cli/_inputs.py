@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
     from odokit.core.error_model import ErrorModel, SlipNoise, WheelNoise
     from odokit.core.robot import DiffDrive
+    from odokit.io.optiodom import RunSources
     from odokit.io.robot_file import RobotFile
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "flag_noise",
     "refuse_slip",
     "robot_and_noise",
+    "run_sources_of",
 ]
 
 NOISE_FLAGS = ("k_left", "k_right")
@@ -262,6 +264,17 @@ def add_run_sources(p: argparse.ArgumentParser, csv_help: str, *, required: bool
     p.add_argument(
         "--day",
         choices=["2020-12", "2020-06"],
-        default="2020-12",
+        default=None,
         help="recording day of --bundled (default 2020-12; 2020-06 is held out for validate)",
     )
+
+
+def run_sources_of(args: argparse.Namespace) -> RunSources:
+    """The runs ``add_run_sources`` parsed; ``--day`` refused without ``--bundled`` (it was
+    ignored silently), default 2020-12 (``args.day`` set to it)."""
+    from odokit.io.optiodom import run_sources
+
+    if args.day is not None and not args.bundled:
+        raise OdokitInputError(f"--day {args.day} applies to --bundled (its runs' recording day)")
+    args.day = args.day or "2020-12"
+    return run_sources(optiodom=args.optiodom, csv=args.csv, bundled=args.bundled, day=args.day)

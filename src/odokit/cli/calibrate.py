@@ -16,7 +16,7 @@ from odokit.cli._calibrate_robot import (
     run_robot,
     undetermined,
 )
-from odokit.cli._inputs import Progress, add_run_sources
+from odokit.cli._inputs import Progress, add_run_sources, run_sources_of
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -160,7 +160,6 @@ def _add_geometry(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from odokit.io.optiodom import run_sources
     from odokit.io.outputs import check_output
 
     if args.method == "drive":
@@ -168,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
     refuse_drive_options(args)
     if not (args.optiodom or args.csv or args.bundled):
         raise CliError(f"calibrate {args.method}: one of --optiodom, --csv, --bundled is required")
-    sources = run_sources(optiodom=args.optiodom, csv=args.csv, bundled=args.bundled, day=args.day)
+    sources = run_sources_of(args)
     apply_robot_file(args)
     check_robot_options(args)
     if args.method == "robot":

@@ -6,7 +6,7 @@ import argparse
 import math
 from typing import TYPE_CHECKING
 
-from odokit.cli._inputs import Progress, add_run_sources, robot_and_noise
+from odokit.cli._inputs import Progress, add_run_sources, robot_and_noise, run_sources_of
 from odokit.cli._options import (
     CliError,
     Parents,
@@ -137,12 +137,11 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from odokit.calibration.validation import FIX_SIGMA, validate
-    from odokit.io.optiodom import run_sources
     from odokit.io.outputs import check_output
 
     _check(args)
     robot, noise = robot_and_noise(args, NAME)
-    sources = run_sources(optiodom=args.optiodom, csv=args.csv, bundled=args.bundled, day=args.day)
+    sources = run_sources_of(args)
     if args.output:
         inputs = (args.robot, *sources.folders, *sources.files)
         check_output(args.output, kind="validation", force=args.force, inputs=inputs)
