@@ -644,7 +644,8 @@ def test_validate_takes_fix_every_as_any_real_number() -> None:
 
 
 def test_day_without_bundled_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """A new user's finding: --day with --csv or --optiodom was ignored without a word."""
+    """A new user's finding: --day with --csv or --optiodom was ignored without a word, and
+    --side with calibrate noise."""
     from odokit.io.optiodom import bundled_set_dirs
 
     robot = _robot(tmp_path)
@@ -652,3 +653,5 @@ def test_day_without_bundled_is_refused(tmp_path: Path, capsys: pytest.CaptureFi
     for cmd in (["validate", "--robot", str(robot)], ["calibrate", "umbmark"]):
         line = refused(capsys, *cmd, "--optiodom", d, "--day", "2020-06")
         assert line.endswith("--day 2020-06 applies to --bundled (its runs' recording day)")
+    line = refused(capsys, "calibrate", "noise", "--optiodom", d, "--side", "1.0")
+    assert line.endswith("--side applies to calibrate umbmark, not to calibrate noise")

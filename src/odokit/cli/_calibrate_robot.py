@@ -75,6 +75,8 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
 
 def check_robot_options(args: argparse.Namespace) -> None:
     """The options of one method refused with another (one line, exit 2)."""
+    if args.side is not None and args.method != "umbmark":  # it was ignored silently
+        raise CliError(f"--side applies to calibrate umbmark, not to calibrate {args.method}")
     if args.method != "robot":
         noise_file = args.method == "noise" and bool(args.write_robot)
         if args.same_conditions and not noise_file:
