@@ -45,9 +45,14 @@ class KindCV:
     nees_mean: float
 
     @property
+    def inside_runs(self) -> int:
+        """How many runs' end poses fell inside the 95 % region."""
+        return round(self.inside * self.runs)
+
+    @property
     def inside_upper(self) -> float:
         """The Clopper-Pearson 95 % upper bound of the share inside."""
-        k = round(self.inside * self.runs)
+        k = self.inside_runs
         return 1.0 if k >= self.runs else float(beta.ppf(0.975, k + 1, self.runs - k))
 
     def as_dict(self) -> dict[str, object]:

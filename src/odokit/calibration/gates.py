@@ -93,7 +93,7 @@ def fold_notes(
 def overconfident_notes(cv: CrossValidation) -> tuple[str, ...]:
     """A note for each kind the cross-validation shows overconfident beyond doubt."""
     return tuple(
-        f"{k.kind}: {round(k.inside * k.runs)} of {k.runs} inside when left out (the upper "
+        f"{k.kind}: {k.inside_runs} of {k.runs} inside when left out (the upper "
         f"end of its 95 % interval {100 * k.inside_upper:.0f} %, below "
         f"{100 * HONEST_SHARE:.0f} %): with few sets of a kind the folds train on fewer still "
         "and judge harshly, but check the file on runs of another set "

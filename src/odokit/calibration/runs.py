@@ -34,6 +34,7 @@ __all__ = [
     "run_kind",
     "run_label",
     "start_velocity",
+    "total_turn",
     "wheel_distances",
 ]
 
@@ -96,8 +97,14 @@ def run_kind(set_kind: str, run: RunWithTruth) -> str:
     kind, a plain CSV run: :func:`odokit.calibration.motions.kind_of_run`)."""
     if set_kind != "ivanjko":
         return set_kind
-    turned = float(np.unwrap(np.asarray(run.gt, float)[:, 2])[-1])  # kept in (-pi, pi] or not
-    return "turn" if abs(turned) > 0.5 * math.pi else "line"
+    return "turn" if abs(total_turn(run)) > 0.5 * math.pi else "line"
+
+
+def total_turn(run: RunWithTruth) -> float:
+    """The ground truth's heading change over the run, rad, its heading unwrapped (one kept
+    in (-pi, pi] turns as far): positive counter-clockwise."""
+    heading = np.unwrap(np.asarray(run.gt, dtype=float)[:, 2])
+    return float(heading[-1] - heading[0])
 
 
 def check_distinct(runs: Sequence[tuple[str, RunWithTruth]], name: str = "runs") -> None:

@@ -37,7 +37,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odokit.calibration.runs import RunWithTruth, check_robot, check_runs, wheel_distances
+from odokit.calibration.runs import (
+    RunWithTruth,
+    check_robot,
+    check_runs,
+    total_turn,
+    wheel_distances,
+)
 from odokit.core.checks import FloatArray, as_finite, as_positive_scalar
 from odokit.core.kelly import Trajectory
 from odokit.core.kinematics import integrate
@@ -114,7 +120,7 @@ def check_square(run: RunWithTruth, name: str = "run") -> None:
     """Refuse a run whose ground truth is not a UMBmark square (the constants above)."""
     g = np.array(run.gt, dtype=float)
     g[:, 2] = np.unwrap(g[:, 2])  # a heading kept in (-pi, pi] turns 2 pi all the same
-    turn = float(g[-1, 2] - g[0, 2])
+    turn = total_turn(run)
     sense = 1.0 if turn > 0 else -1.0
     ds = np.hypot(*np.diff(g[:, :2], axis=0).T)
     heading = 0.5 * (g[1:, 2] + g[:-1, 2]) - g[0, 2]
@@ -230,9 +236,8 @@ def umbmark(
         side = as_positive_scalar(side, "side")
     for i, r in enumerate(runs):
         check_square(r, f"runs[{i}]")
-    turns = [float(np.unwrap(np.asarray(r.gt, float)[:, 2])[-1]) for r in runs]
-    cw = [r for r, a in zip(runs, turns, strict=True) if a <= 0]  # clockwise: negative turn
-    ccw = [r for r, a in zip(runs, turns, strict=True) if a > 0]
+    cw = [r for r in runs if total_turn(r) <= 0]  # clockwise: the total turn is negative
+    ccw = [r for r in runs if total_turn(r) > 0]
     if side is None:
         lengths = []
         for r in runs:

@@ -91,7 +91,8 @@ def _add_scoring_options(p: argparse.ArgumentParser) -> None:
         action=argparse.BooleanOptionalAction,
         default=True,
         help="estimate the ground-truth marker's offset from the axle centre from the runs "
-        "that end turned, remove it and add its uncertainty (default; at most 2 m)",
+        "that end turned, remove it and add its uncertainty (default; an estimate beyond 2 m "
+        "by more than 2 sd is refused)",
     )
     add_gt_sigma(p)
 
